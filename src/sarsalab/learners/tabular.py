@@ -1,0 +1,427 @@
+"""Chapter 2's learners on a lookup table: any rule of :mod:`sarsalab.rules`, or RTDP.
+
+The per-step loop (one compiled kernel per run, no Python and no allocation per step)::
+
+    x_0 = start;  select a_0 (Boltzmann at T_0);  eta_0 = alpha(x_0, a_0)
+    for each step t:
+        x_{t+1} = env(x_t, a_t)                              payoff r_t = -1
+        if not finished: select a_{t+1} from Q(x_{t+1}, .)
+        delta_new, delta_old, gamma_{t+1} = rule(...)
+        Q(x_t, a_t) += delta_new * eta_t;   Q += delta_old * e_old     (buffer)
+        e_old = gamma_{t+1} lambda (e_old + eta_t [x_t, a_t])
+
+Choices the thesis leaves open, all named options here (defaults are NOTES.md's readings):
+
+* ``alpha(x, a) = alpha0 tau / (tau + n(x, a))`` (eq. A.3), where ``n`` counts the
+  *earlier* visits of the pair (0 on the first), over the whole run.
+* The temperature follows eq. A.2 once per action selection, cumulative over trials.
+* ``corrected=False``: the TD error uses the action values as they were when the action
+  was selected (the on-line algorithm of figs. 3.3-3.4, without step 5b of fig. 3.2).
+  ``corrected=True`` reads ``Q(x_t, .)`` afresh from the table at update time.  The two
+  differ only when an entry is revisited while it is still in the trace.
+* ``max_steps`` caps a trial (a guard, far above anything the track needs: the first trial
+  on the large track takes of the order of 50,000 steps).  A capped trial is recorded with
+  its length and counted in ``TrainResult.truncated``.
+* A run whose TD error stops being finite, or exceeds 1e15, stops and is reported as
+  ``status="diverged"`` with the trials completed so far.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from numba import njit
+
+from sarsalab import _rng
+from sarsalab.approx.table import apply_traces, initial_capacity, new_buffer, push_and_decay
+from sarsalab.envs.racetrack import FINISHED, Track, load_track, reset_kernel, step_kernel
+from sarsalab.policy import POLICIES, next_temperature, select
+from sarsalab.rules import RULES, rule_id, td_errors
+from sarsalab.validation import ConfigError, check_choice, check_int, check_range
+
+OK, DIVERGED = 0, 1
+_BLOWUP = 1e15
+
+
+@dataclass(frozen=True)
+class TableParams:
+    """Everything that defines a tabular run besides the track, trial count and seed.
+
+    Defaults are the thesis's (appendix A.1, section 2.3.1).
+    """
+
+    rule: str = "modified"
+    lam: float = 0.75
+    gamma: float = 1.0
+    alpha0: float = 0.5
+    tau: float = 300.0
+    t_max: float = 75.0
+    t_min: float = 0.5
+    beta: float = 0.992
+    threshold: float = 0.1
+    policy: str = "boltzmann"
+    corrected: bool = False
+    max_steps: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        check_choice("rule", self.rule, (*RULES, "rtdp"))
+        check_range("lam (lambda)", self.lam, 0.0, 1.0)
+        check_range("gamma", self.gamma, 0.0, 1.0)
+        check_range("alpha0 (eta, the initial learning rate)", self.alpha0, 0.0, None,
+                    lo_open=True)
+        check_range("tau", self.tau, 0.0, None, lo_open=True)
+        check_range("t_max (T_max)", self.t_max, 0.0, None, lo_open=True)
+        check_range("t_min (T_min)", self.t_min, 0.0, None, lo_open=True)
+        if self.t_min > self.t_max:
+            raise ConfigError(f"t_min = {self.t_min} must not exceed t_max = {self.t_max}")
+        check_range("beta", self.beta, 0.0, 1.0)
+        check_range("threshold (eligibility buffer)", self.threshold, 0.0, 1.0, hi_open=True)
+        check_choice("policy", self.policy, POLICIES)
+        check_int("max_steps", self.max_steps, 1)
+        if self.rule == "one-step" and self.lam != 0.0:
+            # one-step Q has no traces: record lambda as 0 so equal runs hash equally
+            object.__setattr__(self, "lam", 0.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class TrainResult:
+    """What one run returns.
+
+    ``steps[i]`` is the length of training trial ``i``; ``q`` the final table
+    (``n_states x 9``, indexed by :meth:`Track.state_index` and action number; for RTDP
+    the one-step look-ahead values of the learnt V), ``v`` RTDP's value table (else None).
+    """
+
+    steps: np.ndarray
+    q: np.ndarray
+    status: str = "ok"
+    truncated: int = 0
+    v: np.ndarray | None = None
+    visits: np.ndarray | None = None
+    params: dict = field(default_factory=dict)
+
+    @property
+    def trials_done(self) -> int:
+        return int(len(self.steps))
+
+
+# --------------------------------------------------------------------------------------------
+# the compiled loop
+
+
+@njit(cache=True)
+def _train_td(
+    table, start_states, slip, rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold,
+    policy, corrected, n_trials, max_steps, world, agent, q, visits, steps_out, capacity,
+):  # fmt: skip
+    n_a = q.shape[1]
+    qf = q.reshape(-1)
+    vf = visits.reshape(-1)
+    q_t = np.empty(n_a)
+    p_t = np.empty(n_a)
+    q_n = np.empty(n_a)
+    p_n = np.empty(n_a)
+    idx, eta, dec = new_buffer(capacity)
+    temp = t_max
+    truncated = 0
+    for trial in range(n_trials):
+        count = 0
+        s = reset_kernel(start_states, world)
+        for i in range(n_a):
+            q_t[i] = q[s, i]
+        a = select(policy, q_t, temp, agent, p_t)
+        temp = next_temperature(temp, t_min, beta)
+        sa = s * n_a + a
+        eta_t = alpha0 * tau / (tau + vf[sa])
+        vf[sa] += 1
+        steps = max_steps
+        for t in range(max_steps):
+            s2, outcome = step_kernel(table, start_states, slip, s, a, world)
+            finished = outcome == FINISHED
+            a2 = 0
+            if not finished:
+                for i in range(n_a):
+                    q_n[i] = q[s2, i]
+                a2 = select(policy, q_n, temp, agent, p_n)
+                temp = next_temperature(temp, t_min, beta)
+            if corrected:
+                for i in range(n_a):
+                    q_t[i] = q[s, i]
+            q_sel = q_t[a]
+            q_max = q_t[0]
+            q_exp = 0.0
+            for i in range(n_a):
+                if q_t[i] > q_max:
+                    q_max = q_t[i]
+                q_exp += p_t[i] * q_t[i]
+            d_new, d_old, decay = td_errors(
+                rule, -1.0, gamma, finished, q_sel, q_max, q_exp, q_n, p_n, a2
+            )
+            if not (abs(d_new) < _BLOWUP and abs(d_old) < _BLOWUP):
+                steps_out[trial] = t + 1
+                return DIVERGED, trial, truncated
+            qf[sa] += d_new * eta_t
+            apply_traces(qf, idx, eta, dec, count, d_old)
+            if finished:
+                steps = t + 1
+                break
+            idx, eta, dec, count = push_and_decay(
+                idx, eta, dec, count, sa, eta_t, decay * lam, threshold
+            )
+            s = s2
+            a = a2
+            q_t, q_n = q_n, q_t
+            p_t, p_n = p_n, p_t
+            sa = s * n_a + a
+            eta_t = alpha0 * tau / (tau + vf[sa])
+            vf[sa] += 1
+        if steps == max_steps:
+            truncated += 1
+        steps_out[trial] = steps
+    return OK, n_trials, truncated
+
+
+@njit(cache=True)
+def _lookahead(table, start_states, slip, v, s, a):
+    """``sum_x' P(x'|x,a) [r + V(x')]`` for the race track (gamma = 1, r = -1)."""
+    total = 0.0
+    for k in range(2):
+        p = (1.0 - slip) if k == 0 else slip
+        act = a if k == 0 else 4
+        nxt = table[s, act]
+        if nxt >= 0:
+            val = v[nxt]
+        elif nxt == -1:
+            val = 0.0
+        else:
+            val = 0.0
+            for j in range(start_states.shape[0]):
+                val += v[start_states[j]]
+            val /= start_states.shape[0]
+        total += p * (-1.0 + val)
+    return total
+
+
+@njit(cache=True)
+def _train_rtdp(table, start_states, slip, n_trials, max_steps, world, agent, v, steps_out):
+    """RTDP (eq. 2.38): back up the visited state with the full model, act greedily.
+
+    The restart term needs the mean of V over the start states; it is kept as a running sum
+    updated whenever a start state's value changes, so a backup costs 9 x 2 look-ups.
+    """
+    n_start = start_states.shape[0]
+    n_states = v.shape[0]
+    slot = np.full(n_states, -1, dtype=np.int64)
+    for j in range(n_start):
+        slot[start_states[j]] = j
+    start_sum = 0.0
+    for j in range(n_start):
+        start_sum += v[start_states[j]]
+    vals = np.empty(9)
+    p = np.empty(9)
+    truncated = 0
+    for trial in range(n_trials):
+        s = reset_kernel(start_states, world)
+        steps = max_steps
+        for t in range(max_steps):
+            restart_v = start_sum / n_start
+            for a in range(9):
+                total = 0.0
+                for k in range(2):
+                    pr = (1.0 - slip) if k == 0 else slip
+                    nxt = table[s, a if k == 0 else 4]
+                    if nxt >= 0:
+                        val = v[nxt]
+                    elif nxt == -1:
+                        val = 0.0
+                    else:
+                        val = restart_v
+                    total += pr * (-1.0 + val)
+                vals[a] = total
+            best = vals[0]
+            for a in range(1, 9):
+                if vals[a] > best:
+                    best = vals[a]
+            if slot[s] >= 0:
+                start_sum += best - v[s]
+            v[s] = best
+            # greedy with random tie-break, from the agent's stream
+            from_policy = 0
+            k = 0
+            for a in range(9):
+                if vals[a] == best:
+                    k += 1
+            pick = 0 if k == 1 else int(_rng.uniform(agent) * k)
+            j = 0
+            for a in range(9):
+                if vals[a] == best:
+                    if j == pick:
+                        from_policy = a
+                    j += 1
+            s2, outcome = step_kernel(table, start_states, slip, s, from_policy, world)
+            if outcome == FINISHED:
+                steps = t + 1
+                break
+            s = s2
+        if steps == max_steps:
+            truncated += 1
+        steps_out[trial] = steps
+    p[0] = 0.0  # keep numba from flagging the scratch array as unused
+    return OK, n_trials, truncated
+
+
+@njit(cache=True)
+def _lookahead_q(table, start_states, slip, v, q_out):
+    for s in range(v.shape[0]):
+        for a in range(9):
+            q_out[s, a] = _lookahead(table, start_states, slip, v, s, a)
+
+
+# --------------------------------------------------------------------------------------------
+# the Python API
+
+
+def _seed(seed: int) -> int:
+    return check_int("seed", seed, 0, 2**63 - 1)
+
+
+def train(
+    track: str | Track = "small",
+    rule: str = "modified",
+    *,
+    n_trials: int = 200,
+    seed: int = 0,
+    q_init: float | np.ndarray = 0.0,
+    **params,
+) -> TrainResult:
+    """Train one run of ``rule`` on ``track`` for ``n_trials`` trials.
+
+    ``params`` are the fields of :class:`TableParams` (``lam``, ``alpha0``, ``tau``,
+    ``threshold``, ``policy``, ...).  ``rule="rtdp"`` runs RTDP with the full model.  The
+    world stream (starts, slips, restarts) and the agent stream (action choices) are both
+    derived from ``seed``, separately: two rules run with the same seed see the same
+    world stream draws for as long as their trajectories coincide.
+
+    >>> res = train("small", "modified", lam=0.75, n_trials=50, seed=1)
+    >>> res.steps.shape, res.q.shape
+    ((50,), (30634, 9))
+    """
+    tr = load_track(track)
+    p = TableParams(rule=rule, **params)
+    n_trials = check_int("n_trials", n_trials, 1)
+    seed = _seed(seed)
+    world = _rng.make_stream(seed, _rng.WORLD)
+    agent = _rng.make_stream(seed, _rng.AGENT)
+    steps = np.zeros(n_trials, dtype=np.int64)
+    if p.rule == "rtdp":
+        v = np.zeros(tr.n_states)
+        if not np.isscalar(q_init):
+            raise ConfigError("q_init as an array is for the TD rules; RTDP starts from V = 0")
+        v[:] = float(q_init)
+        status, done, truncated = _train_rtdp(
+            tr.table, tr.start_states, tr.slip, n_trials, p.max_steps, world, agent, v, steps
+        )
+        q = np.empty((tr.n_states, 9))
+        _lookahead_q(tr.table, tr.start_states, tr.slip, v, q)
+        return TrainResult(steps, q, "ok", int(truncated), v=v, params=p.to_dict())
+    q = np.empty((tr.n_states, 9))
+    if np.isscalar(q_init):
+        q[:] = float(q_init)
+    else:
+        q_init = np.asarray(q_init, dtype=np.float64)
+        if q_init.shape != q.shape:
+            raise ConfigError(f"q_init must have shape {q.shape}, got {q_init.shape}")
+        q[:] = q_init
+    visits = np.zeros((tr.n_states, 9), dtype=np.int64)
+    status, done, truncated = _train_td(
+        tr.table, tr.start_states, tr.slip, rule_id(p.rule), p.lam, p.gamma, p.alpha0, p.tau,
+        p.t_max, p.t_min, p.beta, p.threshold, POLICIES[p.policy], p.corrected, n_trials,
+        p.max_steps, world, agent, q, visits, steps, initial_capacity(p.lam, p.threshold),
+    )  # fmt: skip
+    if status == DIVERGED:
+        return TrainResult(steps[: done + 1], q, "diverged", int(truncated), visits=visits,
+                           params=p.to_dict())
+    return TrainResult(steps, q, "ok", int(truncated), visits=visits, params=p.to_dict())
+
+
+# --------------------------------------------------------------------------------------------
+# greedy evaluation
+
+
+@njit(cache=True)
+def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent, steps_out,
+                path_out):  # fmt: skip
+    """Greedy trials (ties at random); the states of the first trial go to ``path_out``
+    (-1 marks the end).  Returns the number of trials that hit ``max_steps``."""
+    n_a = q.shape[1]
+    q_t = np.empty(n_a)
+    p_t = np.empty(n_a)
+    capped = 0
+    for trial in range(n_trials):
+        s = reset_kernel(start_states, world)
+        steps = max_steps
+        for t in range(max_steps):
+            if trial == 0 and t < path_out.shape[0]:
+                path_out[t] = s
+            for i in range(n_a):
+                q_t[i] = q[s, i]
+            a = select(2, q_t, 1.0, agent, p_t)
+            s2, outcome = step_kernel(table, start_states, slip, s, a, world)
+            if outcome == FINISHED:
+                steps = t + 1
+                break
+            s = s2
+        if trial == 0 and steps < path_out.shape[0]:
+            path_out[steps] = -1
+        if steps == max_steps:
+            capped += 1
+        steps_out[trial] = steps
+    return capped
+
+
+@dataclass
+class GreedyEvaluation:
+    """Greedy-policy trials after training (slip on, random starts, no learning)."""
+
+    steps: np.ndarray
+    capped: int
+    path: np.ndarray  # (n, 4) rows (p_x, p_y, v_x, v_y) of the first trial's states
+
+    @property
+    def mean_steps(self) -> float:
+        return float(self.steps.mean())
+
+
+def evaluate_greedy(
+    track: str | Track,
+    q: np.ndarray,
+    *,
+    n_trials: int = 100,
+    seed: int = 0,
+    max_steps: int = 10_000,
+) -> GreedyEvaluation:
+    """Run ``n_trials`` trials with the greedy policy of ``q`` and record the first path.
+
+    The world stream is seeded from ``seed`` and an evaluation-only stream id, so the
+    evaluation never reuses a training run's draws.
+    """
+    tr = load_track(track)
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    if q.shape != (tr.n_states, 9):
+        raise ConfigError(f"q must have shape {(tr.n_states, 9)}, got {q.shape}")
+    check_int("n_trials", n_trials, 1)
+    check_int("max_steps", max_steps, 1)
+    world = _rng.make_stream(_seed(seed), 2)
+    agent = _rng.make_stream(seed, 3)
+    steps = np.zeros(n_trials, dtype=np.int64)
+    path = np.full(min(max_steps, 100_000) + 1, -1, dtype=np.int64)
+    capped = _run_greedy(tr.table, tr.start_states, tr.slip, q, n_trials, max_steps, world,
+                         agent, steps, path)  # fmt: skip
+    end = int(np.argmax(path < 0)) if (path < 0).any() else len(path)
+    states = path[:end]
+    coords = tr.decode_all()[states] if len(states) else np.zeros((0, 4), dtype=np.int64)
+    return GreedyEvaluation(steps, int(capped), coords)

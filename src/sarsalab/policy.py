@@ -1,0 +1,100 @@
+"""Action selection: Boltzmann exploration and its limits, as compiled kernels.
+
+Eq. 4.1 is printed as exp(-Q/T), from Barto et al.'s cost-minimising setting; here payoffs
+are maximised (NOTES.md erratum), so ``P(a|x) = exp(Q(x,a)/T) / sum_b exp(Q(x,b)/T)``,
+computed stably by subtracting the maximum first.
+
+Every selector fills ``p_out`` with the probabilities it sampled from, because the
+summation rules need ``P(a|x_{t+1})``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from sarsalab import _rng
+
+BOLTZMANN, UNIFORM, GREEDY = 0, 1, 2
+POLICIES = {"boltzmann": BOLTZMANN, "uniform": UNIFORM, "greedy": GREEDY}
+
+
+@njit(cache=True)
+def boltzmann(q, temperature, rng, p_out):
+    """Sample from ``P(a) ∝ exp((q_a - max q) / T)``; probabilities go to ``p_out``."""
+    n = q.shape[0]
+    m = q[0]
+    for i in range(1, n):
+        if q[i] > m:
+            m = q[i]
+    inv_t = 1.0 / temperature
+    total = 0.0
+    for i in range(n):
+        w = math.exp((q[i] - m) * inv_t)
+        p_out[i] = w
+        total += w
+    u = _rng.uniform(rng) * total
+    a = n - 1
+    acc = 0.0
+    for i in range(n):
+        acc += p_out[i]
+        if u < acc:
+            a = i
+            break
+    inv = 1.0 / total
+    for i in range(n):
+        p_out[i] *= inv
+    return a
+
+
+@njit(cache=True)
+def greedy(q, rng, p_out):
+    """An action of maximal value, ties broken uniformly at random; ``p_out`` is the greedy
+    distribution (``1/k`` on each of the ``k`` tied maxima)."""
+    n = q.shape[0]
+    m = q[0]
+    for i in range(1, n):
+        if q[i] > m:
+            m = q[i]
+    k = 0
+    for i in range(n):
+        if q[i] == m:
+            k += 1
+    pick = 0 if k == 1 else _rng.randint(rng, k)
+    a = 0
+    j = 0
+    for i in range(n):
+        if q[i] == m:
+            p_out[i] = 1.0 / k
+            if j == pick:
+                a = i
+            j += 1
+        else:
+            p_out[i] = 0.0
+    return a
+
+
+@njit(cache=True)
+def uniform(q, rng, p_out):
+    """A uniformly random action (a fixed behaviour policy, for policy-evaluation checks)."""
+    n = q.shape[0]
+    for i in range(n):
+        p_out[i] = 1.0 / n
+    return _rng.randint(rng, n)
+
+
+@njit(cache=True, inline="always")
+def select(policy, q, temperature, rng, p_out):
+    """Dispatch on the policy id."""
+    if policy == BOLTZMANN:
+        return boltzmann(q, temperature, rng, p_out)
+    if policy == GREEDY:
+        return greedy(q, rng, p_out)
+    return uniform(q, rng, p_out)
+
+
+@njit(cache=True, inline="always")
+def next_temperature(t, t_min, beta):
+    """Appendix A.1, eq. A.2: ``T_{k+1} = T_min + beta (T_k - T_min)``, once per step k."""
+    return t_min + beta * (t - t_min)

@@ -1,0 +1,405 @@
+"""The figures a reader compares with the thesis.
+
+Everything is drawn on a fresh :class:`matplotlib.figure.Figure` (never pyplot, so there is no
+global state and no display is needed); save the returned figure with
+:func:`sarsalab.io.save_figure`.
+
+- :func:`learning_curves`: mean steps per trial against epoch, ±1 sd bands, optional optimal
+  floor line, one panel per label group (the thesis's upper and lower graphs, chapter 2);
+- :func:`track_trajectory`: a race track with a car's path drawn over it;
+- :func:`contour_grid`: filled contours of a result over an (η, λ) parameter grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+__all__ = [
+    "DEFAULT_CELL_CODES",
+    "Curve",
+    "contour_grid",
+    "learning_curves",
+    "track_trajectory",
+]
+
+#: Race-track cell codes, as in the environment's grid: off track, track, start and finish line.
+DEFAULT_CELL_CODES: Mapping[str, int] = {"off": 0, "track": 1, "start": 2, "finish": 3}
+
+_CELL_COLOURS: Mapping[str, str] = {
+    "off": "#3a3a3a",  # dark
+    "track": "#f4f4f0",  # light
+    "start": "#9ecae1",  # shaded blue
+    "finish": "#fdae6b",  # shaded orange
+}
+_CELL_NAMES = {"off": "off track", "track": "track", "start": "start line", "finish": "finish line"}
+
+_REFERENCE_GREYS = ("0.35", "0.55", "0.2", "0.7")
+_REFERENCE_DASHES: tuple[Any, ...] = ("--", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)))
+
+
+@dataclass(frozen=True, eq=False)
+class Curve:
+    """One learning curve: per-epoch mean and standard deviation over independent runs.
+
+    ``x`` defaults to epochs ``1..n``.  ``style="reference"`` marks a reference line (RTDP,
+    one-step Q-learning), drawn dashed in grey.  Arrays are converted to float arrays on
+    construction; ``mean``, ``sd`` and ``x`` must be 1-D and of equal length.  (``eq=False``:
+    curves hold arrays, so they compare and hash by identity.)
+    """
+
+    label: str
+    mean: np.ndarray
+    sd: np.ndarray
+    x: np.ndarray | None = None
+    style: str | None = None
+
+    def __post_init__(self) -> None:
+        mean = np.asarray(self.mean, dtype=float)
+        sd = np.asarray(self.sd, dtype=float)
+        if mean.ndim != 1 or sd.shape != mean.shape:
+            raise ValueError(
+                f"curve {self.label!r}: mean and sd must be 1-D of equal length, "
+                f"got shapes {mean.shape} and {sd.shape}"
+            )
+        x = np.arange(1, mean.size + 1, dtype=float) if self.x is None else np.asarray(self.x)
+        if x.shape != mean.shape:
+            raise ValueError(f"curve {self.label!r}: x has shape {x.shape}, mean {mean.shape}")
+        if self.style not in (None, "reference"):
+            raise ValueError(f"curve {self.label!r}: unknown style {self.style!r}")
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "sd", sd)
+        object.__setattr__(self, "x", x)
+
+
+def _label_colours(curves: Sequence[Curve]) -> dict[str, Any]:
+    """Colour per label, fixed by order in ``curves`` so that every panel agrees."""
+    from matplotlib import colormaps
+
+    normal = [c.label for c in curves if c.style != "reference"]
+    refs = [c.label for c in curves if c.style == "reference"]
+    cmap = colormaps["tab10" if len(normal) <= 10 else "tab20"]
+    colours: dict[str, Any] = {lab: cmap(i % cmap.N) for i, lab in enumerate(normal)}
+    for i, lab in enumerate(refs):
+        colours[lab] = _REFERENCE_GREYS[i % len(_REFERENCE_GREYS)]
+    return colours
+
+
+def _reference_dashes(curves: Sequence[Curve]) -> dict[str, Any]:
+    refs = [c.label for c in curves if c.style == "reference"]
+    return {lab: _REFERENCE_DASHES[i % len(_REFERENCE_DASHES)] for i, lab in enumerate(refs)}
+
+
+def _band_clip(curves: Sequence[Curve], floor: float | None) -> float:
+    """Small positive lower limit for sd bands on a log axis (half the smallest positive value)."""
+    values = [c.mean[np.isfinite(c.mean) & (c.mean > 0)] for c in curves]
+    if floor is not None and math.isfinite(floor) and floor > 0:
+        values.append(np.array([floor]))
+    positive = np.concatenate(values) if values else np.empty(0)
+    return 0.5 * float(positive.min()) if positive.size else 1e-3
+
+
+def learning_curves(
+    curves: Sequence[Curve],
+    *,
+    title: str,
+    floor: float | None = None,
+    floor_label: str = "optimal (value iteration)",
+    xlabel: str = "epoch (20 trials)",
+    ylabel: str = "mean steps per trial",
+    logy: bool = True,
+    panels: Sequence[Sequence[str]] | None = None,
+    panel_titles: Sequence[str] | None = None,
+) -> Figure:
+    """Plot learning curves (mean line and translucent ±1 sd band per curve).
+
+    Args:
+        curves: the curves; labels must be unique.  Colours (tab10, in this order; reference
+            curves in greys, dashed) are fixed per label, so they agree across panels.
+        title: figure title.
+        floor: if given, a dotted black horizontal line at this value in every panel, labelled
+            ``"<floor_label>: <value>"`` (e.g. the optimal steps per trial from value iteration).
+        floor_label: text before the floor value in the legend.
+        xlabel, ylabel: axis labels (x label on the bottom panel only).
+        logy: logarithmic y axis (default: early trials take thousands of steps, converged
+            ones tens); sd bands are then clipped below at a small positive value.
+        panels: optional groups of labels, one subplot per group, stacked vertically with a
+            shared x axis; a label may appear in several groups.  Default: one panel, all
+            curves.  Unknown labels raise :class:`ValueError`.
+        panel_titles: optional title per panel (same length as ``panels``).
+
+    Returns:
+        The figure; ``fig.axes[i]`` is panel ``i``, whose ``lines`` are one line per curve (in
+        group order) followed by the floor line, and whose ``collections`` are the sd bands.
+    """
+    curves = list(curves)
+    if not curves:
+        raise ValueError("learning_curves needs at least one curve")
+    by_label: dict[str, Curve] = {}
+    for c in curves:
+        if c.label in by_label:
+            raise ValueError(f"duplicate curve label {c.label!r}")
+        by_label[c.label] = c
+    groups = [[c.label for c in curves]] if panels is None else [list(g) for g in panels]
+    if not groups:
+        raise ValueError("panels must contain at least one group")
+    missing = sorted({lab for g in groups for lab in g} - by_label.keys())
+    if missing:
+        raise ValueError(f"panels name labels with no curve: {missing}")
+    if panel_titles is not None and len(panel_titles) != len(groups):
+        raise ValueError(f"{len(panel_titles)} panel titles for {len(groups)} panels")
+
+    colours = _label_colours(curves)
+    dashes = _reference_dashes(curves)
+    clip = _band_clip(curves, floor) if logy else None
+
+    fig = Figure(figsize=(7.5, 1.0 + 3.8 * len(groups)), layout="constrained")
+    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
+    for i, (ax, group) in enumerate(zip(axes, groups, strict=True)):
+        for lab in group:
+            c = by_label[lab]
+            ref = c.style == "reference"
+            lo, hi = c.mean - c.sd, c.mean + c.sd
+            if clip is not None:
+                lo = np.maximum(lo, clip)
+            ax.fill_between(
+                c.x, lo, hi, color=colours[lab], alpha=0.12 if ref else 0.2, linewidth=0
+            )
+            ax.plot(
+                c.x,
+                c.mean,
+                color=colours[lab],
+                linestyle=dashes.get(lab, "-"),
+                linewidth=1.3 if ref else 1.6,
+                label=lab,
+            )
+        if floor is not None:
+            ax.axhline(
+                floor,
+                color="black",
+                linestyle=":",
+                linewidth=1.2,
+                label=f"{floor_label}: {floor:.2f}",
+            )
+        if logy:
+            ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="major", alpha=0.3)
+        ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
+        if panel_titles is not None:
+            ax.set_title(panel_titles[i])
+    axes[-1].set_xlabel(xlabel)
+    if len(groups) == 1 and panel_titles is None:
+        axes[0].set_title(title)
+    else:
+        fig.suptitle(title)
+    return fig
+
+
+def _cell_palette(
+    grid: np.ndarray, cell_codes: Mapping[str, int] | None
+) -> tuple[ListedColormap, BoundaryNorm, list[tuple[int, str]]]:
+    codes = dict(DEFAULT_CELL_CODES)
+    if cell_codes is not None:
+        unknown = set(cell_codes) - codes.keys()
+        if unknown:
+            raise ValueError(f"unknown cell kinds {sorted(unknown)}; expected {sorted(codes)}")
+        codes.update({k: int(v) for k, v in cell_codes.items()})
+    if len(set(codes.values())) != len(codes):
+        raise ValueError(f"cell codes must be distinct, got {codes}")
+    stray = set(np.unique(grid).tolist()) - set(codes.values())
+    if stray:
+        raise ValueError(f"grid holds codes {sorted(stray)} not in cell codes {codes}")
+    order = sorted(codes.items(), key=lambda kv: kv[1])  # (kind, code) by code
+    values = [code for _, code in order]
+    bounds = [values[0] - 0.5]
+    bounds += [(a + b) / 2 for a, b in zip(values[:-1], values[1:], strict=True)]
+    bounds += [values[-1] + 0.5]
+    cmap = ListedColormap([_CELL_COLOURS[kind] for kind, _ in order])
+    norm = BoundaryNorm(bounds, cmap.N)
+    return cmap, norm, [(code, kind) for kind, code in order]
+
+
+def _split_at(points: np.ndarray, breaks: Sequence[int] | None) -> list[np.ndarray]:
+    n = len(points)
+    cuts = sorted({int(b) for b in breaks}) if breaks else []
+    bad = [b for b in cuts if not 1 <= b < n]
+    if bad:
+        raise ValueError(f"breaks must lie in 1..{n - 1} (trajectory length {n}), got {bad}")
+    edges = [0, *cuts, n]
+    return [points[a:b] for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+
+
+def track_trajectory(
+    grid: np.ndarray,
+    trajectory: np.ndarray,
+    *,
+    title: str,
+    cell_codes: Mapping[str, int] | None = None,
+    breaks: Sequence[int] | None = None,
+) -> Figure:
+    """Draw the race track and a car's path over it.
+
+    Args:
+        grid: 2-D integer array, row 0 = top row of the track file; codes (default
+            :data:`DEFAULT_CELL_CODES`) 0 off track (dark), 1 track (light), 2 start line and
+            3 finish line (two shades).
+        trajectory: ``(n, 2)`` integer positions ``(column, row)``, row 0 = top (the grid's
+            indexing), the car's successive positions.  Drawn as a line with a marker at every
+            position; the start (green square) and end (black cross) are marked distinctly.
+        title: axes title.
+        cell_codes: override some or all codes, e.g. ``{"start": 5}``; keys ``off``, ``track``,
+            ``start``, ``finish``.  Every value in ``grid`` must be one of the codes.
+        breaks: indices ``i`` (``1 <= i < n``) where the segment from position ``i - 1`` to
+            ``i`` is not drawn, e.g. a restart on the start line after leaving the track; the
+            path is then drawn as separate polylines.
+
+    Returns:
+        The figure.  ``fig.axes[0].images[0]`` shows ``grid`` itself (cell ``(c, r)`` centred at
+        ``(c, r)``, y inverted so it reads like the file); ``fig.axes[0].lines`` are the path's
+        polylines in order (start/end markers are scatter collections).
+    """
+    grid = np.asarray(grid)
+    if grid.ndim != 2 or grid.size == 0:
+        raise ValueError(f"grid must be a non-empty 2-D array, got shape {grid.shape}")
+    if not np.issubdtype(grid.dtype, np.integer):
+        raise ValueError(f"grid must hold integer codes, got dtype {grid.dtype}")
+    points = np.asarray(trajectory)
+    if points.size == 0:
+        points = points.reshape(0, 2)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ValueError(f"trajectory must have shape (n, 2), got {points.shape}")
+    cmap, norm, legend_codes = _cell_palette(grid, cell_codes)
+
+    nrows, ncols = grid.shape
+    width = min(12.0, max(4.0, 0.28 * ncols + 2.5))
+    height = min(12.0, max(3.0, width * nrows / (ncols + 9.0) + 0.8))
+    fig = Figure(figsize=(width, height), layout="constrained")
+    ax = fig.add_subplot()
+    ax.imshow(grid, cmap=cmap, norm=norm, interpolation="nearest", origin="upper")
+    # thin cell lines: minor "ticks" at the cell edges, drawn as grid lines, ticks hidden
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_xticks(np.arange(-0.5, ncols, 1.0), minor=True)
+    ax.set_yticks(np.arange(-0.5, nrows, 1.0), minor=True)
+    ax.grid(which="minor", color="0.6", linewidth=0.3)
+    ax.tick_params(
+        which="both", length=0, bottom=False, left=False, labelbottom=False, labelleft=False
+    )
+
+    path_colour = "#c0392b"
+    for seg in _split_at(points, breaks):
+        ax.plot(
+            seg[:, 0],
+            seg[:, 1],
+            color=path_colour,
+            linewidth=1.4,
+            marker="o",
+            markersize=3.0,
+            gid="trajectory",
+        )
+    handles: list[Any] = [
+        Patch(facecolor=_CELL_COLOURS[kind], edgecolor="0.5", label=_CELL_NAMES[kind])
+        for code, kind in legend_codes
+        if kind in ("start", "finish") and np.any(grid == code)
+    ]
+    if len(points):
+        ax.scatter(*points[0], s=60, marker="s", color="#2ca02c", edgecolor="black", zorder=3)
+        ax.scatter(*points[-1], s=70, marker="X", color="black", zorder=3)
+        handles += [
+            Line2D([], [], color=path_colour, marker="o", markersize=3.0, label="path"),
+            Line2D([], [], linestyle="", marker="s", color="#2ca02c", label="start"),
+            Line2D([], [], linestyle="", marker="X", color="black", label="end"),
+        ]
+    ax.set_xlim(-0.5, ncols - 0.5)
+    ax.set_ylim(nrows - 0.5, -0.5)
+    if len(points):  # a path may leave the grid (a crash): keep all of it in view
+        xmin, ymin = points.min(axis=0)
+        xmax, ymax = points.max(axis=0)
+        ax.set_xlim(min(-0.5, xmin - 0.5), max(ncols - 0.5, xmax + 0.5))
+        ax.set_ylim(max(nrows - 0.5, ymax + 0.5), min(-0.5, ymin - 0.5))
+    ax.set_aspect("equal")
+    ax.set_title(title)
+    if handles:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    return fig
+
+
+def contour_grid(
+    values: np.ndarray,
+    etas: Sequence[float],
+    lambdas: Sequence[float],
+    *,
+    title: str,
+    levels: int | Sequence[float] | None = None,
+    label: str = "",
+) -> Figure:
+    """Filled contours of a result over a parameter grid, η on x and λ on y.
+
+    Args:
+        values: 2-D array of shape ``(len(etas), len(lambdas))``: ``values[i, j]`` is the result
+            for ``etas[i]`` and ``lambdas[j]``.  NaN/inf (e.g. diverged runs) are left blank.
+        etas, lambdas: the grid's parameter values (each at least two, strictly increasing).
+        title: axes title.
+        levels: contour levels, as for :meth:`matplotlib.axes.Axes.contourf` (a count or
+            the boundaries); default: matplotlib's choice.
+        label: colour-bar label.
+
+    Returns:
+        The figure: the contour axes first, then the colour bar's axes.  The contour axes hold
+        one text per grid point with its value (``"%.3g"``; ``"n/a"`` for non-finite values).
+    """
+    z = np.asarray(values, dtype=float)
+    x = np.asarray(etas, dtype=float)
+    y = np.asarray(lambdas, dtype=float)
+    if x.ndim != 1 or y.ndim != 1 or x.size < 2 or y.size < 2:
+        raise ValueError("etas and lambdas must be 1-D with at least two values each")
+    if np.any(np.diff(x) <= 0) or np.any(np.diff(y) <= 0):
+        raise ValueError("etas and lambdas must be strictly increasing")
+    if z.shape != (x.size, y.size):
+        raise ValueError(
+            f"values must have shape (len(etas), len(lambdas)) = {(x.size, y.size)}, got {z.shape}"
+        )
+    zt = np.ma.masked_invalid(z.T)  # contourf wants Z[row=λ, column=η]
+    if zt.count() == 0:
+        raise ValueError("values holds no finite number")
+
+    fig = Figure(figsize=(6.5, 5.0), layout="constrained")
+    ax = fig.add_subplot()
+    xx, yy = np.meshgrid(x, y)
+    kwargs: dict[str, Any] = {"cmap": "viridis"}
+    if levels is not None:
+        kwargs["levels"] = levels
+    cs = ax.contourf(xx, yy, zt, **kwargs)
+    fig.colorbar(cs, ax=ax, label=label)
+    ax.plot(xx.ravel(), yy.ravel(), linestyle="", marker=".", markersize=2.0, color="black")
+    for j, eta in enumerate(x):
+        for i, lam in enumerate(y):
+            v = z[j, i]
+            # text just above its point, pushed inwards at the edges so it stays inside the axes
+            ha = "left" if j == 0 else "right" if j == x.size - 1 else "center"
+            va = "top" if i == y.size - 1 else "bottom"
+            dx = {"left": 2, "right": -2, "center": 0}[ha]
+            dy = -2 if va == "top" else 2
+            ax.annotate(
+                f"{v:.3g}" if math.isfinite(v) else "n/a",
+                (eta, lam),
+                xytext=(dx, dy),
+                textcoords="offset points",
+                ha=ha,
+                va=va,
+                fontsize="x-small",
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.6},
+            )
+    ax.set_xlabel("η")
+    ax.set_ylabel("λ")
+    ax.set_title(title)
+    return fig

@@ -1,0 +1,296 @@
+"""Tests for sarsalab.report.plots: the figures' content, not only that they draw."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import PolyCollection
+from matplotlib.colors import to_rgba
+from matplotlib.figure import Figure
+
+from sarsalab.io import save_figure
+from sarsalab.report import plots
+from sarsalab.report.plots import Curve, contour_grid, learning_curves, track_trajectory
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+FLOOR = 12.96
+UPPER = ["one-step", "standard", "fixed", "summation", "rtdp"]
+LOWER = ["one-step", "q-lambda", "fixed-summation", "summation-q-lambda", "modified", "rtdp"]
+
+
+def _curve(label: str, k: int, n: int = 12, style: str | None = None) -> Curve:
+    epochs = np.arange(1, n + 1)
+    mean = 13.0 + 2000.0 * np.exp(-epochs / (2.0 + k))
+    return Curve(label, mean, 1.5 * mean, style=style)  # sd > mean: band would go negative
+
+
+@pytest.fixture
+def curves() -> list[Curve]:
+    labels = list(dict.fromkeys(UPPER + LOWER))
+    return [
+        _curve(lab, k, style="reference" if lab in ("one-step", "rtdp") else None)
+        for k, lab in enumerate(labels)
+    ]
+
+
+def _legend_texts(ax) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def _floor_label() -> str:
+    return f"optimal (value iteration): {FLOOR:.2f}"
+
+
+# ---------------------------------------------------------------- Curve
+
+
+def test_curve_defaults_and_validation():
+    c = Curve("a", [3, 2, 1], [0.1, 0.2, 0.3])
+    assert c.mean.dtype == float and c.sd.dtype == float
+    np.testing.assert_array_equal(c.x, [1, 2, 3])
+    np.testing.assert_array_equal(Curve("b", [1, 2], [0, 0], x=[20, 40]).x, [20, 40])
+    with pytest.raises(ValueError):
+        Curve("bad", [1, 2, 3], [1, 2])
+    with pytest.raises(ValueError):
+        Curve("bad", [1, 2, 3], [1, 2, 3], x=[1, 2])
+    with pytest.raises(ValueError):
+        Curve("bad", [1, 2], [1, 2], style="fancy")
+
+
+# ---------------------------------------------------------------- learning_curves
+
+
+def test_learning_curves_single_panel(curves, tmp_path):
+    chosen = curves[:4]
+    fig = learning_curves(chosen, title="small track", floor=FLOOR)
+    assert isinstance(fig, Figure)
+    assert len(fig.axes) == 1
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log"
+    assert ax.get_title() == "small track"
+    assert ax.get_xlabel() == "epoch (20 trials)" and ax.get_ylabel() == "mean steps per trial"
+    assert len(ax.lines) == len(chosen) + 1
+    for line, c in zip(ax.lines, chosen, strict=False):
+        assert line.get_label() == c.label
+        np.testing.assert_array_equal(line.get_xdata(), np.arange(1, c.mean.size + 1))
+        np.testing.assert_array_equal(line.get_ydata(), c.mean)
+    floor_line = ax.lines[-1]
+    np.testing.assert_array_equal(floor_line.get_ydata(), [FLOOR, FLOOR])
+    assert floor_line.get_linestyle() == ":"
+    assert to_rgba(floor_line.get_color()) == to_rgba("black")
+    assert floor_line.get_label() == "optimal (value iteration): 12.96"
+    assert _legend_texts(ax) == [c.label for c in chosen] + [_floor_label()]
+    # one sd band per curve, clipped to stay positive on the log axis
+    bands = [col for col in ax.collections if isinstance(col, PolyCollection)]
+    assert len(bands) == len(chosen)
+    for band, c in zip(bands, chosen, strict=True):
+        ys = band.get_paths()[0].vertices[:, 1]
+        assert ys.min() > 0
+        assert ys.max() == pytest.approx((c.mean + c.sd).max())
+    colours = [to_rgba(line.get_color()) for line in ax.lines[:-1]]
+    assert len(set(colours)) == len(colours)
+
+    path = save_figure(fig, tmp_path / "lc.png")
+    data = path.read_bytes()
+    assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+
+
+def test_learning_curves_linear_band_and_no_floor():
+    c = Curve("a", [10.0, 5.0, 2.0], [1.0, 1.0, 3.0], x=[20, 40, 60])
+    fig = learning_curves([c], title="t", logy=False, ylabel="y", xlabel="x")
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "linear"
+    assert len(ax.lines) == 1  # no floor line
+    np.testing.assert_array_equal(ax.lines[0].get_xdata(), [20, 40, 60])
+    band = ax.collections[0].get_paths()[0].vertices
+    assert band[:, 1].min() == pytest.approx(-1.0)  # mean - sd, unclipped
+    assert band[:, 1].max() == pytest.approx(11.0)
+    assert ax.get_xlabel() == "x" and ax.get_ylabel() == "y"
+
+
+def test_learning_curves_panels(curves):
+    fig = learning_curves(curves, title="Figure 2.x", floor=FLOOR, panels=[UPPER, LOWER])
+    assert len(fig.axes) == 2
+    by_label = {c.label: c for c in curves}
+    colour_of: dict[str, tuple] = {}
+    for ax, group in zip(fig.axes, [UPPER, LOWER], strict=True):
+        assert ax.get_yscale() == "log"
+        assert len(ax.lines) == len(group) + 1
+        assert _legend_texts(ax) == group + [_floor_label()]
+        np.testing.assert_array_equal(ax.lines[-1].get_ydata(), [FLOOR, FLOOR])
+        for line, lab in zip(ax.lines, group, strict=False):
+            np.testing.assert_array_equal(line.get_ydata(), by_label[lab].mean)
+            rgba = to_rgba(line.get_color())
+            assert colour_of.setdefault(lab, rgba) == rgba  # same colour in every panel
+        panel_colours = [to_rgba(line.get_color()) for line in ax.lines[:-1]]
+        assert len(set(panel_colours)) == len(panel_colours)
+    assert fig.axes[-1].get_xlabel() == "epoch (20 trials)"
+    # reference curves dashed, the others solid
+    styles = {line.get_label(): line.get_linestyle() for line in fig.axes[0].lines[:-1]}
+    assert styles["standard"] == "-"
+    assert styles["one-step"] != "-" and styles["rtdp"] != "-"
+
+
+def test_learning_curves_rejects_bad_input(curves):
+    with pytest.raises(ValueError, match="no-such-rule"):
+        learning_curves(curves, title="t", panels=[["standard", "no-such-rule"]])
+    with pytest.raises(ValueError, match="duplicate"):
+        learning_curves([curves[0], curves[0]], title="t")
+    with pytest.raises(ValueError):
+        learning_curves([], title="t")
+
+
+def test_plots_do_not_import_pyplot():
+    imported = set()
+    for node in ast.walk(ast.parse(inspect.getsource(plots))):
+        if isinstance(node, ast.Import):
+            imported |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported |= {f"{node.module}.{alias.name}" for alias in node.names}
+    assert "matplotlib.figure.Figure" in imported
+    assert not any("pyplot" in name for name in imported)
+
+
+# ---------------------------------------------------------------- track_trajectory
+
+GRID = np.array(
+    [
+        [0, 0, 0, 3, 3],
+        [0, 1, 1, 1, 1],
+        [1, 1, 1, 1, 0],
+        [2, 2, 1, 0, 0],
+    ],
+    dtype=np.int8,
+)
+TRAJ = np.array([[0, 3], [1, 2], [2, 1], [4, 2], [1, 3], [1, 2], [2, 1], [3, 0]])
+
+
+def test_track_trajectory_image_and_path(tmp_path):
+    fig = track_trajectory(GRID, TRAJ, title="tiny")
+    assert isinstance(fig, Figure)
+    ax = fig.axes[0]
+    assert ax.get_title() == "tiny"
+    img = ax.images[0]
+    np.testing.assert_array_equal(np.asarray(img.get_array()), GRID)
+    # cell (c, r) centred at (c, r), y inverted like the file
+    assert img.get_extent() == pytest.approx([-0.5, 4.5, 3.5, -0.5])
+    assert ax.yaxis_inverted()
+    assert ax.get_aspect() == 1.0
+    assert len(ax.get_xticks()) == 0 and len(ax.get_yticks()) == 0
+    # four kinds of cell, four distinct colours; off track darker than track
+    rgba = {code: img.cmap(img.norm(code)) for code in range(4)}
+    assert len(set(rgba.values())) == 4
+
+    def lum(c):
+        return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]
+
+    assert lum(rgba[0]) < 0.4 < 0.8 < lum(rgba[1])
+    # the path: one polyline through every position, with markers
+    assert len(ax.lines) == 1
+    line = ax.lines[0]
+    np.testing.assert_array_equal(line.get_xdata(), TRAJ[:, 0])
+    np.testing.assert_array_equal(line.get_ydata(), TRAJ[:, 1])
+    assert line.get_marker() not in (None, "", "None")
+    # distinct start and end markers at the first and last positions
+    offsets = [tuple(col.get_offsets()[0]) for col in ax.collections]
+    assert tuple(TRAJ[0]) in offsets and tuple(TRAJ[-1]) in offsets
+
+    data = save_figure(fig, tmp_path / "track.png").read_bytes()
+    assert data.startswith(PNG_SIGNATURE) and len(data) > 2_000
+
+
+def test_track_trajectory_breaks_split_the_path():
+    fig = track_trajectory(GRID, TRAJ, title="restart", breaks=[4])
+    lines = fig.axes[0].lines
+    assert len(lines) == 2
+    np.testing.assert_array_equal(
+        np.column_stack([lines[0].get_xdata(), lines[0].get_ydata()]), TRAJ[:4]
+    )
+    np.testing.assert_array_equal(
+        np.column_stack([lines[1].get_xdata(), lines[1].get_ydata()]), TRAJ[4:]
+    )
+    fig = track_trajectory(GRID, TRAJ, title="two", breaks=[6, 2])
+    assert [len(line.get_xdata()) for line in fig.axes[0].lines] == [2, 4, 2]
+    for bad in ([0], [len(TRAJ)], [-1]):
+        with pytest.raises(ValueError):
+            track_trajectory(GRID, TRAJ, title="bad", breaks=bad)
+
+
+def test_track_trajectory_custom_cell_codes_keep_colours():
+    remap = {"off": 9, "track": 4, "start": 7, "finish": -1}
+    lookup = np.array([remap["off"], remap["track"], remap["start"], remap["finish"]])
+    grid2 = lookup[GRID]
+    img1 = track_trajectory(GRID, TRAJ, title="a").axes[0].images[0]
+    img2 = track_trajectory(grid2, TRAJ, title="b", cell_codes=remap).axes[0].images[0]
+    np.testing.assert_array_equal(np.asarray(img2.get_array()), grid2)
+    np.testing.assert_allclose(img1.cmap(img1.norm(GRID)), img2.cmap(img2.norm(grid2)))
+    with pytest.raises(ValueError):
+        track_trajectory(GRID + 5, TRAJ, title="stray codes")
+    with pytest.raises(ValueError):
+        track_trajectory(GRID, TRAJ, title="dup", cell_codes={"start": 1})
+    with pytest.raises(ValueError):
+        track_trajectory(GRID, TRAJ, title="shape", breaks=None, cell_codes={"grass": 4})
+
+
+def test_track_trajectory_empty_path_and_bad_shape():
+    fig = track_trajectory(GRID, np.empty((0, 2), dtype=int), title="no path")
+    assert len(fig.axes[0].lines) == 0
+    with pytest.raises(ValueError):
+        track_trajectory(GRID, np.arange(6), title="bad")
+
+
+# ---------------------------------------------------------------- contour_grid
+
+
+def _pixel(fig: Figure, canvas: FigureCanvasAgg, ax, x: float, y: float) -> tuple:
+    px, py = ax.transData.transform((x, y))
+    buf = np.asarray(canvas.buffer_rgba())
+    return tuple(buf[int(round(buf.shape[0] - py)), int(round(px))])
+
+
+def test_contour_grid_annotations_and_orientation(tmp_path):
+    etas = [0.1, 0.5, 0.9]
+    lambdas = [0.0, 0.3, 0.6, 0.9]
+    # value depends on eta only (rows of `values` are etas)
+    values = np.repeat(np.array([[10.0], [20.0], [30.0]]), len(lambdas), axis=1)
+    values[1, 2] = 21.5
+    fig = contour_grid(values, etas, lambdas, title="grid", label="steps")
+    assert isinstance(fig, Figure)
+    assert len(fig.axes) == 2  # contour axes + colour bar
+    ax = fig.axes[0]
+    assert ax.get_title() == "grid"
+    assert fig.axes[1].get_ylabel() == "steps"
+    texts = {tuple(np.round(t.xy, 9)): t.get_text() for t in ax.texts}
+    assert len(texts) == values.size
+    for i, eta in enumerate(etas):
+        for j, lam in enumerate(lambdas):
+            assert texts[(round(eta, 9), round(lam, 9))] == f"{values[i, j]:.3g}"
+    # the fill varies along x (η) and not along y (λ)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    left_low = _pixel(fig, canvas, ax, 0.2, 0.15)
+    left_high = _pixel(fig, canvas, ax, 0.2, 0.75)
+    right_low = _pixel(fig, canvas, ax, 0.8, 0.15)
+    assert left_low == left_high
+    assert left_low != right_low
+    data = save_figure(fig, tmp_path / "c.png").read_bytes()
+    assert data.startswith(PNG_SIGNATURE)
+
+
+def test_contour_grid_nan_and_validation():
+    values = np.arange(6, dtype=float).reshape(2, 3)
+    values[0, 1] = np.nan
+    fig = contour_grid(values, [1.0, 2.0], [0.0, 0.5, 1.0], title="t", levels=5)
+    assert sorted(t.get_text() for t in fig.axes[0].texts) == sorted(
+        ["0", "n/a", "2", "3", "4", "5"]
+    )
+    with pytest.raises(ValueError):
+        contour_grid(values.T, [1.0, 2.0], [0.0, 0.5, 1.0], title="transposed")
+    with pytest.raises(ValueError):
+        contour_grid(np.zeros((1, 3)), [1.0], [0.0, 0.5, 1.0], title="one eta")
+    with pytest.raises(ValueError):
+        contour_grid(np.full((2, 2), np.nan), [1.0, 2.0], [0.0, 1.0], title="all nan")
