@@ -20,9 +20,17 @@ BOLTZMANN, UNIFORM, GREEDY = 0, 1, 2
 POLICIES = {"boltzmann": BOLTZMANN, "uniform": UNIFORM, "greedy": GREEDY}
 
 
+# exp(-37) < 2**-53: a weight that small cannot change a sum that contains the maximum's 1.0
+# by more than the last bit, so it is not worth an exp() call (the costliest part of a step)
+_NEGLIGIBLE = -37.0
+
+
 @njit(cache=True)
 def boltzmann(q, temperature, rng, p_out):
-    """Sample from ``P(a) ∝ exp((q_a - max q) / T)``; probabilities go to ``p_out``."""
+    """Sample from ``P(a) ∝ exp((q_a - max q) / T)``; probabilities go to ``p_out``.
+
+    Weights below ``exp(-37)`` relative to the largest are taken as 0 (see _NEGLIGIBLE).
+    """
     n = q.shape[0]
     m = q[0]
     for i in range(1, n):
@@ -31,7 +39,8 @@ def boltzmann(q, temperature, rng, p_out):
     inv_t = 1.0 / temperature
     total = 0.0
     for i in range(n):
-        w = math.exp((q[i] - m) * inv_t)
+        x = (q[i] - m) * inv_t
+        w = math.exp(x) if x > _NEGLIGIBLE else 0.0
         p_out[i] = w
         total += w
     u = _rng.uniform(rng) * total

@@ -22,7 +22,9 @@ def check_range(
     """Return ``value`` if it is a finite number within the given bounds, else raise."""
     lo_s = "-inf" if lo is None else f"{lo:g}"
     hi_s = "inf" if hi is None else f"{hi:g}"
-    rng = f"{'(' if lo_open or lo is None else '['}{lo_s}, {hi_s}{')' if hi_open or hi is None else ']'}"
+    left = "(" if lo_open or lo is None else "["
+    right = ")" if hi_open or hi is None else "]"
+    rng = f"{left}{lo_s}, {hi_s}{right}"
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -53,9 +55,11 @@ def check_int(name: str, value: int, lo: int = 0, hi: int | None = None) -> int:
     return value
 
 
-def check_choice(name: str, value: str, choices: Iterable[str]) -> str:
+def check_choice(name: str, value: str, choices: Iterable[str], plural: str | None = None) -> str:
     """Return ``value`` if it is one of ``choices``, else raise listing them."""
     choices = list(choices)
     if value not in choices:
-        raise ConfigError(f"unknown {name} {value!r}; valid values are: {', '.join(choices)}")
+        raise ConfigError(
+            f"unknown {name} {value!r}; valid {plural or name + 's'} are: {', '.join(choices)}"
+        )
     return value

@@ -63,6 +63,34 @@ def _grow(idx, eta, dec):
 
 
 @njit(cache=True, inline="always")
+def update_and_decay(qflat, idx, eta, dec, count, delta_old, entry, eta_new, factor, threshold):
+    """One pass over the buffer: ``Q += delta_old * e_old``, then
+    ``e_old <- factor * (e_old + g)`` with ``g`` the newest entry, dropping entries whose
+    decay product is not above the threshold.  Same result as :func:`apply_traces`
+    followed by :func:`push_and_decay`, with one pass instead of two.
+
+    Returns the (possibly grown) arrays and the new count.
+    """
+    j = 0
+    for i in range(count):
+        qflat[idx[i]] += delta_old * eta[i] * dec[i]
+        d = dec[i] * factor
+        if d > threshold:
+            idx[j] = idx[i]
+            eta[j] = eta[i]
+            dec[j] = d
+            j += 1
+    if factor > threshold:
+        if j == idx.shape[0]:
+            idx, eta, dec = _grow(idx, eta, dec)
+        idx[j] = entry
+        eta[j] = eta_new
+        dec[j] = factor
+        j += 1
+    return idx, eta, dec, j
+
+
+@njit(cache=True, inline="always")
 def push_and_decay(idx, eta, dec, count, entry, eta_new, factor, threshold):
     """``e_old <- factor * (e_old + g)``: add the newest entry, scale every decay product by
     ``factor = gamma_{t+1} lambda`` and drop entries whose product is not above threshold.

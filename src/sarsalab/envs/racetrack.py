@@ -10,13 +10,19 @@ figures.
 
 State index
 -----------
-Only cells a car can stand on are states: track and start cells (finish cells end the
+Only cells a car can stand on hold states: track and start cells (finish cells end the
 trial).  They are numbered ``c = 0, 1, ...`` in file order (top row first, left to right).
-With ``V = max_speed`` and ``n_v = 2V + 1`` velocity values per axis::
+With ``V = max_speed`` and ``n_v = 2V + 1`` velocity values per axis, the *full* index of
+a position and velocity is::
 
-    s = (c * n_v + (v_x + V)) * n_v + (v_y + V)
+    full = (c * n_v + (v_x + V)) * n_v + (v_y + V)
 
-:meth:`Track.state_index` and :meth:`Track.decode` convert both ways.
+The states of the problem are the ``(p, v)`` reachable from the start line (9,312 on the
+small track and 20,758 on the large one with the path test below; Barto et al. report
+9,115 and 22,576).  They are numbered ``s = 0, 1, ...`` in increasing order of their full
+index, so the tables that learners keep hold only states that can occur (which keeps them
+small enough to stay in cache).  :meth:`Track.state_index` and :meth:`Track.decode`
+convert both ways; asking for the index of an unreachable combination is an error.
 
 Dynamics (one step), exactly as NOTES.md reads the thesis
 --------------------------------------------------------
@@ -45,6 +51,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -132,6 +139,29 @@ def _build_transitions(codes, cell_of, cell_x, cell_y, vmax):
     return table
 
 
+@njit(cache=True)
+def _reachable(full, starts):
+    """Full indices reachable from ``starts`` under any actions, sorted."""
+    seen = np.zeros(full.shape[0], dtype=np.bool_)
+    stack = np.empty(full.shape[0], dtype=np.int64)
+    top = 0
+    for s in starts:
+        if not seen[s]:
+            seen[s] = True
+            stack[top] = s
+            top += 1
+    while top > 0:
+        top -= 1
+        s = stack[top]
+        for a in range(9):
+            nxt = full[s, a]
+            if nxt >= 0 and not seen[nxt]:
+                seen[nxt] = True
+                stack[top] = nxt
+                top += 1
+    return np.nonzero(seen)[0]
+
+
 @njit(cache=True, inline="always")
 def reset_kernel(start_states, world):
     """A trial's first state: a uniformly random start cell at zero velocity."""
@@ -209,6 +239,8 @@ class Track:
     cell_x: np.ndarray = field(init=False, repr=False)
     cell_y: np.ndarray = field(init=False, repr=False)
     cell_of: np.ndarray = field(init=False, repr=False)
+    full_of: np.ndarray = field(init=False, repr=False)
+    index_of_full: np.ndarray = field(init=False, repr=False)
     table: np.ndarray = field(init=False, repr=False)
     start_states: np.ndarray = field(init=False, repr=False)
 
@@ -228,18 +260,34 @@ class Track:
         set_(self, "cell_x", xs.astype(np.int64))
         set_(self, "cell_y", ys.astype(np.int64))
         set_(self, "cell_of", cell_of)
-        set_(
-            self,
-            "table",
-            _build_transitions(codes, cell_of, self.cell_x, self.cell_y, int(self.max_speed)),
+        full = _build_transitions(codes, cell_of, self.cell_x, self.cell_y, int(self.max_speed))
+        n_v = 2 * int(self.max_speed) + 1
+        starts_full = np.array(
+            [
+                (c * n_v + self.max_speed) * n_v + self.max_speed
+                for c in range(len(xs))
+                if codes[ys[c], xs[c]] == START
+            ],
+            dtype=np.int64,
         )
-        starts = [c for c in range(len(xs)) if codes[ys[c], xs[c]] == START]
-        set_(
-            self,
-            "start_states",
-            np.array([self.state_index(xs[c], ys[c], 0, 0) for c in starts], dtype=np.int64),
-        )
-        for arr in (self.codes, self.table, self.start_states, self.cell_of):
+        full_of = _reachable(full, starts_full)
+        index_of_full = np.full(full.shape[0], -1, dtype=np.int64)
+        index_of_full[full_of] = np.arange(len(full_of))
+        table = full[full_of]
+        moved = table >= 0
+        table[moved] = index_of_full[table[moved]]
+        set_(self, "full_of", full_of)
+        set_(self, "index_of_full", index_of_full)
+        set_(self, "table", np.ascontiguousarray(table, dtype=np.int32))
+        set_(self, "start_states", index_of_full[starts_full])
+        for arr in (
+            self.codes,
+            self.table,
+            self.start_states,
+            self.cell_of,
+            self.full_of,
+            self.index_of_full,
+        ):
             arr.setflags(write=False)
 
     # -- construction ----------------------------------------------------------------------
@@ -259,7 +307,8 @@ class Track:
 
     @property
     def n_states(self) -> int:
-        return self.n_cells * self.n_velocities**2
+        """The number of states reachable from the start line."""
+        return len(self.full_of)
 
     @property
     def n_actions(self) -> int:
@@ -275,14 +324,20 @@ class Track:
         if c < 0:
             raise TrackError(f"({px}, {py}) is not a track or start cell")
         n_v = self.n_velocities
-        return int((c * n_v + (vx + v)) * n_v + (vy + v))
+        s = self.index_of_full[(c * n_v + (vx + v)) * n_v + (vy + v)]
+        if s < 0:
+            raise TrackError(
+                f"position ({px}, {py}) with velocity ({vx}, {vy}) cannot be reached from "
+                "the start line, so it is not a state"
+            )
+        return int(s)
 
     def decode(self, s: int) -> tuple[int, int, int, int]:
         """``(p_x, p_y, v_x, v_y)`` of state index ``s``."""
         if not 0 <= s < self.n_states:
             raise TrackError(f"state index {s} outside [0, {self.n_states})")
         n_v = self.n_velocities
-        c, rest = divmod(int(s), n_v * n_v)
+        c, rest = divmod(int(self.full_of[s]), n_v * n_v)
         ivx, ivy = divmod(rest, n_v)
         return (
             int(self.cell_x[c]),
@@ -293,9 +348,8 @@ class Track:
 
     def decode_all(self) -> np.ndarray:
         """An ``(n_states, 4)`` array of ``(p_x, p_y, v_x, v_y)`` for every state index."""
-        s = np.arange(self.n_states)
         n_v = self.n_velocities
-        c, rest = np.divmod(s, n_v * n_v)
+        c, rest = np.divmod(self.full_of, n_v * n_v)
         ivx, ivy = np.divmod(rest, n_v)
         return np.stack(
             [self.cell_x[c], self.cell_y[c], ivx - self.max_speed, ivy - self.max_speed], axis=1
@@ -340,13 +394,20 @@ class Track:
         )
 
 
+@lru_cache(maxsize=16)
+def _builtin(name: str, **kw) -> Track:
+    # Tracks are immutable (read-only arrays), so one built-in track per parameter set is
+    # shared: building the transition table of the large track takes a fifth of a second.
+    text = resources.files("sarsalab").joinpath(f"data/racetracks/{name}.txt").read_text()
+    return Track.from_text(text, name=name, **kw)
+
+
 def load_track(track: str | os.PathLike | Track, **kw) -> Track:
     """Load ``"small"`` or ``"large"`` (shipped with the package) or a track file."""
     if isinstance(track, Track):
         return track
     if isinstance(track, str) and track in BUILTIN_TRACKS:
-        text = resources.files("sarsalab").joinpath(f"data/racetracks/{track}.txt").read_text()
-        return Track.from_text(text, name=track, **kw)
+        return _builtin(track, **kw)
     path = Path(track)
     if not path.is_file():
         raise TrackError(
@@ -378,7 +439,7 @@ if gym is not None:
         tells that the car left the track and was put back on the start line.
         """
 
-        metadata = {"render_modes": ["ansi"]}
+        metadata = {"render_modes": ["ansi"], "render_fps": 10}
 
         def __init__(
             self,
@@ -441,8 +502,9 @@ if gym is not None:
         def render(self):
             if self.render_mode != "ansi":
                 return None
-            rows = [list(line) for line in
-                    ("".join("#.SF"[c] for c in row) for row in self.track.grid)]
+            rows = [
+                list(line) for line in ("".join("#.SF"[c] for c in row) for row in self.track.grid)
+            ]
             if self._s >= 0:
                 px, py, _, _ = self.track.decode(self._s)
                 rows[self.track.grid.shape[0] - 1 - py][px] = "@"

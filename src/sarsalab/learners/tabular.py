@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from sarsalab import _rng
-from sarsalab.approx.table import apply_traces, initial_capacity, new_buffer, push_and_decay
+from sarsalab.approx.table import apply_traces, initial_capacity, new_buffer, update_and_decay
 from sarsalab.envs.racetrack import FINISHED, Track, load_track, reset_kernel, step_kernel
 from sarsalab.policy import POLICIES, next_temperature, select
 from sarsalab.rules import RULES, rule_id, td_errors
@@ -68,8 +68,7 @@ class TableParams:
         check_choice("rule", self.rule, (*RULES, "rtdp"))
         check_range("lam (lambda)", self.lam, 0.0, 1.0)
         check_range("gamma", self.gamma, 0.0, 1.0)
-        check_range("alpha0 (eta, the initial learning rate)", self.alpha0, 0.0, None,
-                    lo_open=True)
+        check_range("alpha0 (eta, the initial learning rate)", self.alpha0, 0.0, None, lo_open=True)
         check_range("tau", self.tau, 0.0, None, lo_open=True)
         check_range("t_max (T_max)", self.t_max, 0.0, None, lo_open=True)
         check_range("t_min (T_min)", self.t_min, 0.0, None, lo_open=True)
@@ -77,7 +76,7 @@ class TableParams:
             raise ConfigError(f"t_min = {self.t_min} must not exceed t_max = {self.t_max}")
         check_range("beta", self.beta, 0.0, 1.0)
         check_range("threshold (eligibility buffer)", self.threshold, 0.0, 1.0, hi_open=True)
-        check_choice("policy", self.policy, POLICIES)
+        check_choice("policy", self.policy, POLICIES, "policies")
         check_int("max_steps", self.max_steps, 1)
         if self.rule == "one-step" and self.lam != 0.0:
             # one-step Q has no traces: record lambda as 0 so equal runs hash equally
@@ -165,12 +164,12 @@ def _train_td(
                 steps_out[trial] = t + 1
                 return DIVERGED, trial, truncated
             qf[sa] += d_new * eta_t
-            apply_traces(qf, idx, eta, dec, count, d_old)
             if finished:
+                apply_traces(qf, idx, eta, dec, count, d_old)
                 steps = t + 1
                 break
-            idx, eta, dec, count = push_and_decay(
-                idx, eta, dec, count, sa, eta_t, decay * lam, threshold
+            idx, eta, dec, count = update_and_decay(
+                qf, idx, eta, dec, count, d_old, sa, eta_t, decay * lam, threshold
             )
             s = s2
             a = a2
@@ -336,15 +335,16 @@ def train(
         if q_init.shape != q.shape:
             raise ConfigError(f"q_init must have shape {q.shape}, got {q_init.shape}")
         q[:] = q_init
-    visits = np.zeros((tr.n_states, 9), dtype=np.int64)
+    visits = np.zeros((tr.n_states, 9), dtype=np.int32)
     status, done, truncated = _train_td(
         tr.table, tr.start_states, tr.slip, rule_id(p.rule), p.lam, p.gamma, p.alpha0, p.tau,
         p.t_max, p.t_min, p.beta, p.threshold, POLICIES[p.policy], p.corrected, n_trials,
         p.max_steps, world, agent, q, visits, steps, initial_capacity(p.lam, p.threshold),
     )  # fmt: skip
     if status == DIVERGED:
-        return TrainResult(steps[: done + 1], q, "diverged", int(truncated), visits=visits,
-                           params=p.to_dict())
+        return TrainResult(
+            steps[: done + 1], q, "diverged", int(truncated), visits=visits, params=p.to_dict()
+        )
     return TrainResult(steps, q, "ok", int(truncated), visits=visits, params=p.to_dict())
 
 
@@ -354,8 +354,8 @@ def train(
 
 @njit(cache=True)
 def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent, steps_out,
-                path_out):  # fmt: skip
-    """Greedy trials (ties at random); the states of the first trial go to ``path_out``
+                path_out, record):  # fmt: skip
+    """Greedy trials (ties at random); the states of trial ``record`` go to ``path_out``
     (-1 marks the end).  Returns the number of trials that hit ``max_steps``."""
     n_a = q.shape[1]
     q_t = np.empty(n_a)
@@ -365,7 +365,7 @@ def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent,
         s = reset_kernel(start_states, world)
         steps = max_steps
         for t in range(max_steps):
-            if trial == 0 and t < path_out.shape[0]:
+            if trial == record and t < path_out.shape[0]:
                 path_out[t] = s
             for i in range(n_a):
                 q_t[i] = q[s, i]
@@ -375,7 +375,7 @@ def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent,
                 steps = t + 1
                 break
             s = s2
-        if trial == 0 and steps < path_out.shape[0]:
+        if trial == record and steps < path_out.shape[0]:
             path_out[steps] = -1
         if steps == max_steps:
             capped += 1
@@ -389,11 +389,15 @@ class GreedyEvaluation:
 
     steps: np.ndarray
     capped: int
-    path: np.ndarray  # (n, 4) rows (p_x, p_y, v_x, v_y) of the first trial's states
+    path: np.ndarray  # (n, 4) rows (p_x, p_y, v_x, v_y): the states of a median-length trial
 
     @property
     def mean_steps(self) -> float:
         return float(self.steps.mean())
+
+    @property
+    def median_steps(self) -> float:
+        return float(np.median(self.steps))
 
 
 def evaluate_greedy(
@@ -402,12 +406,15 @@ def evaluate_greedy(
     *,
     n_trials: int = 100,
     seed: int = 0,
-    max_steps: int = 10_000,
+    max_steps: int = 1_000,
 ) -> GreedyEvaluation:
-    """Run ``n_trials`` trials with the greedy policy of ``q`` and record the first path.
+    """Run ``n_trials`` trials with the greedy policy of ``q`` (no learning, slip on) and
+    record the path of a typical one: the trial of median length.
 
     The world stream is seeded from ``seed`` and an evaluation-only stream id, so the
-    evaluation never reuses a training run's draws.
+    evaluation never reuses a training run's draws.  A greedy policy can loop forever
+    (e.g. standing still in a state whose values were never corrected), so trials stop at
+    ``max_steps``; ``capped`` counts them.
     """
     tr = load_track(track)
     q = np.ascontiguousarray(q, dtype=np.float64)
@@ -415,12 +422,15 @@ def evaluate_greedy(
         raise ConfigError(f"q must have shape {(tr.n_states, 9)}, got {q.shape}")
     check_int("n_trials", n_trials, 1)
     check_int("max_steps", max_steps, 1)
-    world = _rng.make_stream(_seed(seed), 2)
-    agent = _rng.make_stream(seed, 3)
     steps = np.zeros(n_trials, dtype=np.int64)
     path = np.full(min(max_steps, 100_000) + 1, -1, dtype=np.int64)
-    capped = _run_greedy(tr.table, tr.start_states, tr.slip, q, n_trials, max_steps, world,
-                         agent, steps, path)  # fmt: skip
+    median_trial = -1
+    for _ in range(2):  # pass 1 finds the median trial, pass 2 replays it to record its path
+        world = _rng.make_stream(_seed(seed), 2)
+        agent = _rng.make_stream(seed, 3)
+        capped = _run_greedy(tr.table, tr.start_states, tr.slip, q, n_trials, max_steps,
+                             world, agent, steps, path, median_trial)  # fmt: skip
+        median_trial = int(np.argsort(steps, kind="stable")[n_trials // 2])
     end = int(np.argmax(path < 0)) if (path < 0).any() else len(path)
     states = path[:end]
     coords = tr.decode_all()[states] if len(states) else np.zeros((0, 4), dtype=np.int64)

@@ -1,0 +1,1 @@
+"""Experiment infrastructure: a resumable results store, parallel sweeps and progress output."""

@@ -1,0 +1,244 @@
+"""Reports for chapter 2: learning curves, trajectories and tables from the store.
+
+A report regenerates the exact run configurations of the experiment (same scale and seed
+options as ``sarsalab run``) and reads those runs from the store, so what it shows is
+precisely that sweep, never a mixture of scales.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from sarsalab.envs.racetrack import load_track
+from sarsalab.experiments.racetrack import (
+    TRIALS_PER_EPOCH,
+    Experiment,
+    experiment_configs,
+)
+from sarsalab.experiments.store import ResultStore, config_key
+from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.plots import Curve, learning_curves, track_trajectory
+from sarsalab.solvers import optimal_expected_steps
+
+TABLE_EPOCHS = (1, 10, 50, 100, 250, 500)
+
+
+class MissingRuns(LookupError):
+    """The store lacks runs the report needs."""
+
+
+@cache
+def floor(track: str) -> float:
+    """Optimal expected trial length from the start line (value iteration)."""
+    return optimal_expected_steps(track)
+
+
+@dataclass
+class CurveData:
+    label: str
+    track: str
+    rule: str
+    lam: float
+    steps: np.ndarray  # (runs, trials)
+    greedy_mean: np.ndarray  # (runs,) median greedy trial length per run
+    greedy_capped: np.ndarray  # (runs,)
+    paths: list[np.ndarray]
+    diverged: int
+
+    @property
+    def epochs(self) -> np.ndarray:
+        """(runs, epochs) mean steps per trial in each epoch of 20 trials."""
+        r, n = self.steps.shape
+        return self.steps[:, : n - n % TRIALS_PER_EPOCH].reshape(r, -1, TRIALS_PER_EPOCH).mean(2)
+
+    @property
+    def reference(self) -> bool:
+        return self.rule in ("one-step", "rtdp")
+
+
+def collect(
+    exp: Experiment, store: ResultStore, *, runs: int, epochs: int, base_seed: int = 0
+) -> list[CurveData]:
+    """Read every run of the experiment from the store (MissingRuns if any is absent)."""
+    out = []
+    missing = 0
+    configs = experiment_configs(exp, runs=runs, epochs=epochs, base_seed=base_seed)
+    for spec in exp.curves:
+        rows = [store.get(config_key(c)) for c in configs[spec.label]]
+        missing += sum(r is None for r in rows)
+        if missing:
+            continue
+        ok = [r for r in rows if r.status == "ok"]
+        n = epochs * TRIALS_PER_EPOCH
+        steps = np.array([r.result["steps"] for r in ok]).reshape(len(ok), n)
+        out.append(
+            CurveData(
+                spec.label,
+                spec.track,
+                spec.rule,
+                spec.lam,
+                steps.astype(np.float64),
+                np.array([np.median(r.result["greedy_steps"]) for r in ok]),
+                np.array([r.result["greedy_capped"] for r in ok]),
+                [np.asarray(r.result["greedy_path"]) for r in ok],
+                len(rows) - len(ok),
+            )
+        )
+    if missing:
+        raise MissingRuns(
+            f"the store lacks {missing} run(s) of {exp.id} at this scale ({runs} runs, "
+            f"{epochs} epochs); run `sarsalab run {exp.id}` with the same --scale/--runs/"
+            "--epochs/--seed first"
+        )
+    return out
+
+
+def summary(exp: Experiment, data: list[CurveData]) -> dict:
+    """The numbers of the report, as a JSON-able dict."""
+    curves = []
+    for d in data:
+        ep = d.epochs
+        at = {
+            str(e): {"mean": float(ep[:, e - 1].mean()), "sd": float(ep[:, e - 1].std())}
+            for e in TABLE_EPOCHS
+            if e <= ep.shape[1]
+        }
+        at[str(ep.shape[1])] = {
+            "mean": float(ep[:, -1].mean()),
+            "sd": float(ep[:, -1].std()),
+        }
+        curves.append(
+            {
+                "label": d.label,
+                "track": d.track,
+                "rule": d.rule,
+                "lambda": d.lam,
+                "runs": int(ep.shape[0]),
+                "diverged": d.diverged,
+                "first_trial_mean": float(d.steps[:, 0].mean()),
+                "first_trial_sd": float(d.steps[:, 0].std()),
+                "mean_over_all_epochs": float(ep.mean()),
+                "epochs": at,
+                "greedy_median_steps": float(np.median(d.greedy_mean)),
+                "greedy_capped_trials": int(d.greedy_capped.sum()),
+            }
+        )
+    ranking = {}
+    for track in exp.tracks:
+        cs = [c for c in curves if c["track"] == track]
+        ranking[track] = [c["label"] for c in sorted(cs, key=lambda c: c["mean_over_all_epochs"])]
+    return {
+        "experiment": exp.id,
+        "title": exp.title,
+        "thesis": exp.thesis,
+        "floor": {t: floor(t) for t in exp.tracks},
+        "curves": curves,
+        "ranking_by_mean_steps_over_all_epochs": ranking,
+    }
+
+
+def _breaks(path: np.ndarray) -> list[int]:
+    """Indices where the car did not move by its velocity: a restart on the start line."""
+    return [
+        i
+        for i in range(1, len(path))
+        if not np.array_equal(path[i, :2], path[i - 1, :2] + path[i, 2:])
+    ]
+
+
+def write_report(exp: Experiment, data: list[CurveData], out: Path) -> list[Path]:
+    """Write PNG figures, CSV curves and the JSON summary into ``out``; return the paths."""
+    out = Path(out)
+    written = []
+    summ = summary(exp, data)
+    by_label = {d.label: d for d in data}
+    for track in exp.tracks:
+        panels = [[lab for lab in p if by_label[lab].track == track] for p in exp.panels]
+        panels = [p for p in panels if p]
+        curves = []
+        for lab in dict.fromkeys(lab for p in panels for lab in p):
+            d = by_label[lab]
+            ep = d.epochs
+            curves.append(
+                Curve(lab, ep.mean(0), ep.std(0), style="reference" if d.reference else None)
+            )
+        n_runs = data[0].steps.shape[0]
+        fig = learning_curves(
+            curves,
+            title=f"{exp.id}: {exp.title} ({track} track, {n_runs} runs, ±1 sd)",
+            floor=floor(track),
+            panels=panels,
+        )
+        name = exp.id if len(exp.tracks) == 1 else f"{exp.id}_{track}"
+        written.append(save_figure(fig, out / f"{name}.png"))
+    if exp.trajectory is not None:
+        tr = load_track(data[0].track)
+        h = tr.grid.shape[0]
+        for d in data:
+            if not d.reference:
+                continue
+            # the run whose greedy performance is the median one: a typical trajectory
+            i = int(np.argsort(d.greedy_mean)[len(d.greedy_mean) // 2])
+            path = d.paths[i]
+            xy = np.stack([path[:, 0], h - 1 - path[:, 1]], axis=1)
+            fig = track_trajectory(
+                tr.grid,
+                xy,
+                title=f"{exp.id}: greedy trajectory after training, {d.label} (median run)",
+                breaks=_breaks(path),
+            )
+            written.append(save_figure(fig, out / f"{exp.id}_trajectory_{d.rule}.png"))
+    rows = []
+    for d in data:
+        ep = d.epochs
+        for e in range(ep.shape[1]):
+            rows.append([d.label, d.track, d.rule, d.lam, e + 1, ep[:, e].mean(), ep[:, e].std()])
+    written.append(
+        write_csv(
+            out / f"{exp.id}.csv",
+            ["label", "track", "rule", "lambda", "epoch", "mean_steps", "sd_steps"],
+            rows,
+        )
+    )
+    written.append(write_json(out / f"{exp.id}.json", summ))
+    return written
+
+
+def format_table(summ: dict) -> str:
+    """The summary as a text table (the thesis's statement first, then ours)."""
+    lines = [f"{summ['experiment']}: {summ['title']}", "", "Thesis: " + summ["thesis"], ""]
+    for t, f in summ["floor"].items():
+        lines.append(f"optimal expected steps from the start line ({t} track): {f:.3f}")
+    lines.append("")
+    epochs = list(summ["curves"][0]["epochs"])
+    head = (
+        f"{'curve':<26}{'runs':>5}{'trial 1':>10}"
+        + "".join(f"{'epoch ' + e:>15}" for e in epochs)
+        + f"{'greedy':>9}"
+    )
+    lines.append(head)
+    lines.append("-" * len(head))
+    for c in summ["curves"]:
+        cells = "".join(
+            f"{c['epochs'][e]['mean']:>9.1f}±{c['epochs'][e]['sd']:<5.0f}" for e in epochs
+        )
+        lines.append(
+            f"{c['label']:<26}{c['runs']:>5}{c['first_trial_mean']:>10.0f}{cells}"
+            f"{c['greedy_median_steps']:>9.1f}"
+            + (f"  ({c['diverged']} diverged)" if c["diverged"] else "")
+        )
+    lines.append("")
+    lines.append(
+        "columns: mean ± sd over runs of the mean steps per trial in that epoch "
+        "(20 trials); greedy = median over runs of the median length of 100 greedy "
+        "trials after training (capped at 1000 steps)"
+    )
+    for t, r in summ["ranking_by_mean_steps_over_all_epochs"].items():
+        lines.append(
+            f"ranking on the {t} track (fewest mean steps over all epochs first): " + " < ".join(r)
+        )
+    return "\n".join(lines)

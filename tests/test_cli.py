@@ -1,0 +1,142 @@
+"""The command line: exit codes and messages on bad input, a small sweep end to end, and
+resuming an interrupted sweep through `sarsalab run`."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sarsalab.cli import main
+
+SARSALAB = [sys.executable, "-m", "sarsalab"]
+
+
+def run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*SARSALAB, *args], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["train", "--rule", "sarsa-max"], "valid rules are: one-step, standard"),
+        (["train", "--lam", "1.5"], "lam (lambda) = 1.5 is out of range: allowed [0, 1]"),
+        (["train", "--eta", "-0.5"], "alpha0 (eta, the initial learning rate) = -0.5"),
+        (["train", "--threshold", "1.0"], "threshold (eligibility buffer) = 1.0"),
+        (["run", "fig9.9"], "unknown experiment 'fig9.9'; valid experiments are: fig2.1"),
+        (["run", "fig2.1", "--scale", "huge"], "unknown scale 'huge'"),
+        (["run", "fig2.1", "--runs", "0"], "runs = 0 is out of range"),
+        (["report", "fig2.1", "--store", "does-not-exist.db"], "no results store"),
+    ],
+)
+def test_bad_input_exits_nonzero_naming_the_problem(args, needle, tmp_path, capsys, monkeypatch):
+    """Bad names and ranges are refused before any work, with exit code 2."""
+    monkeypatch.chdir(tmp_path)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err, err
+
+
+def test_bad_track_file(tmp_path, capsys):
+    """A track with an unknown cell is refused with its line and column."""
+    bad = tmp_path / "bad.txt"
+    bad.write_text("S..F\nS.XF\n")
+    assert main(["train", "--track", str(bad)]) == 2
+    assert "line 2, column 3: unknown cell 'X'" in capsys.readouterr().err
+    nostart = tmp_path / "nostart.txt"
+    nostart.write_text("...F\n")
+    assert main(["train", "--track", str(nostart)]) == 2
+    assert "no start cell" in capsys.readouterr().err
+
+
+def test_foreign_store_is_refused(tmp_path, capsys):
+    """A file that is not a results store is not touched."""
+    f = tmp_path / "notes.db"
+    f.write_text("shopping list\n")
+    assert main(["run", "fig2.1", "--runs", "1", "--epochs", "1", "--store", str(f)]) == 2
+    assert "not a sarsalab results store" in capsys.readouterr().err
+    assert f.read_text() == "shopping list\n"
+
+
+def test_list_json(capsys):
+    assert main(["list", "--json"]) == 0
+    ids = [r["id"] for r in json.loads(capsys.readouterr().out)]
+    assert ids[:7] == [f"fig2.{i}" for i in range(1, 8)]
+    assert "chapter2" in ids
+
+
+def test_run_then_report_small_sweep(tmp_path, capsys, monkeypatch):
+    """A tiny fig2.1 sweep runs, is not re-run, and reports PNG/CSV/JSON with the floor."""
+    monkeypatch.chdir(tmp_path)
+    args = ["fig2.1", "--runs", "2", "--epochs", "2", "--workers", "1", "--no-progress"]
+    assert main(["run", *args, "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first["ran"] == 4 and first["already_done"] == 0
+    assert main(["run", *args, "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["ran"] == 0 and again["already_done"] == 4
+    assert main(["report", *args[:5], "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["floor"]["small"] == pytest.approx(13.3225, abs=1e-3)
+    assert {c["label"] for c in rep["curves"]} == {"one-step", "rtdp"}
+    out = tmp_path / "sarsalab-report" / "fig2.1"
+    for name in ("fig2.1.png", "fig2.1.csv", "fig2.1.json", "fig2.1_trajectory_rtdp.png"):
+        assert (out / name).read_bytes()[:4] in (b"\x89PNG", b"labe", b"{\n  ")
+    # a report at another scale is refused, not silently mixed
+    assert main(["report", "fig2.1", "--runs", "3", "--epochs", "2"]) == 2
+    assert "lacks 2 run(s)" in capsys.readouterr().err
+
+
+def _count_runs(db: Path) -> tuple[int, int]:
+    con = sqlite3.connect(db)
+    try:
+        n, distinct = con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone()
+    finally:
+        con.close()
+    return n, distinct
+
+
+def test_interrupted_run_resumes_without_loss_or_duplicates(tmp_path):
+    """Kill `sarsalab run` mid-sweep (SIGKILL of its process group), start it again: only
+    the unfinished runs are done, and the store ends with every run exactly once."""
+    db = tmp_path / "r.db"
+    args = ["run", "fig2.2", "--runs", "3", "--epochs", "3", "--workers", "2", "--store",
+            str(db), "--no-progress", "--json"]  # fmt: skip
+    proc = subprocess.Popen(
+        [*SARSALAB, *args], cwd=tmp_path, start_new_session=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    deadline = time.time() + 120
+    done = 0
+    while time.time() < deadline:
+        if db.exists():
+            try:
+                done = _count_runs(db)[0]
+            except sqlite3.Error:
+                done = 0
+            if done >= 3:
+                break
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    before = _count_runs(db)[0]
+    assert before >= 1
+    res = run_cli(*args, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["distinct_runs"] == 27
+    assert out["already_done"] == before
+    assert out["ran"] == 27 - before
+    assert _count_runs(db) == (27, 27)
