@@ -1,0 +1,94 @@
+"""Top-level dummy run functions for the sweep tests.
+
+They live in their own importable module (not in a test file) so that worker processes and the
+subprocesses of the interruption tests can unpickle and import them.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Any
+
+import numpy as np
+
+
+def expected_total(seed: int, n: int = 50) -> float:
+    """What :func:`seeded_sum` computes for ``seed``, computed independently of the sweep."""
+    return float(np.random.default_rng(seed).standard_normal(n).sum())
+
+
+def _log(config: dict[str, Any]) -> None:
+    """Append ``seed`` to the log file named in the config: one line per invocation.
+
+    O_APPEND writes of one short line are atomic, so concurrent workers do not interleave.
+    """
+    path = config.get("log")
+    if path:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, f"{config['seed']}\n".encode())
+        finally:
+            os.close(fd)
+
+
+SLOW_FROM_ENV = "SWEEP_WORKERS_SLOW_FROM"
+"""If set to an int, runs with a seed at least that large sleep 30 s more (interruption tests).
+
+Set only in the environment of the subprocess that gets interrupted: the runs still in flight at
+the interruption are then certainly long, so a sweep that waited for them instead of stopping
+its workers would be caught, while the resumed sweep (without the variable) stays fast. The
+configuration, hence the key, does not change.
+"""
+
+
+def seeded_sum(config: dict[str, Any]) -> dict[str, Any]:
+    """A deterministic 'run': sum of ``n`` normal draws from an RNG seeded by config['seed']."""
+    _log(config)
+    if config.get("sleep"):
+        time.sleep(config["sleep"])
+    slow_from = os.environ.get(SLOW_FROM_ENV)
+    if slow_from is not None and config["seed"] >= int(slow_from):
+        time.sleep(30)
+    n = config.get("n", 50)
+    values = np.random.default_rng(config["seed"]).standard_normal(n)
+    return {
+        "total": float(values.sum()),
+        "values": values,
+        "counts": np.arange(config["seed"] % 5 + 1, dtype=np.int32),
+        "pid": os.getpid(),
+    }
+
+
+def sometimes_diverges(config: dict[str, Any]) -> dict[str, Any]:
+    """Envelope form: seeds divisible by 3 report divergence."""
+    status = "diverged" if config["seed"] % 3 == 0 else "ok"
+    return {"status": status, "result": {"seed": config["seed"], "curve": np.ones(3)}}
+
+
+def fails_on_seed(config: dict[str, Any]) -> dict[str, Any]:
+    """Raise for config['bad_seed'] (a bug in a run function), else behave like seeded_sum."""
+    if config["seed"] == config["bad_seed"]:
+        raise ValueError(f"boom on seed {config['seed']}")
+    if config.get("sleep"):
+        time.sleep(config["sleep"])
+    return {"total": expected_total(config["seed"])}
+
+
+def bad_status(config: dict[str, Any]) -> dict[str, Any]:
+    """Return a status the store does not accept."""
+    return {"status": "exploded", "result": {}}
+
+
+def mutates_config(config: dict[str, Any]) -> dict[str, Any]:
+    """Mutate the argument; the sweep must still store the original configuration."""
+    seed = config.pop("seed")
+    config["junk"] = True
+    return {"seed": seed}
+
+
+def dies_on_seed(config: dict[str, Any]) -> dict[str, Any]:
+    """Kill the worker process itself for config['bad_seed'] (like a segfault or OOM kill)."""
+    if config["seed"] == config["bad_seed"]:
+        os._exit(3)
+    return {"seed": config["seed"]}

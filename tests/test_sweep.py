@@ -1,0 +1,502 @@
+"""Tests of run_sweep (serial, parallel, resume, failures, interruption) and of Progress."""
+
+from __future__ import annotations
+
+import io
+import multiprocessing
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sarsalab.experiments import sweep as sweep_module
+from sarsalab.experiments.progress import Progress, format_duration
+from sarsalab.experiments.store import ResultStore, StoreError, config_key
+from sarsalab.experiments.sweep import SweepError, SweepSummary, run_sweep
+
+TESTS_DIR = Path(__file__).resolve().parent
+SRC_DIR = TESTS_DIR.parent / "src"
+if str(TESTS_DIR) not in sys.path:
+    sys.path.insert(0, str(TESTS_DIR))
+
+import sweep_workers  # noqa: E402  (needs TESTS_DIR on sys.path, for workers too)
+
+
+@pytest.fixture
+def store(tmp_path: Path):
+    with ResultStore(tmp_path / "results.db") as s:
+        yield s
+
+
+def _logged_seeds(log: Path) -> Counter:
+    if not log.exists():
+        return Counter()
+    return Counter(int(line) for line in log.read_text().split())
+
+
+def _check_results(store: ResultStore, configs: list[dict]) -> None:
+    for config in configs:
+        run = store.get(config_key(config))
+        assert run is not None, config
+        assert run.config == config
+        assert run.status == "ok"
+        assert run.result["total"] == sweep_workers.expected_total(config["seed"])
+        np.testing.assert_array_equal(
+            run.result["counts"], np.arange(config["seed"] % 5 + 1, dtype=np.int32)
+        )
+        assert run.result["counts"].dtype == np.int32
+
+
+def _assert_no_duplicates(path: Path, expected: int) -> None:
+    with sqlite3.connect(path) as raw:
+        keys = [k for (k,) in raw.execute("SELECT key FROM runs")]
+        arrays = raw.execute("SELECT key, name, COUNT(*) FROM arrays GROUP BY key, name").fetchall()
+    raw.close()
+    assert len(keys) == len(set(keys)) == expected
+    assert all(n == 1 for _, _, n in arrays)
+    assert len(arrays) == 2 * expected  # "values" and "counts" per run
+
+
+# --------------------------------------------------------------------------- basic sweeps
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sweep_stores_every_run_once_with_correct_results(store, tmp_path, workers):
+    log = tmp_path / "log.txt"
+    configs = [{"seed": s, "log": str(log)} for s in range(6)]
+    summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=workers, progress=False)
+    assert isinstance(summary, SweepSummary)
+    assert (summary.total, summary.already_done, summary.ran, summary.diverged) == (6, 0, 6, 0)
+    assert store.count() == 6
+    _check_results(store, configs)
+    _assert_no_duplicates(store.path, 6)
+    assert _logged_seeds(log) == Counter(range(6))
+    pids = {store.get(config_key(c)).result["pid"] for c in configs}
+    if workers == 1:
+        assert pids == {os.getpid()}  # ran in the calling process
+    else:
+        assert os.getpid() not in pids and 1 <= len(pids) <= 2
+
+
+def test_wall_time_measured_per_run(store):
+    configs = [{"seed": s, "sleep": 0.05} for s in range(2)]
+    run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+    for run in store.runs():
+        assert 0.05 <= run.wall_time < 5
+
+
+def test_duplicate_configs_run_once(store, tmp_path):
+    log = tmp_path / "log.txt"
+    a = {"seed": 1, "log": str(log), "alpha": 0.5}
+    a_reordered = {"alpha": 0.5, "log": str(log), "seed": 1}
+    b = {"seed": 2, "log": str(log), "alpha": 0.5}
+    summary = run_sweep([a, b, a_reordered, a, b], sweep_workers.seeded_sum, store, workers=1)
+    assert (summary.total, summary.ran) == (2, 2)
+    assert _logged_seeds(log) == Counter({1: 1, 2: 1})
+    assert store.count() == 2
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_second_sweep_runs_nothing_and_tags(store, tmp_path, workers):
+    log = tmp_path / "log.txt"
+    configs = [{"seed": s, "log": str(log)} for s in range(5)]
+    run_sweep(configs[:3], sweep_workers.seeded_sum, store, workers=workers, experiment="one")
+    summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=workers, experiment="two")
+    assert (summary.total, summary.already_done, summary.ran) == (5, 3, 2)
+    again = run_sweep(configs, sweep_workers.seeded_sum, store, workers=workers, experiment="two")
+    assert (again.total, again.already_done, again.ran) == (5, 5, 0)
+    assert _logged_seeds(log) == Counter(range(5))
+    assert store.count() == 5 and store.count("one") == 3 and store.count("two") == 5
+
+
+def test_diverged_runs_counted_and_stored(store):
+    configs = [{"seed": s} for s in range(7)]
+    summary = run_sweep(configs, sweep_workers.sometimes_diverges, store, workers=2)
+    assert summary.diverged == 3  # seeds 0, 3, 6
+    statuses = {r.config["seed"]: r.status for r in store.runs()}
+    assert statuses == {s: "diverged" if s % 3 == 0 else "ok" for s in range(7)}
+    np.testing.assert_array_equal(store.runs()[0].result["curve"], np.ones(3))
+
+
+def test_run_fn_cannot_change_stored_config(store):
+    config = {"seed": 4, "alpha": 0.1}
+    run_sweep([config], sweep_workers.mutates_config, store, workers=1, progress=False)
+    assert config == {"seed": 4, "alpha": 0.1}
+    assert store.get(config_key(config)).config == config
+
+
+def test_empty_sweep(store):
+    summary = run_sweep([], sweep_workers.seeded_sum, store, workers=2)
+    assert (summary.total, summary.ran) == (0, 0)
+
+
+def test_invalid_workers(store):
+    with pytest.raises(ValueError, match="workers"):
+        run_sweep([{"seed": 1}], sweep_workers.seeded_sum, store, workers=0)
+
+
+def test_unpicklable_run_fn_needs_workers_1(store):
+    def local_fn(config):
+        return {"seed": config["seed"]}
+
+    with pytest.raises(TypeError, match="workers=1"):
+        run_sweep([{"seed": 1}, {"seed": 2}], local_fn, store, workers=2)
+    assert store.count() == 0
+    run_sweep([{"seed": 1}], local_fn, store, workers=1)
+    assert store.count() == 1
+
+
+def test_never_more_workers_than_missing_runs(store, monkeypatch):
+    created: list[int] = []
+
+    class RecordingPool(sweep_module.ProcessPoolExecutor):
+        def __init__(self, max_workers=None, **kwargs):
+            created.append(max_workers)
+            super().__init__(max_workers=max_workers, **kwargs)
+
+    monkeypatch.setattr(sweep_module, "ProcessPoolExecutor", RecordingPool)
+    configs = [{"seed": s} for s in range(5)]
+    run_sweep(configs[:3], sweep_workers.seeded_sum, store, workers=1)
+    assert created == []  # workers=1: no pool at all
+    run_sweep(configs, sweep_workers.seeded_sum, store, workers=8)
+    assert created == [2]
+    run_sweep(configs, sweep_workers.seeded_sum, store, workers=8)
+    assert created == [2]  # nothing missing: no pool
+    assert store.count() == 5
+
+
+# --------------------------------------------------------------------------- failures
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_raising_run_fn_gives_sweep_error_and_stores_nothing_for_it(store, workers):
+    configs = [{"seed": s, "bad_seed": 3, "sleep": 0.02} for s in range(8)]
+    with pytest.raises(SweepError) as info:
+        run_sweep(configs, sweep_workers.fails_on_seed, store, workers=workers, progress=False)
+    err = info.value
+    assert err.config == configs[3]
+    assert err.key == config_key(configs[3])
+    assert '"seed": 3' in str(err) and "boom on seed 3" in str(err)
+    assert isinstance(err.__cause__, ValueError)
+    assert not store.has(config_key(configs[3]))
+    stored = {r.config["seed"] for r in store.runs()}
+    assert 3 not in stored
+    assert stored < set(range(8))  # pending work was cancelled
+    if workers == 1:
+        assert stored == {0, 1, 2}
+    for run in store.runs():
+        assert run.result["total"] == sweep_workers.expected_total(run.config["seed"])
+
+
+def test_dead_worker_is_a_sweep_error(store):
+    configs = [{"seed": s, "bad_seed": 2} for s in range(6)]
+    with pytest.raises(SweepError, match="worker process died"):
+        run_sweep(configs, sweep_workers.dies_on_seed, store, workers=2, progress=False)
+    assert not store.has(config_key(configs[2]))
+    assert multiprocessing.active_children() == []
+    summary = run_sweep(configs[3:], sweep_workers.dies_on_seed, store, workers=2)
+    assert summary.already_done + summary.ran == 3  # the store is fine after a dead worker
+    assert store.done_keys(config_key(c) for c in configs[3:]) == {
+        config_key(c) for c in configs[3:]
+    }
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_bad_status_is_a_sweep_error(store, workers):
+    with pytest.raises(SweepError, match="exploded"):
+        run_sweep([{"seed": 1}, {"seed": 2}], sweep_workers.bad_status, store, workers=workers)
+    assert store.count() == 0
+
+
+def test_flat_result_status_is_the_run_status(store):
+    def flat(config):
+        return {"status": "diverged", "steps": 7}
+
+    summary = run_sweep([{"seed": 1}], flat, store, workers=1)
+    run = store.get(config_key({"seed": 1}))
+    assert (summary.diverged, run.status, run.result) == (1, "diverged", {"steps": 7})
+
+
+def test_keyboard_interrupt_in_serial_run_propagates(store):
+    def interrupted(config):
+        if config["seed"] == 2:
+            raise KeyboardInterrupt
+        return {"seed": config["seed"]}
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep([{"seed": s} for s in range(5)], interrupted, store, workers=1)
+    assert sorted(r.result["seed"] for r in store.runs()) == [0, 1]
+
+
+def test_keyboard_interrupt_in_parent_stops_pool_workers(store, monkeypatch):
+    """Ctrl-C while the parent stores a result: KeyboardInterrupt, no worker left, store intact."""
+    original = sweep_module._Recorder.record
+    pids: list[int] = []
+
+    def record_then_interrupt(self, key, config, out, wall_time):
+        original(self, key, config, out, wall_time)
+        pids.extend(p.pid for p in multiprocessing.active_children())
+        if self.ran == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_module._Recorder, "record", record_then_interrupt)
+    monkeypatch.setenv(sweep_workers.SLOW_FROM_ENV, "2")  # runs in flight at the interrupt: 30 s
+    configs = [{"seed": s, "sleep": 0.05} for s in range(10)]
+    start = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+    assert time.monotonic() - start < 4.0  # the in-flight (30 s) runs were not waited for
+    assert pids  # the pool had live workers ...
+    assert multiprocessing.active_children() == []  # ... and none survived
+    assert store.count() == 2
+    monkeypatch.undo()
+    summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+    assert (summary.already_done, summary.ran, store.count()) == (2, 8, 10)
+
+
+def test_bad_config_refused_before_running(store):
+    with pytest.raises(TypeError, match="seed"):
+        run_sweep([{"seed": {1, 2}}], sweep_workers.seeded_sum, store, workers=1)
+
+
+# --------------------------------------------------------------------------- interruption
+
+SWEEP_SCRIPT = textwrap.dedent(
+    """
+    import sys
+    import sweep_workers
+    from sarsalab.experiments.store import ResultStore
+    from sarsalab.experiments.sweep import run_sweep
+
+    store_path, log_path = sys.argv[1], sys.argv[2]
+    configs = [{"seed": s, "sleep": 0.3, "log": log_path} for s in range(12)]
+    with ResultStore(store_path) as store:
+        run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+    """
+)
+
+
+def _configs(log: Path) -> list[dict]:
+    return [{"seed": s, "sleep": 0.3, "log": str(log)} for s in range(12)]
+
+
+@pytest.fixture
+def sweep_proc(tmp_path: Path):
+    """Start the sweep subprocess in its own session; kill whatever is left of it afterwards."""
+    db, log = tmp_path / "results.db", tmp_path / "log.txt"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC_DIR), str(TESTS_DIR)]))
+    # Seeds 0-3 take 0.3 s, later ones 30 s more: the runs in flight when we interrupt (after
+    # >= 3 are stored) are long, so waiting for them rather than stopping workers would show.
+    env[sweep_workers.SLOW_FROM_ENV] = "4"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SWEEP_SCRIPT, str(db), str(log)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    try:
+        yield proc, db, log
+    finally:
+        # The session's process group outlives its leader while any member is alive.
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.communicate()
+
+
+def _stored_keys(db: Path) -> set[str]:
+    try:
+        with ResultStore(db) as s:
+            return {r.key for r in s.runs()}
+    except StoreError:  # the subprocess may not have created the schema yet
+        return set()
+
+
+def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if db.exists() and len(_stored_keys(db)) >= n:
+            return
+        if proc.poll() is not None:
+            _, err = proc.communicate()
+            pytest.fail(f"sweep subprocess exited early ({proc.returncode}): {err.decode()}")
+        time.sleep(0.03)
+    pytest.fail(f"store did not reach {n} runs within {timeout}s")
+
+
+def _session_processes(sid: int) -> list[int]:
+    """Live (non-zombie) processes of session ``sid``, read from /proc."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        state, session = fields[0], int(fields[3])
+        if session == sid and state != "Z":
+            pids.append(int(entry))
+    return pids
+
+
+def _wait_no_session_processes(sid: int, timeout: float = 3.0) -> list[int]:
+    deadline = time.monotonic() + timeout
+    while (alive := _session_processes(sid)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return alive
+
+
+def _resume_and_check(db: Path, log: Path, stored_before: set[str]) -> None:
+    configs = _configs(log)
+    assert 3 <= len(stored_before) <= 4, "seeds 0-3 are the only quick runs"
+    logged_before = _logged_seeds(log)
+    with ResultStore(db) as store:
+        summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+        assert summary.already_done == len(stored_before)
+        assert summary.ran == 12 - len(stored_before)
+        assert store.count() == 12
+        _check_results(store, configs)
+    _assert_no_duplicates(db, 12)
+    logged = _logged_seeds(log)
+    for config in configs:
+        if config_key(config) in stored_before:
+            # Stored before the interruption: run exactly once, never again on resume.
+            assert logged[config["seed"]] == 1, config
+        else:
+            assert logged[config["seed"]] == logged_before[config["seed"]] + 1, config
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc and killpg")
+@pytest.mark.parametrize("target", ["group", "parent"])
+def test_resume_after_sigkill(sweep_proc, target):
+    """SIGKILL of the whole process group, or of the parent alone (workers must not linger)."""
+    proc, db, log = sweep_proc
+    _wait_for_runs(proc, db, 3)
+    if target == "parent":
+        os.kill(proc.pid, signal.SIGKILL)
+    else:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    assert proc.returncode == -signal.SIGKILL
+    assert _wait_no_session_processes(proc.pid) == []
+    _resume_and_check(db, log, _stored_keys(db))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc and killpg")
+@pytest.mark.parametrize("target", ["parent", "group"])
+def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
+    """SIGINT to the parent alone, or to the whole group as a terminal's Ctrl-C does."""
+    proc, db, log = sweep_proc
+    _wait_for_runs(proc, db, 3)
+    workers = [pid for pid in _session_processes(proc.pid) if pid != proc.pid]
+    assert len(workers) == 2
+    if target == "parent":
+        os.kill(proc.pid, signal.SIGINT)
+    else:
+        os.killpg(proc.pid, signal.SIGINT)
+    start = time.monotonic()
+    _, err = proc.communicate(timeout=5)
+    took = time.monotonic() - start
+    assert proc.returncode != 0
+    assert b"KeyboardInterrupt" in err, err.decode()
+    assert b"SweepError" not in err, err.decode()
+    assert took < 4.0  # workers are stopped, not waited for (their runs take 30 s)
+    assert _wait_no_session_processes(proc.pid) == []
+    _resume_and_check(db, log, _stored_keys(db))
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 1000.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class TTYStream(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_format_duration():
+    assert format_duration(0) == "0s"
+    assert format_duration(42.4) == "42s"
+    assert format_duration(63) == "1m03s"
+    assert format_duration(200) == "3m20s"
+    assert format_duration(7500) == "2h05m"
+
+
+def test_progress_line_contents():
+    clock = FakeClock()
+    p = Progress(50, desc="fig4", stream=io.StringIO(), clock=clock)
+    clock.t += 63
+    p.update(12, info="2 diverged")
+    line = p.line()
+    assert line.startswith("fig4 [")
+    assert "12/50 (24%)" in line
+    assert "1m03s elapsed" in line
+    assert "eta 3m20s" in line
+    assert line.endswith("  2 diverged")
+
+
+def test_progress_non_tty_prints_rarely_plus_final_line():
+    clock, out = FakeClock(), io.StringIO()
+    with Progress(100, stream=out, clock=clock) as p:
+        for _ in range(100):
+            clock.t += 0.2  # 20 s in total
+            p.update()
+    lines = out.getvalue().splitlines()
+    assert "\r" not in out.getvalue()
+    assert 4 <= len(lines) <= 5  # one every 5 s, plus the final one
+    assert "100/100 (100%)" in lines[-1]
+
+
+def test_progress_short_non_tty_run_prints_only_final_line():
+    clock, out = FakeClock(), io.StringIO()
+    with Progress(3, stream=out, clock=clock) as p:
+        for _ in range(3):
+            clock.t += 0.5
+            p.update()
+    assert out.getvalue().splitlines() == [p.line()]
+    assert "3/3" in out.getvalue()
+
+
+def test_progress_tty_redraws_in_place_at_most_10_per_second():
+    clock, out = FakeClock(), TTYStream()
+    with Progress(1000, stream=out, clock=clock) as p:
+        for _ in range(1000):
+            clock.t += 0.001  # 1 s in total
+            p.update()
+    text = out.getvalue()
+    assert text.endswith("\n") and text.count("\n") == 1
+    assert 3 <= text.count("\r") <= 13  # initial draw, ~10 redraws, final
+    assert "1000/1000" in text.rsplit("\r", 1)[1]
+
+
+def test_progress_disabled_prints_nothing():
+    out = TTYStream()
+    with Progress(5, stream=out, enabled=False) as p:
+        p.update(5)
+    assert out.getvalue() == ""
+
+
+def test_sweep_progress_goes_to_stderr(store, capsys):
+    run_sweep([{"seed": 1}, {"seed": 2}], sweep_workers.seeded_sum, store, workers=1, desc="xy")
+    assert "xy [" in capsys.readouterr().err
+    run_sweep([{"seed": 3}], sweep_workers.seeded_sum, store, workers=1, progress=False)
+    assert capsys.readouterr().err == ""
