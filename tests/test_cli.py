@@ -20,9 +20,7 @@ SARSALAB = [sys.executable, "-m", "sarsalab"]
 
 
 def run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [*SARSALAB, *args], cwd=cwd, capture_output=True, text=True, timeout=300
-    )
+    return subprocess.run([*SARSALAB, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
 
 
 @pytest.mark.parametrize(
@@ -109,12 +107,27 @@ def test_interrupted_run_resumes_without_loss_or_duplicates(tmp_path):
     """Kill `sarsalab run` mid-sweep (SIGKILL of its process group), start it again: only
     the unfinished runs are done, and the store ends with every run exactly once."""
     db = tmp_path / "r.db"
-    args = ["run", "fig2.2", "--runs", "3", "--epochs", "3", "--workers", "2", "--store",
-            str(db), "--no-progress", "--json"]  # fmt: skip
+    args = [
+        "run",
+        "fig2.2",
+        "--runs",
+        "3",
+        "--epochs",
+        "3",
+        "--workers",
+        "2",
+        "--store",
+        str(db),
+        "--no-progress",
+        "--json",
+    ]
     proc = subprocess.Popen(
-        [*SARSALAB, *args], cwd=tmp_path, start_new_session=True,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-    )  # fmt: skip
+        [*SARSALAB, *args],
+        cwd=tmp_path,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     deadline = time.time() + 120
     done = 0
     while time.time() < deadline:

@@ -55,8 +55,8 @@ def _value_iteration(table, start_states, slip, v, tol, max_sweeps):
                 change = d
             v[s] = best
         if change < tol:
-            return sweep + 1
-    return -1
+            return sweep + 1, True
+    return max_sweeps, False
 
 
 @njit(cache=True)
@@ -78,8 +78,8 @@ def _policy_evaluation(table, start_states, slip, pi, v, tol, max_sweeps):
                 change = d
             v[s] = val
         if change < tol:
-            return sweep + 1
-    return -1
+            return sweep + 1, True
+    return max_sweeps, False
 
 
 @njit(cache=True)
@@ -110,10 +110,11 @@ class Solution:
         return -self.start_value
 
 
-def _finish(tr: Track, v: np.ndarray, sweeps: int) -> Solution:
+def _finish(tr: Track, v: np.ndarray, result: tuple[int, bool]) -> Solution:
     q = np.empty((tr.n_states, 9))
     _q_from_v(tr.table, tr.start_states, tr.slip, v, q)
-    return Solution(v, q, abs(sweeps), sweeps > 0, float(v[tr.start_states].mean()))
+    sweeps, converged = result
+    return Solution(v, q, int(sweeps), bool(converged), float(v[tr.start_states].mean()))
 
 
 def value_iteration(track: str | Track, *, tol: float = 1e-10, max_sweeps: int = 100_000):

@@ -19,9 +19,10 @@ Choices the thesis leaves open, all named options here (defaults are NOTES.md's 
   was selected (the on-line algorithm of figs. 3.3-3.4, without step 5b of fig. 3.2).
   ``corrected=True`` reads ``Q(x_t, .)`` afresh from the table at update time.  The two
   differ only when an entry is revisited while it is still in the trace.
-* ``max_steps`` caps a trial (a guard, far above anything the track needs: the first trial
-  on the large track takes of the order of 50,000 steps).  A capped trial is recorded with
-  its length and counted in ``TrainResult.truncated``.
+* ``max_steps`` caps a trial: a guard against a policy that never finishes, set far above
+  what the tracks need (one-step Q's first trial on the large track takes about 2.5
+  million steps).  A capped trial is recorded with its length and counted in
+  ``TrainResult.truncated``; reports show the count.
 * A run whose TD error stops being finite, or exceeds 1e15, stops and is reported as
   ``status="diverged"`` with the trials completed so far.
 """
@@ -62,7 +63,7 @@ class TableParams:
     threshold: float = 0.1
     policy: str = "boltzmann"
     corrected: bool = False
-    max_steps: int = 1_000_000
+    max_steps: int = 100_000_000
 
     def __post_init__(self) -> None:
         check_choice("rule", self.rule, (*RULES, "rtdp"))
@@ -206,7 +207,7 @@ def _lookahead(table, start_states, slip, v, s, a):
 
 
 @njit(cache=True)
-def _train_rtdp(table, start_states, slip, n_trials, max_steps, world, agent, v, steps_out):
+def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, agent, v, steps_out):
     """RTDP (eq. 2.38): back up the visited state with the full model, act greedily.
 
     The restart term needs the mean of V over the start states; it is kept as a running sum
@@ -239,7 +240,7 @@ def _train_rtdp(table, start_states, slip, n_trials, max_steps, world, agent, v,
                         val = 0.0
                     else:
                         val = restart_v
-                    total += pr * (-1.0 + val)
+                    total += pr * (-1.0 + gamma * val)
                 vals[a] = total
             best = vals[0]
             for a in range(1, 9):
@@ -318,16 +319,27 @@ def train(
     steps = np.zeros(n_trials, dtype=np.int64)
     if p.rule == "rtdp":
         v = np.zeros(tr.n_states)
-        if not np.isscalar(q_init):
-            raise ConfigError("q_init as an array is for the TD rules; RTDP starts from V = 0")
+        if not np.isscalar(q_init) or not np.isfinite(q_init):
+            raise ConfigError("q_init for RTDP must be one finite number (the initial V)")
         v[:] = float(q_init)
         status, done, truncated = _train_rtdp(
-            tr.table, tr.start_states, tr.slip, n_trials, p.max_steps, world, agent, v, steps
+            tr.table,
+            tr.start_states,
+            tr.slip,
+            p.gamma,
+            n_trials,
+            p.max_steps,
+            world,
+            agent,
+            v,
+            steps,
         )
         q = np.empty((tr.n_states, 9))
         _lookahead_q(tr.table, tr.start_states, tr.slip, v, q)
         return TrainResult(steps, q, "ok", int(truncated), v=v, params=p.to_dict())
     q = np.empty((tr.n_states, 9))
+    if not np.isfinite(q_init).all():
+        raise ConfigError("q_init must be finite (no NaN or infinity)")
     if np.isscalar(q_init):
         q[:] = float(q_init)
     else:

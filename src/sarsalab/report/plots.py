@@ -116,6 +116,7 @@ def learning_curves(
     xlabel: str = "epoch (20 trials)",
     ylabel: str = "mean steps per trial",
     logy: bool = True,
+    logx: bool = False,
     panels: Sequence[Sequence[str]] | None = None,
     panel_titles: Sequence[str] | None = None,
 ) -> Figure:
@@ -129,6 +130,7 @@ def learning_curves(
             ``"<floor_label>: <value>"`` (e.g. the optimal steps per trial from value iteration).
         floor_label: text before the floor value in the legend.
         xlabel, ylabel: axis labels (x label on the bottom panel only).
+        logx: logarithmic x axis (epochs 1, 10, 100, ...).
         logy: logarithmic y axis (default: early trials take thousands of steps, converged
             ones tens); sd bands are then clipped below at a small positive value.
         panels: optional groups of labels, one subplot per group, stacked vertically with a
@@ -191,6 +193,10 @@ def learning_curves(
             )
         if logy:
             ax.set_yscale("log")
+        if logx:
+            # the rules differ most in the first tens of epochs; a log axis shows those and
+            # the flat tail in one picture
+            ax.set_xscale("log")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper right", fontsize="small", framealpha=0.9)

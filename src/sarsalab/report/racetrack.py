@@ -48,6 +48,7 @@ class CurveData:
     greedy_capped: np.ndarray  # (runs,)
     paths: list[np.ndarray]
     diverged: int
+    truncated: int  # trials stopped at max_steps, over all runs
 
     @property
     def epochs(self) -> np.ndarray:
@@ -86,6 +87,7 @@ def collect(
                 np.array([r.result["greedy_capped"] for r in ok]),
                 [np.asarray(r.result["greedy_path"]) for r in ok],
                 len(rows) - len(ok),
+                sum(int(r.result["truncated"]) for r in ok),
             )
         )
     if missing:
@@ -124,6 +126,7 @@ def summary(exp: Experiment, data: list[CurveData]) -> dict:
                 "mean_over_all_epochs": float(ep.mean()),
                 "epochs": at,
                 "greedy_median_steps": float(np.median(d.greedy_mean)),
+                "truncated_trials": int(d.truncated),
                 "greedy_capped_trials": int(d.greedy_capped.sum()),
             }
         )
@@ -172,6 +175,7 @@ def write_report(exp: Experiment, data: list[CurveData], out: Path) -> list[Path
             title=f"{exp.id}: {exp.title} ({track} track, {n_runs} runs, ±1 sd)",
             floor=floor(track),
             panels=panels,
+            logx=True,
         )
         name = exp.id if len(exp.tracks) == 1 else f"{exp.id}_{track}"
         written.append(save_figure(fig, out / f"{name}.png"))
@@ -230,6 +234,7 @@ def format_table(summ: dict) -> str:
             f"{c['label']:<26}{c['runs']:>5}{c['first_trial_mean']:>10.0f}{cells}"
             f"{c['greedy_median_steps']:>9.1f}"
             + (f"  ({c['diverged']} diverged)" if c["diverged"] else "")
+            + (f"  ({c['truncated_trials']} trials capped)" if c["truncated_trials"] else "")
         )
     lines.append("")
     lines.append(
