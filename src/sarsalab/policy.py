@@ -25,7 +25,7 @@ POLICIES = {"boltzmann": BOLTZMANN, "uniform": UNIFORM, "greedy": GREEDY}
 _NEGLIGIBLE = -37.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def boltzmann(q, temperature, rng, p_out):
     """Sample from ``P(a) ∝ exp((q_a - max q) / T)``; probabilities go to ``p_out``.
 
@@ -57,7 +57,7 @@ def boltzmann(q, temperature, rng, p_out):
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def greedy(q, rng, p_out):
     """An action of maximal value, ties broken uniformly at random; ``p_out`` is the greedy
     distribution (``1/k`` on each of the ``k`` tied maxima)."""
@@ -84,7 +84,7 @@ def greedy(q, rng, p_out):
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def uniform(q, rng, p_out):
     """A uniformly random action (a fixed behaviour policy, for policy-evaluation checks)."""
     n = q.shape[0]
@@ -93,7 +93,7 @@ def uniform(q, rng, p_out):
     return _rng.randint(rng, n)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def select(policy, q, temperature, rng, p_out):
     """Dispatch on the policy id."""
     if policy == BOLTZMANN:
@@ -103,7 +103,7 @@ def select(policy, q, temperature, rng, p_out):
     return uniform(q, rng, p_out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def next_temperature(t, t_min, beta):
     """Appendix A.1, eq. A.2: ``T_{k+1} = T_min + beta (T_k - T_min)``, once per step k."""
     return t_min + beta * (t - t_min)

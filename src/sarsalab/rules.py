@@ -50,7 +50,7 @@ from numba import njit
 # helpers on the values at x_{t+1}
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _max(q):
     m = q[0]
     for i in range(1, q.shape[0]):
@@ -59,7 +59,7 @@ def _max(q):
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _expect(p, q):
     s = 0.0
     for i in range(q.shape[0]):
@@ -71,7 +71,7 @@ def _expect(p, q):
 # the rules, as the thesis names them
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def one_step_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """One-step Q-learning (Watkins 1989), eq. 2.21.
 
@@ -83,7 +83,7 @@ def one_step_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     return d, d, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def standard_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Standard Q-learning (Watkins), eq. 2.22 with gamma_{t+1} per eq. 2.24.
 
@@ -99,7 +99,7 @@ def standard_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     return d, d, gamma if q_next[a_next] >= m else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def fixed_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Fixed Q-learning, section 2.2.6: standard Q's error, traces never cut (gamma_t = gamma)."""
     target = r if terminal else r + gamma * _max(q_next)
@@ -107,7 +107,7 @@ def fixed_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     return d, d, gamma
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def modified_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Modified Q-Learning (SARSA(lambda)), eq. 2.25.
 
@@ -119,7 +119,7 @@ def modified_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     return d, d, gamma
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Summation Q-Learning, eqs. 2.28-2.29.
 
@@ -133,7 +133,7 @@ def summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
     return d, d, gamma * p_next[a_next]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def fixed_summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Fixed Summation Q-Learning, section 2.2.6: the summation error with
     ``e_t = gamma lambda e_{t-1} + grad Q_t`` (P(a_t|x_t) left out of the trace)."""
@@ -142,7 +142,7 @@ def fixed_summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a
     return d, d, gamma
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Q(lambda) of Peng and Williams (1994), eqs. 2.30-2.32, on-line form of fig. 3.4.
 
@@ -154,7 +154,7 @@ def q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     return target - q_sel, target - q_max, gamma
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def summation_q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Summation Q(lambda), eqs. 2.36-2.37 (with the erratum: grad Q_t, not grad Q_k).
 
@@ -213,7 +213,7 @@ def rule_id(name: str) -> int:
         ) from None
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def td_errors(rule, r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     """Dispatch to the rule with id ``rule``; returns ``(delta_new, delta_old, decay)``.
 

@@ -35,7 +35,7 @@ def initial_capacity(lam: float, threshold: float) -> int:
     return 1024
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def new_buffer(capacity):
     """Empty buffer arrays: indices, learning rates, decay products."""
     return (
@@ -45,14 +45,14 @@ def new_buffer(capacity):
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def apply_traces(qflat, idx, eta, dec, count, delta_old):
     """``Q += delta_old * e_old`` over the buffered entries."""
     for i in range(count):
         qflat[idx[i]] += delta_old * eta[i] * dec[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _grow(idx, eta, dec):
     n = idx.shape[0]
     idx2, eta2, dec2 = new_buffer(2 * n)
@@ -62,7 +62,7 @@ def _grow(idx, eta, dec):
     return idx2, eta2, dec2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def update_and_decay(qflat, idx, eta, dec, count, delta_old, entry, eta_new, factor, threshold):
     """One pass over the buffer: ``Q += delta_old * e_old``, then
     ``e_old <- factor * (e_old + g)`` with ``g`` the newest entry, dropping entries whose
@@ -90,7 +90,7 @@ def update_and_decay(qflat, idx, eta, dec, count, delta_old, entry, eta_new, fac
     return idx, eta, dec, j
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def push_and_decay(idx, eta, dec, count, entry, eta_new, factor, threshold):
     """``e_old <- factor * (e_old + g)``: add the newest entry, scale every decay product by
     ``factor = gamma_{t+1} lambda`` and drop entries whose product is not above threshold.

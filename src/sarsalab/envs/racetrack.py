@@ -85,7 +85,7 @@ class TrackError(ValueError):
 # compiled kernels
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _round_half_away(num, den):
     """round(num / den) with halves away from zero, in integers (den > 0)."""
     if num >= 0:
@@ -93,7 +93,7 @@ def _round_half_away(num, den):
     return -((-2 * num + den) // (2 * den))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _path_outcome(codes, px, py, vx, vy):
     """Walk the digital straight line from (px, py) by (vx, vy) on ``codes`` (rows from the
     bottom: codes[y, x]).  Return TERMINAL, RESTART, or 0 for a clean move."""
@@ -112,7 +112,7 @@ def _path_outcome(codes, px, py, vx, vy):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _build_transitions(codes, cell_of, cell_x, cell_y, vmax):
     """next_state[s, a] for the acceleration ``a`` actually applied (no slip here)."""
     n_v = 2 * vmax + 1
@@ -139,7 +139,7 @@ def _build_transitions(codes, cell_of, cell_x, cell_y, vmax):
     return table
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reachable(full, starts):
     """Full indices reachable from ``starts`` under any actions, sorted."""
     seen = np.zeros(full.shape[0], dtype=np.bool_)
@@ -162,13 +162,13 @@ def _reachable(full, starts):
     return np.nonzero(seen)[0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def reset_kernel(start_states, world):
     """A trial's first state: a uniformly random start cell at zero velocity."""
     return start_states[_rng.randint(world, start_states.shape[0])]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def step_kernel(table, start_states, slip, s, a, world):
     """One environment step from state ``s`` with action ``a``.
 

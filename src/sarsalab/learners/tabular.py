@@ -113,7 +113,7 @@ class TrainResult:
 # the compiled loop
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _train_td(
     table, start_states, slip, rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold,
     policy, corrected, n_trials, max_steps, world, agent, q, visits, steps_out, capacity,
@@ -185,7 +185,7 @@ def _train_td(
     return OK, n_trials, truncated
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lookahead(table, start_states, slip, v, s, a):
     """``sum_x' P(x'|x,a) [r + V(x')]`` for the race track (gamma = 1, r = -1)."""
     total = 0.0
@@ -206,7 +206,7 @@ def _lookahead(table, start_states, slip, v, s, a):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, agent, v, steps_out):
     """RTDP (eq. 2.38): back up the visited state with the full model, act greedily.
 
@@ -274,7 +274,7 @@ def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, ag
     return OK, n_trials, truncated
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lookahead_q(table, start_states, slip, v, q_out):
     for s in range(v.shape[0]):
         for a in range(9):
@@ -364,7 +364,7 @@ def train(
 # greedy evaluation
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent, steps_out,
                 path_out, record):  # fmt: skip
     """Greedy trials (ties at random); the states of trial ``record`` go to ``path_out``
