@@ -9,13 +9,11 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
-
 from sarsalab.envs.racetrack import load_track
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.learners.tabular import evaluate_greedy, train
-from sarsalab.report.plots import Curve, learning_curves, track_trajectory
-from sarsalab.report.racetrack import _breaks
+from sarsalab.report.plots import Curve, learning_curves
+from sarsalab.report.racetrack import trajectory_figure
 from sarsalab.solvers import optimal_expected_steps
 
 
@@ -43,14 +41,10 @@ def run_demo(out: str | Path = "sarsalab-demo", n_trials: int = 500, seed: int =
             [[i + 1, int(s)] for i, s in enumerate(res.steps)],
         )
     )
-    h = track.grid.shape[0]
-    path = ev.path
-    xy = np.stack([path[:, 0], h - 1 - path[:, 1]], axis=1)
-    fig = track_trajectory(
-        track.grid,
-        xy,
-        title=f"greedy trajectory (the median of 200 greedy trials) after {n_trials} trials",
-        breaks=_breaks(path),
+    fig = trajectory_figure(
+        track,
+        ev.path,
+        f"greedy trajectory (the median of 200 greedy trials) after {n_trials} trials",
     )
     files.append(save_figure(fig, out / "trajectory.png"))
     summ = {
@@ -63,7 +57,7 @@ def run_demo(out: str | Path = "sarsalab-demo", n_trials: int = 500, seed: int =
         "last_epoch_mean_steps": float(ep[-1].mean()),
         "greedy_median_steps": ev.median_steps,
         "greedy_capped_trials": ev.capped,
-        "greedy_path_steps": int(len(path)),
+        "greedy_path_steps": int(len(ev.path)),
         "optimal_expected_steps": best,
         "seconds": time.perf_counter() - t0,
         "files": [str(f) for f in files],

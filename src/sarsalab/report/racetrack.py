@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarsalab.envs.racetrack import load_track
+from sarsalab.envs.racetrack import Track, load_track
 from sarsalab.experiments.racetrack import (
     TRIALS_PER_EPOCH,
     Experiment,
@@ -153,6 +153,13 @@ def _breaks(path: np.ndarray) -> list[int]:
     ]
 
 
+def trajectory_figure(track: Track, path: np.ndarray, title: str):
+    """A car's states ``(p_x, p_y, v_x, v_y)`` drawn on its track (p_y counts from the
+    bottom, the picture's rows from the top); restarts are not joined to the path."""
+    xy = np.stack([path[:, 0], track.grid.shape[0] - 1 - path[:, 1]], axis=1)
+    return track_trajectory(track.grid, xy, title=title, breaks=_breaks(path))
+
+
 def write_report(exp: Experiment, data: list[CurveData], out: Path) -> list[Path]:
     """Write PNG figures, CSV curves and the JSON summary into ``out``; return the paths."""
     out = Path(out)
@@ -181,19 +188,15 @@ def write_report(exp: Experiment, data: list[CurveData], out: Path) -> list[Path
         written.append(save_figure(fig, out / f"{name}.png"))
     if exp.trajectory is not None:
         tr = load_track(data[0].track)
-        h = tr.grid.shape[0]
         for d in data:
             if not d.reference:
                 continue
             # the run whose greedy performance is the median one: a typical trajectory
             i = int(np.argsort(d.greedy_mean)[len(d.greedy_mean) // 2])
-            path = d.paths[i]
-            xy = np.stack([path[:, 0], h - 1 - path[:, 1]], axis=1)
-            fig = track_trajectory(
-                tr.grid,
-                xy,
-                title=f"{exp.id}: greedy trajectory after training, {d.label} (median run)",
-                breaks=_breaks(path),
+            fig = trajectory_figure(
+                tr,
+                d.paths[i],
+                f"{exp.id}: greedy trajectory after training, {d.label} (median run)",
             )
             written.append(save_figure(fig, out / f"{exp.id}_trajectory_{d.rule}.png"))
     rows = []
