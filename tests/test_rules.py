@@ -30,9 +30,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sarsalab.approx.table import apply_traces, new_buffer, push_and_decay, update_and_decay
+from sarsalab.approx.table import apply_traces, buffer_entries, new_buffer, update_and_decay
 from sarsalab.reference import py_rule
-from sarsalab.rules import RULES, rule_id, td_errors, td_errors_py
+from sarsalab.rules import RULES, next_summary, rule_id, td_errors, td_errors_py
 
 GAMMA, LAM = 0.9, 0.5
 A, B, C = 0, 1, 2
@@ -137,8 +137,8 @@ def _drive(rule: str, lam: float = LAM, threshold: float = 0.0):
     tabular learner does.  Returns the errors and a copy of the table after each step."""
     q = Q0.copy()
     qflat = q.reshape(-1)
-    idx, eta, dec = new_buffer(1)  # capacity 1: the buffer has to grow
-    count = 0
+    idx, eta, dec = new_buffer(2)  # capacity 2 < 3 steps: the ring wraps around
+    tail = count = 0
     errors, tables = [], []
     rid = rule_id(rule)
     for s, a, r, eta_t, s2 in TRAJECTORY:
@@ -150,15 +150,16 @@ def _drive(rule: str, lam: float = LAM, threshold: float = 0.0):
             a_next = TRAJECTORY[[x[0] for x in TRAJECTORY].index(s2)][1]
             q_next, p_next = q[s2].copy(), P[s2].copy()
         d_new, d_old, decay = td_errors(
-            rid, r, GAMMA, terminal, q_t[a], q_t.max(), float(P[s] @ q_t), q_next, p_next, a_next
-        )
+            rid, r, GAMMA, terminal, q_t[a], q_t.max(), float(P[s] @ q_t),
+            *next_summary(q_next, p_next, a_next),
+        )  # fmt: skip
         errors.append((d_new, d_old, decay))
         qflat[s * 3 + a] += d_new * eta_t
         if terminal:
-            apply_traces(qflat, idx, eta, dec, count, d_old)
+            apply_traces(qflat, idx, eta, dec, tail, count, d_old)
         else:
-            idx, eta, dec, count = update_and_decay(
-                qflat, idx, eta, dec, count, d_old, s * 3 + a, eta_t, decay * lam, threshold
+            tail, count = update_and_decay(
+                qflat, idx, eta, dec, tail, count, d_old, s * 3 + a, eta_t, decay * lam, threshold
             )
         tables.append(q.copy())
     return errors, tables
@@ -238,42 +239,51 @@ def test_summation_decay_uses_next_action_probability():
 def test_buffer_threshold_is_on_the_decay_product():
     """The buffer keeps an entry while its decay product d (not eta * d) exceeds the
     threshold: an entry with eta = 0.01 and d = 0.5 survives a 0.6 decay (d = 0.3 > 0.1
-    although eta d = 0.003), one with d = 0.15 does not (0.09); the new entry is pushed
-    with d = factor.  Q += delta_old eta d is applied to every entry first."""
+    although eta d = 0.003), an older one with d = 0.15 does not (0.09); the new entry is
+    pushed with d = factor.  Q += delta_old eta d is applied to every entry first."""
     q = np.zeros(4)
     idx, eta, dec = new_buffer(4)
-    idx[:2] = [0, 1]
-    eta[:2] = [0.01, 0.9]
-    dec[:2] = [0.5, 0.15]
-    idx, eta, dec, count = update_and_decay(q, idx, eta, dec, 2, 2.0, 3, 0.2, 0.6, 0.1)
+    idx[:2] = [1, 0]  # oldest first: (1, eta 0.9, d 0.15), then (0, eta 0.01, d 0.5)
+    eta[:2] = [0.9, 0.01]
+    dec[:2] = [0.15, 0.5]
+    tail, count = update_and_decay(q, idx, eta, dec, 0, 2, 2.0, 3, 0.2, 0.6, 0.1)
     assert count == 2
-    assert list(idx[:2]) == [0, 3]
-    np.testing.assert_allclose(dec[:2], [0.3, 0.6])
-    np.testing.assert_allclose(eta[:2], [0.01, 0.2])
+    kept = buffer_entries(idx, eta, dec, tail, count)
+    assert [k[0] for k in kept] == [0, 3]
+    np.testing.assert_allclose([k[1] for k in kept], [0.01, 0.2])
+    np.testing.assert_allclose([k[2] for k in kept], [0.3, 0.6])
     np.testing.assert_allclose(q, [2.0 * 0.01 * 0.5, 2.0 * 0.9 * 0.15, 0.0, 0.0])
 
 
-def test_update_and_decay_equals_apply_then_push():
-    """The one-pass update_and_decay gives the same table and buffer as apply_traces
-    followed by push_and_decay (its docstring's claim), including a cut (factor 0)."""
+def _list_model(entries, q, delta_old, entry, eta_new, factor, threshold, capacity):
+    """The buffer as a plain list, oldest first: eq. 2.10 with the threshold on d."""
+    for i, e, d in entries:
+        q[i] += delta_old * e * d
+    kept = [(i, e, d * factor) for i, e, d in entries if d * factor > threshold]
+    if factor > threshold:
+        kept.append((entry, eta_new, factor))
+    return kept[-capacity:]  # a full ring drops its oldest entry
+
+
+def test_ring_buffer_equals_list_model():
+    """Many random steps through the ring (wrapping around, cuts, thresholds 0 and 0.1, a
+    ring that fills up) leave the same table and the same entries as the list model."""
     rng = np.random.default_rng(1)
-    for factor in (0.45, 0.0, 1.0):
+    for threshold, capacity in ((0.1, 8), (0.0, 4), (0.0, 64)):
         q1 = rng.normal(size=10)
         q2 = q1.copy()
-        i1, e1, d1 = new_buffer(8)
-        n = 5
-        i1[:n] = rng.integers(10, size=n)
-        e1[:n] = rng.uniform(0.1, 1, size=n)
-        d1[:n] = rng.uniform(0.2, 1, size=n)
-        i2, e2, d2 = i1.copy(), e1.copy(), d1.copy()
-        i1, e1, d1, c1 = update_and_decay(q1, i1, e1, d1, n, 0.7, 4, 0.3, factor, 0.1)
-        apply_traces(q2, i2, e2, d2, n, 0.7)
-        i2, e2, d2, c2 = push_and_decay(i2, e2, d2, n, 4, 0.3, factor, 0.1)
-        np.testing.assert_allclose(q1, q2, rtol=0, atol=1e-15)
-        assert c1 == c2
-        pairs1 = sorted(zip(i1[:c1].tolist(), e1[:c1].tolist(), d1[:c1].tolist(), strict=True))
-        pairs2 = sorted(zip(i2[:c2].tolist(), e2[:c2].tolist(), d2[:c2].tolist(), strict=True))
-        np.testing.assert_allclose(np.array(pairs1).reshape(-1), np.array(pairs2).reshape(-1))
+        idx, eta, dec = new_buffer(capacity)
+        tail = count = 0
+        model: list = []
+        for _ in range(300):
+            factor = float(rng.choice([0.0, 0.3, 0.75, 0.9, 1.0], p=[0.05, 0.2, 0.35, 0.3, 0.1]))
+            d_old, entry, eta_new = rng.normal(), int(rng.integers(10)), rng.uniform(0.1, 1)
+            tail, count = update_and_decay(
+                q1, idx, eta, dec, tail, count, d_old, entry, eta_new, factor, threshold
+            )
+            model = _list_model(model, q2, d_old, entry, eta_new, factor, threshold, capacity)
+            np.testing.assert_allclose(q1, q2, rtol=0, atol=1e-12)
+            assert buffer_entries(idx, eta, dec, tail, count) == model
 
 
 # --------------------------------------------------------------------------------------------
@@ -330,8 +340,8 @@ def test_modified_q_errors_telescope(data, n):
     etas = data.draw(st.lists(st.floats(0.01, 1.0), min_size=n, max_size=n))
     q0 = q.copy()
     qflat = q.reshape(-1)
-    idx, eta, dec = new_buffer(2)
-    count = 0
+    idx, eta, dec = new_buffer(32)
+    tail = count = 0
     deltas = []
     for t in range(n):
         terminal = t == n - 1
@@ -352,10 +362,10 @@ def test_modified_q_errors_telescope(data, n):
         deltas.append(d)
         qflat[t * 9 + actions[t]] += d * etas[t]
         if terminal:
-            apply_traces(qflat, idx, eta, dec, count, d_old)
+            apply_traces(qflat, idx, eta, dec, tail, count, d_old)
         else:
-            idx, eta, dec, count = update_and_decay(
-                qflat, idx, eta, dec, count, d_old, t * 9 + actions[t], etas[t], decay, 0.0
+            tail, count = update_and_decay(
+                qflat, idx, eta, dec, tail, count, d_old, t * 9 + actions[t], etas[t], decay, 0.0
             )
     g0 = math.fsum(payoffs)
     scale = 1e-9 * (1 + sum(abs(x) for x in payoffs) + np.abs(q0).max())

@@ -31,14 +31,17 @@ The rules see only numbers (the selected value, the action values and probabilit
 chapter 2 and the MLPs of chapters 3-4.  At the end of a trial there is no bootstrap term:
 the final state's value is 0 (section 2.1, 'Finite Trial Length').
 
-Arguments common to every rule:
+Arguments common to every rule, all plain numbers (so that a rule cannot assume anything
+about where they come from, and costs nothing to call from compiled code):
 
 ``r``: the payoff ``r_t``; ``gamma``: the discount; ``terminal``: the trial ended at
 ``t + 1``; ``q_sel``: ``Q(x_t, a_t)``; ``q_max``: ``max_a Q(x_t, a)``; ``q_exp``:
-``sum_a P(a|x_t) Q(x_t, a)``; ``q_next``: the action values at ``x_{t+1}``; ``p_next``:
-the action probabilities at ``x_{t+1}`` under the behaviour policy; ``a_next``: the action
-selected at ``x_{t+1}``.  An action is greedy when its value equals the maximum (ties
-count as greedy).
+``sum_a P(a|x_t) Q(x_t, a)``; ``next_sel``: ``Q(x_{t+1}, a_{t+1})``, the value of the
+action selected at ``x_{t+1}``; ``next_max``: ``max_a Q(x_{t+1}, a)``; ``next_exp``:
+``sum_a P(a|x_{t+1}) Q(x_{t+1}, a)`` under the behaviour policy; ``next_p``:
+``P(a_{t+1}|x_{t+1})``.  An action is greedy when its value equals the maximum (ties
+count as greedy).  :func:`next_summary` computes the ``next_*`` numbers from a row of
+action values and probabilities.
 """
 
 from __future__ import annotations
@@ -47,44 +50,22 @@ import numpy as np
 from numba import njit
 
 # ---------------------------------------------------------------------------------------------
-# helpers on the values at x_{t+1}
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _max(q):
-    m = q[0]
-    for i in range(1, q.shape[0]):
-        if q[i] > m:
-            m = q[i]
-    return m
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _expect(p, q):
-    s = 0.0
-    for i in range(q.shape[0]):
-        s += p[i] * q[i]
-    return s
-
-
-# ---------------------------------------------------------------------------------------------
 # the rules, as the thesis names them
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def one_step_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def one_step_q(r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """One-step Q-learning (Watkins 1989), eq. 2.21.
 
     ``delta = r_t + gamma max_a Q(x_{t+1}, a) - Q_t``; no traces (``decay = 0``): any of
     the max rules with lambda = 0.
     """
-    target = r if terminal else r + gamma * _max(q_next)
-    d = target - q_sel
+    d = (r if terminal else r + gamma * next_max) - q_sel
     return d, d, 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def standard_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def standard_q(r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Standard Q-learning (Watkins), eq. 2.22 with gamma_{t+1} per eq. 2.24.
 
     ``delta = r_t + gamma max_a Q(x_{t+1}, a) - Q_t``.  When the action taken at ``t+1``
@@ -94,33 +75,30 @@ def standard_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
     if terminal:
         d = r - q_sel
         return d, d, 0.0
-    m = _max(q_next)
-    d = r + gamma * m - q_sel
-    return d, d, gamma if q_next[a_next] >= m else 0.0
+    d = r + gamma * next_max - q_sel
+    return d, d, gamma if next_sel >= next_max else 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def fixed_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def fixed_q(r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Fixed Q-learning, section 2.2.6: standard Q's error, traces never cut (gamma_t = gamma)."""
-    target = r if terminal else r + gamma * _max(q_next)
-    d = target - q_sel
+    d = (r if terminal else r + gamma * next_max) - q_sel
     return d, d, gamma
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def modified_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def modified_q(r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Modified Q-Learning (SARSA(lambda)), eq. 2.25.
 
     ``delta = r_t + gamma Q(x_{t+1}, a_{t+1}) - Q_t`` with ``gamma_t = gamma``: the TD errors
     sum to the return whatever actions are taken.
     """
-    target = r if terminal else r + gamma * q_next[a_next]
-    d = target - q_sel
+    d = (r if terminal else r + gamma * next_sel) - q_sel
     return d, d, gamma
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def summation_q(r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Summation Q-Learning, eqs. 2.28-2.29.
 
     ``delta = r_t + gamma sum_a P(a|x_{t+1}) Q(x_{t+1}, a) - Q_t`` with
@@ -129,40 +107,46 @@ def summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
     if terminal:
         d = r - q_sel
         return d, d, 0.0
-    d = r + gamma * _expect(p_next, q_next) - q_sel
-    return d, d, gamma * p_next[a_next]
+    d = r + gamma * next_exp - q_sel
+    return d, d, gamma * next_p
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def fixed_summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def fixed_summation_q(
+    r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+):
     """Fixed Summation Q-Learning, section 2.2.6: the summation error with
     ``e_t = gamma lambda e_{t-1} + grad Q_t`` (P(a_t|x_t) left out of the trace)."""
-    target = r if terminal else r + gamma * _expect(p_next, q_next)
-    d = target - q_sel
+    d = (r if terminal else r + gamma * next_exp) - q_sel
     return d, d, gamma
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Q(lambda) of Peng and Williams (1994), eqs. 2.30-2.32, on-line form of fig. 3.4.
 
     The newest gradient gets the one-step error ``r_t + gamma max Q_{t+1} - Q_t``; the older
     traces get the difference of successive greedy predictions
     ``r_t + gamma max Q_{t+1} - max_a Q(x_t, a)``; traces decay by ``gamma lambda``.
+    (Eq. 2.31 applies the second error to an ``e_{t-1}`` that, by eq. 2.32, still holds
+    ``grad Q_{t-1}`` at weight 1; eq. 2.30 and fig. 3.4 weight it by ``gamma lambda``, and
+    so does this code.)
     """
-    target = r if terminal else r + gamma * _max(q_next)
+    target = r if terminal else r + gamma * next_max
     return target - q_sel, target - q_max, gamma
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def summation_q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def summation_q_lambda(
+    r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+):
     """Summation Q(lambda), eqs. 2.36-2.37 (with the erratum: grad Q_t, not grad Q_k).
 
     As Q(lambda) with the probability-weighted sums in place of the maxima: newest gradient
     ``r_t + gamma sum_a P Q_{t+1} - Q_t``, older traces
     ``r_t + gamma sum_a P Q_{t+1} - sum_a P(a|x_t) Q(x_t, a)``, decay ``gamma lambda``.
     """
-    target = r if terminal else r + gamma * _expect(p_next, q_next)
+    target = r if terminal else r + gamma * next_exp
     return target - q_sel, target - q_exp, gamma
 
 
@@ -214,39 +198,60 @@ def rule_id(name: str) -> int:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def td_errors(rule, r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
+def td_errors(rule, r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Dispatch to the rule with id ``rule``; returns ``(delta_new, delta_old, decay)``.
 
     A chain of integer tests: the rule is constant within a run, so the branch is free.
     """
     if rule == MODIFIED:
-        return modified_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return modified_q(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
     if rule == STANDARD:
-        return standard_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return standard_q(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
     if rule == FIXED:
-        return fixed_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return fixed_q(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
     if rule == ONE_STEP:
-        return one_step_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return one_step_q(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
     if rule == SUMMATION:
-        return summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return summation_q(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
     if rule == FIXED_SUMMATION:
-        return fixed_summation_q(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return fixed_summation_q(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
     if rule == Q_LAMBDA:
-        return q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
-    return summation_q_lambda(r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next)
+        return q_lambda(
+            r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+        )
+    return summation_q_lambda(
+        r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+    )
+
+
+def next_summary(q_next, p_next, a_next: int) -> tuple[float, float, float, float]:
+    """``(next_sel, next_max, next_exp, next_p)`` of a row of action values and
+    probabilities at ``x_{t+1}`` and the action selected there."""
+    q = np.asarray(q_next, dtype=np.float64)
+    p = np.asarray(p_next, dtype=np.float64)
+    exp = 0.0
+    for i in range(len(q)):  # the same order of summation as the compiled loop
+        exp += p[i] * q[i]
+    return float(q[a_next]), float(q.max()), exp, float(p[a_next])
 
 
 def td_errors_py(name: str, r, gamma, terminal, q_sel, q_max, q_exp, q_next, p_next, a_next):
-    """Call a rule by name from Python (arrays converted to float64)."""
+    """Call a rule by name from Python, with the row of action values ``q_next`` and
+    probabilities ``p_next`` at ``x_{t+1}`` and the selected action ``a_next``."""
     fn = RULES[name][1]
     return fn(
-        float(r),
-        float(gamma),
-        bool(terminal),
-        float(q_sel),
-        float(q_max),
-        float(q_exp),
-        np.asarray(q_next, dtype=np.float64),
-        np.asarray(p_next, dtype=np.float64),
-        int(a_next),
-    )
+        float(r), float(gamma), bool(terminal), float(q_sel), float(q_max), float(q_exp),
+        *next_summary(q_next, p_next, a_next),
+    )  # fmt: skip

@@ -13,9 +13,18 @@ visit-count learning rate falls below 0.1.  An entry is kept while ``d > thresho
 threshold 0 the buffer is exactly a full per-entry trace table (entries leave only when a
 cut sets ``d`` to 0).
 
-The buffer grows (doubling) when it is full, so no threshold or lambda can overflow it;
-with a positive threshold and lambda < 1 its size is bounded by
-``1 + log(threshold) / log(lambda)`` and it never grows after the first steps.
+Layout: a ring.  Every entry is multiplied by the same factor each step and a new entry
+starts at ``d = factor <= 1``, so ``d`` never increases from the newest entry to the
+oldest; entries therefore only ever leave from the old end, and a ring of three arrays
+(index, eta, d) with a ``tail`` and a ``count`` needs no compaction.  Its capacity is a
+power of two fixed for the run (:func:`buffer_capacity`): with a positive threshold and
+lambda < 1 it is the exact bound ``1 + log(threshold) / log(lambda)`` (rounded up), so
+nothing is ever lost.  Only with lambda = 1 or threshold 0, where traces need not fade,
+can a trial outgrow it; then the oldest entry is dropped (it has the smallest ``d``) and a
+warning is due: the default capacity then is 2**20 entries, more than any trial of the
+thesis's experiments that uses such settings, and ``buffer_capacity`` can raise it.
+Keeping the arrays fixed matters for speed: a buffer that can be reallocated inside the
+compiled loop costs a third more per step.
 """
 
 from __future__ import annotations
@@ -25,92 +34,79 @@ import math
 import numpy as np
 from numba import njit
 
-
-def initial_capacity(lam: float, threshold: float) -> int:
-    """Entries needed when ``d`` falls at least by ``lambda`` per step (gamma <= 1)."""
-    if threshold > 0.0 and 0.0 < lam < 1.0:
-        return int(math.ceil(math.log(threshold) / math.log(lam))) + 2
-    if lam == 0.0:
-        return 2
-    return 1024
+UNBOUNDED_CAPACITY = 1 << 20
 
 
-@njit(cache=True, error_model="numpy")
-def new_buffer(capacity):
-    """Empty buffer arrays: indices, learning rates, decay products."""
+def buffer_capacity(lam: float, threshold: float, requested: int | None = None) -> int:
+    """Entries the ring needs (a power of two): the exact bound when ``d`` must fall below a
+    positive threshold within a known number of steps (gamma <= 1), else a large default."""
+    if requested is not None:
+        need = int(requested)
+    elif lam == 0.0:
+        need = 1
+    elif threshold > 0.0 and lam < 1.0:
+        need = int(math.ceil(math.log(threshold) / math.log(lam))) + 1
+    else:
+        need = UNBOUNDED_CAPACITY
+    return 1 << max(0, (need - 1).bit_length())
+
+
+def new_buffer(capacity: int):
+    """Empty ring arrays (indices, learning rates, decay products) of ``capacity`` entries,
+    a power of two.  The ring's ``tail`` and ``count`` start at 0."""
+    if capacity < 1 or capacity & (capacity - 1):
+        raise ValueError(f"buffer capacity must be a power of two, got {capacity}")
     return (
-        np.empty(capacity, dtype=np.int64),
-        np.empty(capacity, dtype=np.float64),
-        np.empty(capacity, dtype=np.float64),
+        np.zeros(capacity, dtype=np.int64),
+        np.zeros(capacity, dtype=np.float64),
+        np.zeros(capacity, dtype=np.float64),
     )
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def apply_traces(qflat, idx, eta, dec, count, delta_old):
-    """``Q += delta_old * e_old`` over the buffered entries."""
-    for i in range(count):
+def apply_traces(qflat, idx, eta, dec, tail, count, delta_old):
+    """``Q += delta_old * e_old`` over the buffered entries, oldest first."""
+    mask = idx.shape[0] - 1
+    for k in range(count):
+        i = (tail + k) & mask
         qflat[idx[i]] += delta_old * eta[i] * dec[i]
-
-
-@njit(cache=True, error_model="numpy")
-def _grow(idx, eta, dec):
-    n = idx.shape[0]
-    idx2, eta2, dec2 = new_buffer(2 * n)
-    idx2[:n] = idx
-    eta2[:n] = eta
-    dec2[:n] = dec
-    return idx2, eta2, dec2
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def update_and_decay(qflat, idx, eta, dec, count, delta_old, entry, eta_new, factor, threshold):
-    """One pass over the buffer: ``Q += delta_old * e_old``, then
-    ``e_old <- factor * (e_old + g)`` with ``g`` the newest entry, dropping entries whose
-    decay product is not above the threshold.  Same result as :func:`apply_traces`
-    followed by :func:`push_and_decay`, with one pass instead of two.
+def update_and_decay(
+    qflat, idx, eta, dec, tail, count, delta_old, entry, eta_new, factor, threshold
+):
+    """One pass over the ring: ``Q += delta_old * e_old`` and ``d *= factor`` per entry
+    (oldest first), then drop the old entries whose ``d`` is no longer above threshold,
+    then add the newest entry ``(entry, eta_new)`` with ``d = factor`` if it is above it.
 
-    Returns the (possibly grown) arrays and the new count.
+    This is ``e_old <- factor * (e_old + g)`` with ``factor = gamma_{t+1} lambda``.
+    Returns the new ``(tail, count)``.
     """
-    j = 0
-    for i in range(count):
+    mask = idx.shape[0] - 1
+    for k in range(count):
+        i = (tail + k) & mask
         qflat[idx[i]] += delta_old * eta[i] * dec[i]
-        d = dec[i] * factor
-        if d > threshold:
-            idx[j] = idx[i]
-            eta[j] = eta[i]
-            dec[j] = d
-            j += 1
+        dec[i] *= factor
+    while count > 0 and not dec[tail] > threshold:
+        tail = (tail + 1) & mask
+        count -= 1
     if factor > threshold:
-        if j == idx.shape[0]:
-            idx, eta, dec = _grow(idx, eta, dec)
-        idx[j] = entry
-        eta[j] = eta_new
-        dec[j] = factor
-        j += 1
-    return idx, eta, dec, j
+        if count == mask + 1:  # full (only possible with lambda = 1 or threshold 0)
+            tail = (tail + 1) & mask
+            count -= 1
+        i = (tail + count) & mask
+        idx[i] = entry
+        eta[i] = eta_new
+        dec[i] = factor
+        count += 1
+    return tail, count
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def push_and_decay(idx, eta, dec, count, entry, eta_new, factor, threshold):
-    """``e_old <- factor * (e_old + g)``: add the newest entry, scale every decay product by
-    ``factor = gamma_{t+1} lambda`` and drop entries whose product is not above threshold.
-
-    Returns the (possibly grown) arrays and the new count.
-    """
-    if factor == 0.0:
-        return idx, eta, dec, 0
-    if count == idx.shape[0]:
-        idx, eta, dec = _grow(idx, eta, dec)
-    idx[count] = entry
-    eta[count] = eta_new
-    dec[count] = 1.0
-    count += 1
-    j = 0
-    for i in range(count):
-        d = dec[i] * factor
-        if d > threshold:
-            idx[j] = idx[i]
-            eta[j] = eta[i]
-            dec[j] = d
-            j += 1
-    return idx, eta, dec, j
+def buffer_entries(idx, eta, dec, tail: int, count: int) -> list[tuple[int, float, float]]:
+    """The buffered ``(index, eta, d)`` oldest first (for tests and inspection)."""
+    mask = len(idx) - 1
+    return [
+        (int(idx[(tail + k) & mask]), float(eta[(tail + k) & mask]), float(dec[(tail + k) & mask]))
+        for k in range(count)
+    ]

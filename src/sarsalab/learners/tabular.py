@@ -35,10 +35,18 @@ import numpy as np
 from numba import njit
 
 from sarsalab import _rng
-from sarsalab.approx.table import apply_traces, initial_capacity, new_buffer, update_and_decay
+from sarsalab.approx.table import apply_traces, buffer_capacity, new_buffer, update_and_decay
 from sarsalab.envs.racetrack import FINISHED, Track, load_track, reset_kernel, step_kernel
 from sarsalab.policy import POLICIES, next_temperature, select
-from sarsalab.rules import RULES, rule_id, td_errors
+from sarsalab.rules import (
+    FIXED_SUMMATION,
+    Q_LAMBDA,
+    RULES,
+    SUMMATION,
+    SUMMATION_Q_LAMBDA,
+    rule_id,
+    td_errors,
+)
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
 
 OK, DIVERGED = 0, 1
@@ -64,6 +72,7 @@ class TableParams:
     policy: str = "boltzmann"
     corrected: bool = False
     max_steps: int = 100_000_000
+    buffer_capacity: int | None = None
 
     def __post_init__(self) -> None:
         check_choice("rule", self.rule, (*RULES, "rtdp"))
@@ -79,6 +88,8 @@ class TableParams:
         check_range("threshold (eligibility buffer)", self.threshold, 0.0, 1.0, hi_open=True)
         check_choice("policy", self.policy, POLICIES, "policies")
         check_int("max_steps", self.max_steps, 1)
+        if self.buffer_capacity is not None:
+            check_int("buffer_capacity", self.buffer_capacity, 1, 1 << 30)
         if self.rule == "one-step" and self.lam != 0.0:
             # one-step Q has no traces: record lambda as 0 so equal runs hash equally
             object.__setattr__(self, "lam", 0.0)
@@ -116,19 +127,21 @@ class TrainResult:
 @njit(cache=True, error_model="numpy")
 def _train_td(
     table, start_states, slip, rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold,
-    policy, corrected, n_trials, max_steps, world, agent, q, visits, steps_out, capacity,
+    policy, corrected, n_trials, max_steps, world, agent, q, visits, steps_out, idx, eta, dec,
 ):  # fmt: skip
     n_a = q.shape[1]
+    # only the summation rules read the expectation over the next state's actions
+    needs_exp = rule == SUMMATION or rule == FIXED_SUMMATION or rule == SUMMATION_Q_LAMBDA
     qf = q.reshape(-1)
     vf = visits.reshape(-1)
     q_t = np.empty(n_a)
     p_t = np.empty(n_a)
     q_n = np.empty(n_a)
     p_n = np.empty(n_a)
-    idx, eta, dec = new_buffer(capacity)
     temp = t_max
     truncated = 0
     for trial in range(n_trials):
+        tail = 0
         count = 0
         s = reset_kernel(start_states, world)
         for i in range(n_a):
@@ -143,34 +156,49 @@ def _train_td(
             s2, outcome = step_kernel(table, start_states, slip, s, a, world)
             finished = outcome == FINISHED
             a2 = 0
+            next_sel = next_max = next_exp = next_p = 0.0
             if not finished:
                 for i in range(n_a):
                     q_n[i] = q[s2, i]
                 a2 = select(policy, q_n, temp, agent, p_n)
                 temp = next_temperature(temp, t_min, beta)
+                # the numbers a rule may need about x_{t+1} (rules take numbers, not arrays)
+                next_sel = q_n[a2]
+                next_p = p_n[a2]
+                next_max = q_n[0]
+                for i in range(1, n_a):
+                    if q_n[i] > next_max:
+                        next_max = q_n[i]
+                if needs_exp:
+                    for i in range(n_a):
+                        next_exp += p_n[i] * q_n[i]
             if corrected:
                 for i in range(n_a):
                     q_t[i] = q[s, i]
             q_sel = q_t[a]
             q_max = q_t[0]
             q_exp = 0.0
-            for i in range(n_a):
-                if q_t[i] > q_max:
-                    q_max = q_t[i]
-                q_exp += p_t[i] * q_t[i]
+            if rule == Q_LAMBDA:
+                for i in range(1, n_a):
+                    if q_t[i] > q_max:
+                        q_max = q_t[i]
+            elif rule == SUMMATION_Q_LAMBDA:
+                for i in range(n_a):
+                    q_exp += p_t[i] * q_t[i]
             d_new, d_old, decay = td_errors(
-                rule, -1.0, gamma, finished, q_sel, q_max, q_exp, q_n, p_n, a2
-            )
+                rule, -1.0, gamma, finished, q_sel, q_max, q_exp, next_sel, next_max, next_exp,
+                next_p,
+            )  # fmt: skip
             if not (abs(d_new) < _BLOWUP and abs(d_old) < _BLOWUP):
                 steps_out[trial] = t + 1
                 return DIVERGED, trial, truncated
             qf[sa] += d_new * eta_t
             if finished:
-                apply_traces(qf, idx, eta, dec, count, d_old)
+                apply_traces(qf, idx, eta, dec, tail, count, d_old)
                 steps = t + 1
                 break
-            idx, eta, dec, count = update_and_decay(
-                qf, idx, eta, dec, count, d_old, sa, eta_t, decay * lam, threshold
+            tail, count = update_and_decay(
+                qf, idx, eta, dec, tail, count, d_old, sa, eta_t, decay * lam, threshold
             )
             s = s2
             a = a2
@@ -351,7 +379,8 @@ def train(
     status, done, truncated = _train_td(
         tr.table, tr.start_states, tr.slip, rule_id(p.rule), p.lam, p.gamma, p.alpha0, p.tau,
         p.t_max, p.t_min, p.beta, p.threshold, POLICIES[p.policy], p.corrected, n_trials,
-        p.max_steps, world, agent, q, visits, steps, initial_capacity(p.lam, p.threshold),
+        p.max_steps, world, agent, q, visits, steps,
+        *new_buffer(buffer_capacity(p.lam, p.threshold, p.buffer_capacity)),
     )  # fmt: skip
     if status == DIVERGED:
         return TrainResult(
