@@ -153,3 +153,18 @@ def test_interrupted_run_resumes_without_loss_or_duplicates(tmp_path):
     assert out["already_done"] == before
     assert out["ran"] == 27 - before
     assert _count_runs(db) == (27, 27)
+
+
+def test_bench_reports_every_method_and_the_reference(capsys):
+    """`sarsalab bench racetrack --json` (at a tiny size) names every method, the
+    plain-Python reference and their ratio; no speed is asserted (that is not a test's job)."""
+    from sarsalab.rules import ALL_METHODS
+
+    assert main(["bench", "racetrack", "--trials", "1", "--python-steps", "2000", "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)
+    assert [m["method"] for m in b["methods"]] == list(ALL_METHODS)
+    assert all(m["steps"] > 0 and m["steps_per_second"] > 0 for m in b["methods"])
+    assert b["python_reference"]["steps"] == 2000
+    modified = next(m for m in b["methods"] if m["method"] == "modified")
+    ratio = modified["steps_per_second"] / b["python_reference"]["steps_per_second"]
+    assert b["speedup_modified_vs_python"] == pytest.approx(ratio)

@@ -4,8 +4,10 @@ A step is everything a training run does per step: the environment step (slip, p
 restart), the action selection (Boltzmann over 9 actions) and the update (TD error, table
 and eligibility buffer).  Each rule trains from scratch on the large track with
 lambda = 0.75 for a fixed number of trials, on one core, after a warm-up run that loads the
-compiled kernels; steps per second = steps taken / wall time.  The plain-Python reference
-(:func:`sarsalab.reference.py_modified_q_steps`) does the same work for Modified Q.
+compiled kernels; steps per second = steps taken / wall time, the best of ``repeats``
+identical runs (the usual way to time code on a machine that does other things too).  The
+plain-Python reference (:func:`sarsalab.reference.py_modified_q_steps`) does the same work
+for Modified Q, timed once.
 """
 
 from __future__ import annotations
@@ -18,15 +20,19 @@ from sarsalab.learners.tabular import train
 from sarsalab.rules import ALL_METHODS
 
 
-def bench_racetrack(n_trials: int = 100, python_steps: int = 100_000, lam: float = 0.75) -> dict:
+def bench_racetrack(
+    n_trials: int = 100, python_steps: int = 100_000, lam: float = 0.75, repeats: int = 3
+) -> dict:
     """Measure every method's compiled steps/s and the Python reference's, in one run."""
     track = load_track("large")
     rows = []
     for rule in ALL_METHODS:
         train("small", rule, lam=lam, n_trials=1, seed=0)  # warm-up: load the kernels
-        t0 = time.perf_counter()
-        res = train(track, rule, lam=lam, n_trials=n_trials, seed=0)
-        dt = time.perf_counter() - t0
+        dt = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res = train(track, rule, lam=lam, n_trials=n_trials, seed=0)
+            dt = min(dt, time.perf_counter() - t0)
         steps = int(res.steps.sum())
         rows.append({"method": rule, "steps": steps, "seconds": dt, "steps_per_second": steps / dt})
     from sarsalab.reference import py_modified_q_steps
@@ -40,6 +46,7 @@ def bench_racetrack(n_trials: int = 100, python_steps: int = 100_000, lam: float
         "track": "large",
         "lambda": lam,
         "trials_per_method": n_trials,
+        "repeats": repeats,
         "machine": f"{platform.processor() or platform.machine()}, Python "
         f"{platform.python_version()}",
         "methods": rows,
@@ -56,7 +63,7 @@ def bench_racetrack(n_trials: int = 100, python_steps: int = 100_000, lam: float
 def format_bench(b: dict) -> str:
     lines = [
         f"race track bench: large track, lambda = {b['lambda']}, {b['trials_per_method']} "
-        f"trials from scratch per method, one core ({b['machine']})",
+        f"trials from scratch per method, best of {b['repeats']}, one core ({b['machine']})",
         "",
         f"{'method':<26}{'steps':>12}{'seconds':>10}{'steps/s':>14}",
     ]

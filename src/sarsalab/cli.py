@@ -167,8 +167,13 @@ def cmd_report(args) -> int:
 
 def cmd_bench(args) -> int:
     from sarsalab.bench import bench_racetrack, format_bench
+    from sarsalab.validation import check_int
 
-    b = bench_racetrack(n_trials=args.trials, python_steps=args.python_steps)
+    b = bench_racetrack(
+        n_trials=check_int("trials", args.trials, 1),
+        python_steps=check_int("python-steps", args.python_steps, 1),
+        repeats=check_int("repeats", args.repeats, 1),
+    )
     if args.json:
         _dump(b)
     else:
@@ -296,6 +301,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=100_000,
         help="steps of the plain-Python reference (default 100000)",
+    )
+    p.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="time each method this many times and keep the best (default 3)",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(fn=cmd_bench)

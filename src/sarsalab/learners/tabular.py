@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from sarsalab import _rng
+from sarsalab._prefetch import prefetch
 from sarsalab.approx.table import apply_traces, buffer_capacity, new_buffer, update_and_decay
 from sarsalab.envs.racetrack import FINISHED, Track, load_track, reset_kernel, step_kernel
 from sarsalab.policy import POLICIES, next_temperature, select
@@ -124,20 +125,18 @@ class TrainResult:
 # the compiled loop
 
 
-@njit(cache=True, error_model="numpy")
+# _nrt=False: the loop allocates nothing (scratch arrays come in as arguments), so it needs no
+# reference counting; with it, every inlined helper that takes an array cost a pair of
+# atomic increments and decrements per step, about a quarter of the step's time.
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _train_td(
     table, start_states, slip, rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold,
-    policy, corrected, n_trials, max_steps, world, agent, q, visits, steps_out, idx, eta, dec,
+    policy, corrected, n_trials, max_steps, world, agent, q, qf, vf, steps_out, idx, eta, dec,
+    q_t, p_t, q_n, p_n, tf,
 ):  # fmt: skip
     n_a = q.shape[1]
     # only the summation rules read the expectation over the next state's actions
     needs_exp = rule == SUMMATION or rule == FIXED_SUMMATION or rule == SUMMATION_Q_LAMBDA
-    qf = q.reshape(-1)
-    vf = visits.reshape(-1)
-    q_t = np.empty(n_a)
-    p_t = np.empty(n_a)
-    q_n = np.empty(n_a)
-    p_n = np.empty(n_a)
     temp = t_max
     truncated = 0
     for trial in range(n_trials):
@@ -158,9 +157,19 @@ def _train_td(
             a2 = 0
             next_sel = next_max = next_exp = next_p = 0.0
             if not finished:
+                base = s2 * n_a
+                prefetch(vf, base)  # visits[s2, .] and table[s2, .]: needed once a2 is chosen
+                prefetch(vf, base + n_a - 1)
+                prefetch(tf, base)
+                prefetch(tf, base + n_a - 1)
                 for i in range(n_a):
                     q_n[i] = q[s2, i]
                 a2 = select(policy, q_n, temp, agent, p_n)
+                # the action values of the two states the next step can reach (slip or not)
+                for nxt in (table[s2, a2], table[s2, 4]):
+                    if nxt >= 0:
+                        prefetch(qf, nxt * n_a)
+                        prefetch(qf, nxt * n_a + n_a - 1)
                 temp = next_temperature(temp, t_min, beta)
                 # the numbers a rule may need about x_{t+1} (rules take numbers, not arrays)
                 next_sel = q_n[a2]
@@ -379,8 +388,9 @@ def train(
     status, done, truncated = _train_td(
         tr.table, tr.start_states, tr.slip, rule_id(p.rule), p.lam, p.gamma, p.alpha0, p.tau,
         p.t_max, p.t_min, p.beta, p.threshold, POLICIES[p.policy], p.corrected, n_trials,
-        p.max_steps, world, agent, q, visits, steps,
+        p.max_steps, world, agent, q, q.reshape(-1), visits.reshape(-1), steps,
         *new_buffer(buffer_capacity(p.lam, p.threshold, p.buffer_capacity)),
+        *(np.empty(9) for _ in range(4)), tr.table.reshape(-1),
     )  # fmt: skip
     if status == DIVERGED:
         return TrainResult(
