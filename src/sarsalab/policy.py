@@ -44,13 +44,15 @@ def boltzmann(q, temperature, rng, p_out):
         p_out[i] = w
         total += w
     u = _rng.uniform(rng) * total
-    a = n - 1
+    # the first i whose cumulative weight exceeds u, counted without a branch: the sums do
+    # not decrease, so it is the number of sums not above u (a random action's branch would
+    # be mispredicted about every other step)
+    a = 0
     acc = 0.0
     for i in range(n):
         acc += p_out[i]
-        if u < acc:
-            a = i
-            break
+        a += acc <= u
+    a = min(a, n - 1)
     inv = 1.0 / total
     for i in range(n):
         p_out[i] *= inv
