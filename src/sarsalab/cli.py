@@ -368,6 +368,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, TrackError, StoreError, MissingRuns, FileNotFoundError) as e:
         print(f"sarsalab: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # e.g. `sarsalab list --json | head`: stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print(
             "\nsarsalab: interrupted; finished runs are in the store, run the same command "
