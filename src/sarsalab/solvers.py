@@ -18,7 +18,7 @@ from sarsalab.envs.racetrack import Track, load_track
 
 
 @njit(cache=True)
-def _backup(table, slip, v, restart_v, s, a):
+def _backup(table, slip, v, restart_v, s, a, gamma=1.0):
     total = 0.0
     for k in range(2):
         p = (1.0 - slip) if k == 0 else slip
@@ -31,7 +31,7 @@ def _backup(table, slip, v, restart_v, s, a):
             val = 0.0
         else:
             val = restart_v
-        total += p * (-1.0 + val)
+        total += p * (-1.0 + gamma * val)
     return total
 
 
@@ -83,14 +83,15 @@ def _policy_evaluation(table, start_states, slip, pi, v, tol, max_sweeps):
 
 
 @njit(cache=True)
-def _q_from_v(table, start_states, slip, v, q):
+def _q_from_v(table, start_states, slip, v, q, gamma=1.0):
+    """``Q(s, a)``: the one-step look-ahead of ``V`` with the model."""
     restart_v = 0.0
     for j in range(start_states.shape[0]):
         restart_v += v[start_states[j]]
     restart_v /= start_states.shape[0]
     for s in range(v.shape[0]):
         for a in range(9):
-            q[s, a] = _backup(table, slip, v, restart_v, s, a)
+            q[s, a] = _backup(table, slip, v, restart_v, s, a, gamma)
 
 
 @dataclass

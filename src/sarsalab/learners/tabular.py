@@ -38,7 +38,7 @@ from sarsalab import _rng
 from sarsalab._prefetch import prefetch
 from sarsalab.approx.table import apply_traces, buffer_capacity, new_buffer, update_and_decay
 from sarsalab.envs.racetrack import FINISHED, Track, load_track, reset_kernel, step_kernel
-from sarsalab.policy import POLICIES, next_temperature, select
+from sarsalab.policy import GREEDY, POLICIES, next_temperature, select
 from sarsalab.rules import (
     FIXED_SUMMATION,
     Q_LAMBDA,
@@ -48,6 +48,7 @@ from sarsalab.rules import (
     rule_id,
     td_errors,
 )
+from sarsalab.solvers import _q_from_v
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
 
 OK, DIVERGED = 0, 1
@@ -223,27 +224,6 @@ def _train_td(
 
 
 @njit(cache=True, error_model="numpy")
-def _lookahead(table, start_states, slip, v, s, a):
-    """``sum_x' P(x'|x,a) [r + V(x')]`` for the race track (gamma = 1, r = -1)."""
-    total = 0.0
-    for k in range(2):
-        p = (1.0 - slip) if k == 0 else slip
-        act = a if k == 0 else 4
-        nxt = table[s, act]
-        if nxt >= 0:
-            val = v[nxt]
-        elif nxt == -1:
-            val = 0.0
-        else:
-            val = 0.0
-            for j in range(start_states.shape[0]):
-                val += v[start_states[j]]
-            val /= start_states.shape[0]
-        total += p * (-1.0 + val)
-    return total
-
-
-@njit(cache=True, error_model="numpy")
 def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, agent, v, steps_out):
     """RTDP (eq. 2.38): back up the visited state with the full model, act greedily.
 
@@ -286,19 +266,8 @@ def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, ag
             if slot[s] >= 0:
                 start_sum += best - v[s]
             v[s] = best
-            # greedy with random tie-break, from the agent's stream
-            from_policy = 0
-            k = 0
-            for a in range(9):
-                if vals[a] == best:
-                    k += 1
-            pick = 0 if k == 1 else int(_rng.uniform(agent) * k)
-            j = 0
-            for a in range(9):
-                if vals[a] == best:
-                    if j == pick:
-                        from_policy = a
-                    j += 1
+            # act greedily on the backed-up values, ties at random (the agent's stream)
+            from_policy = select(GREEDY, vals, 1.0, agent, p)
             s2, outcome = step_kernel(table, start_states, slip, s, from_policy, world)
             if outcome == FINISHED:
                 steps = t + 1
@@ -307,15 +276,7 @@ def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, ag
         if steps == max_steps:
             truncated += 1
         steps_out[trial] = steps
-    p[0] = 0.0  # keep numba from flagging the scratch array as unused
     return OK, n_trials, truncated
-
-
-@njit(cache=True, error_model="numpy")
-def _lookahead_q(table, start_states, slip, v, q_out):
-    for s in range(v.shape[0]):
-        for a in range(9):
-            q_out[s, a] = _lookahead(table, start_states, slip, v, s, a)
 
 
 # --------------------------------------------------------------------------------------------
@@ -372,7 +333,7 @@ def train(
             steps,
         )
         q = np.empty((tr.n_states, 9))
-        _lookahead_q(tr.table, tr.start_states, tr.slip, v, q)
+        _q_from_v(tr.table, tr.start_states, tr.slip, v, q, p.gamma)
         return TrainResult(steps, q, "ok", int(truncated), v=v, params=p.to_dict())
     q = np.empty((tr.n_states, 9))
     if not np.isfinite(q_init).all():
