@@ -26,12 +26,11 @@ _NEGLIGIBLE = -37.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def boltzmann(q, temperature, rng, p_out):
+def boltzmann(q, temperature, rng, p_out, n):
     """Sample from ``P(a) ∝ exp((q_a - max q) / T)``; probabilities go to ``p_out``.
 
     Weights below ``exp(-37)`` relative to the largest are taken as 0 (see _NEGLIGIBLE).
     """
-    n = q.shape[0]
     m = q[0]
     for i in range(1, n):
         if q[i] > m:
@@ -60,10 +59,9 @@ def boltzmann(q, temperature, rng, p_out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def greedy(q, rng, p_out):
+def greedy(q, rng, p_out, n):
     """An action of maximal value, ties broken uniformly at random; ``p_out`` is the greedy
     distribution (``1/k`` on each of the ``k`` tied maxima)."""
-    n = q.shape[0]
     m = q[0]
     for i in range(1, n):
         if q[i] > m:
@@ -87,22 +85,22 @@ def greedy(q, rng, p_out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def uniform(q, rng, p_out):
+def uniform(q, rng, p_out, n):
     """A uniformly random action (a fixed behaviour policy, for policy-evaluation checks)."""
-    n = q.shape[0]
     for i in range(n):
         p_out[i] = 1.0 / n
     return _rng.randint(rng, n)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def select(policy, q, temperature, rng, p_out):
-    """Dispatch on the policy id."""
+def select(policy, q, temperature, rng, p_out, n):
+    """Dispatch on the policy id; ``n`` actions (a constant where the caller knows it, so
+    that the loops over actions unroll)."""
     if policy == BOLTZMANN:
-        return boltzmann(q, temperature, rng, p_out)
+        return boltzmann(q, temperature, rng, p_out, n)
     if policy == GREEDY:
-        return greedy(q, rng, p_out)
-    return uniform(q, rng, p_out)
+        return greedy(q, rng, p_out, n)
+    return uniform(q, rng, p_out, n)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
