@@ -29,8 +29,7 @@ def run_demo(out: str | Path = "sarsalab-demo", n_trials: int = 500, seed: int =
     ep = res.steps[: n_ep * 20].reshape(n_ep, 20)
     fig = learning_curves(
         [Curve("modified, lambda = 0.75", ep.mean(1), ep.std(1))],
-        title=f"Modified Q-Learning on the small track (one run, seed {seed}; band: sd "
-        "within each epoch)",
+        title=f"Modified Q, small track, seed {seed} (band: ±1 sd within each epoch)",
         floor=best,
     )
     files = [save_figure(fig, out / "learning_curve.png")]
