@@ -331,3 +331,13 @@ def test_short_track_text_is_the_fixture(short):
     """Guard: the 3x3 track of (e) is the one described (28 states, 3 start cells)."""
     assert short.n_states == 28 and len(short.start_states) == 3
     assert SHORT_TEXT.count("S") == 3
+
+
+def test_docstring_examples_run():
+    """The examples in the public API's docstrings are true."""
+    import doctest
+
+    import sarsalab.learners.tabular as tabular
+
+    result = doctest.testmod(tabular)
+    assert result.attempted >= 2 and result.failed == 0

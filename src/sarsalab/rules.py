@@ -182,9 +182,6 @@ RULES: dict[str, tuple[int, object, str, str]] = {
 #: every name a user may give: the TD rules above plus the model-based comparison
 ALL_METHODS = (*RULES, "rtdp")
 
-#: rules whose error or decay needs the action probabilities at x_{t+1}
-NEEDS_PROBS = frozenset({SUMMATION, FIXED_SUMMATION, SUMMATION_Q_LAMBDA})
-
 
 def rule_id(name: str) -> int:
     """The numeric id of a rule name, or a ValueError listing the valid names."""

@@ -309,7 +309,7 @@ def train(
 
     >>> res = train("small", "modified", lam=0.75, n_trials=50, seed=1)
     >>> res.steps.shape, res.q.shape
-    ((50,), (30634, 9))
+    ((50,), (9312, 9))
     """
     tr = load_track(track)
     p = TableParams(rule=rule, **params)
