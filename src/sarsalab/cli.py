@@ -43,6 +43,15 @@ def _dump(obj) -> None:
     print(json.dumps(obj, indent=2, sort_keys=True, default=float))
 
 
+def _emit(args, obj, render) -> int:
+    """Print ``obj`` as JSON with ``--json``, else the text ``render(obj)``."""
+    if args.json:
+        _dump(obj)
+    else:
+        print(render(obj))
+    return 0
+
+
 # --------------------------------------------------------------------------------------------
 # commands
 
@@ -174,22 +183,14 @@ def cmd_bench(args) -> int:
         python_steps=check_int("python-steps", args.python_steps, 1),
         repeats=check_int("repeats", args.repeats, 1),
     )
-    if args.json:
-        _dump(b)
-    else:
-        print(format_bench(b))
-    return 0
+    return _emit(args, b, format_bench)
 
 
 def cmd_demo(args) -> int:
     from sarsalab.demo import format_demo, run_demo
 
     s = run_demo(args.out, n_trials=args.trials, seed=args.seed)
-    if args.json:
-        _dump(s)
-    else:
-        print(format_demo(s))
-    return 0
+    return _emit(args, s, format_demo)
 
 
 def cmd_train(args) -> int:
@@ -229,12 +230,7 @@ def cmd_train(args) -> int:
         np.savez_compressed(buf, q=res.q, steps=res.steps, params=np.array(json.dumps(res.params)))
         atomic_write_bytes(args.save, buf.getvalue())
         out["saved"] = str(args.save)
-    if args.json:
-        _dump(out)
-    else:
-        for k, v in out.items():
-            print(f"{k:<26} {v}")
-    return 0
+    return _emit(args, out, lambda o: "\n".join(f"{k:<26} {v}" for k, v in o.items()))
 
 
 # --------------------------------------------------------------------------------------------

@@ -37,7 +37,14 @@ from numba import njit
 from sarsalab import _rng
 from sarsalab._prefetch import prefetch
 from sarsalab.approx.table import apply_traces, buffer_capacity, new_buffer, update_and_decay
-from sarsalab.envs.racetrack import FINISHED, Track, load_track, reset_kernel, step_kernel
+from sarsalab.envs.racetrack import (
+    FINISHED,
+    NO_ACCEL,
+    Track,
+    load_track,
+    reset_kernel,
+    step_kernel,
+)
 from sarsalab.policy import GREEDY, POLICIES, next_temperature, select
 from sarsalab.rules import (
     FIXED_SUMMATION,
@@ -129,9 +136,11 @@ class TrainResult:
 # the compiled loop
 
 
-# _nrt=False: the loop allocates nothing (scratch arrays come in as arguments), so it needs no
-# reference counting; with it, every inlined helper that takes an array cost a pair of
-# atomic increments and decrements per step, about a quarter of the step's time.
+# _nrt=False: the loop allocates nothing, so it needs no reference counting; with it, every
+# inlined helper that takes an array cost a pair of atomic increments and decrements per
+# step, about a quarter of the step's time.  Hence everything the loop uses comes in as an
+# argument, including the flat views qf, vf, tf of q, visits and table (reshaping inside
+# would make new array objects) and the scratch rows q_t, p_t, q_n, p_n.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _train_td(
     table, start_states, slip, rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold,
@@ -149,7 +158,7 @@ def _train_td(
         s = reset_kernel(start_states, world)
         for i in range(n_a):
             q_t[i] = q[s, i]
-        a = select(policy, q_t, temp, agent, p_t, N_ACTIONS)
+        a = select(policy, q_t, temp, agent, p_t, n_a)
         temp = next_temperature(temp, t_min, beta)
         sa = s * n_a + a
         eta_t = alpha0 * tau / (tau + vf[sa])
@@ -168,9 +177,9 @@ def _train_td(
                 prefetch(tf, base + n_a - 1)
                 for i in range(n_a):
                     q_n[i] = q[s2, i]
-                a2 = select(policy, q_n, temp, agent, p_n, N_ACTIONS)
+                a2 = select(policy, q_n, temp, agent, p_n, n_a)
                 # the action values of the two states the next step can reach (slip or not)
-                for nxt in (table[s2, a2], table[s2, 4]):
+                for nxt in (table[s2, a2], table[s2, NO_ACCEL]):
                     if nxt >= 0:
                         prefetch(qf, nxt * n_a)
                         prefetch(qf, nxt * n_a + n_a - 1)
