@@ -7,7 +7,8 @@ global state and no display is needed); save the returned figure with
 - :func:`learning_curves`: mean steps per trial against epoch, ±1 sd bands, optional optimal
   floor line, one panel per label group (the thesis's upper and lower graphs, chapter 2);
 - :func:`track_trajectory`: a race track with a car's path drawn over it;
-- :func:`contour_grid`: filled contours of a result over an (η, λ) parameter grid.
+- :func:`contour_grid`: filled contours of a result over an (η, λ) parameter grid;
+- :func:`robot_trajectories`: a robot room (walls, obstacles, goal crosses) with paths.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ __all__ = [
     "Curve",
     "contour_grid",
     "learning_curves",
+    "robot_trajectories",
     "track_trajectory",
 ]
 
@@ -408,4 +410,114 @@ def contour_grid(
     ax.set_xlabel("η")
     ax.set_ylabel("λ")
     ax.set_title(title)
+    return fig
+
+
+_PATH_COLOURS = ("#c0392b", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
+
+
+def robot_trajectories(
+    size: float,
+    paths: Sequence[np.ndarray],
+    *,
+    title: str,
+    segments: np.ndarray | None = None,
+    polygons: Sequence[np.ndarray] | None = None,
+    circles: np.ndarray | None = None,
+    goals: Sequence[Sequence[float]] | np.ndarray = (),
+    labels: Sequence[str] | None = None,
+    markers: Sequence[str | None] | None = None,
+) -> Figure:
+    """Draw a square robot room ``[0, size]^2`` with its obstacles, goal(s) and paths.
+
+    Args:
+        size: the room's side (the walls are the square's sides).
+        paths: one ``(n, 2)`` or ``(n, 3)`` array per path of successive poses ``(x, y[,
+            heading])``; each is a line in its own colour with a circle at its start (an
+            arrow along the heading if given) and a small dot at its end.
+        title: axes title.
+        segments: ``(m, 4)`` obstacle edges ``x1, y1, x2, y2`` (drawn as dark lines).
+        polygons: obstacle polygons, ``(k, 2)`` vertex arrays (filled grey; concave allowed).
+        circles: ``(c, 3)`` circular obstacles ``x, y, r`` (filled grey).
+        goals: goal positions, each drawn as a large cross (several for a moving goal).
+        labels: optional legend label per path (e.g. ``"target"``, ``"catcher"``).
+        markers: optional marker per path drawn at every pose (e.g. ``"+"`` and ``"x"`` for
+            the thesis's target and catcher robots); None draws a plain line.
+
+    Returns:
+        The figure; ``fig.axes[0].lines`` are the paths, in order (obstacle edges are a
+        line collection, circles and polygons patches).
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    size = float(size)
+    if not math.isfinite(size) or size <= 0:
+        raise ValueError(f"size must be a positive number, got {size}")
+    pts = []
+    for i, p in enumerate(paths):
+        a = np.asarray(p, dtype=float)
+        if a.size == 0:
+            a = a.reshape(0, 2)
+        if a.ndim != 2 or a.shape[1] not in (2, 3):
+            raise ValueError(f"path {i} must have shape (n, 2) or (n, 3), got {a.shape}")
+        pts.append(a)
+    for name, seq in (("labels", labels), ("markers", markers)):
+        if seq is not None and len(seq) != len(pts):
+            raise ValueError(f"{len(seq)} {name} for {len(pts)} paths")
+
+    fig = Figure(figsize=(6.0, 6.0), layout="constrained")
+    ax = fig.add_subplot()
+    ax.add_patch(Rectangle((0, 0), size, size, fill=False, edgecolor="black", linewidth=2.0))
+    for poly in polygons or ():
+        v = np.asarray(poly, dtype=float)
+        ax.add_patch(Polygon(v, closed=True, facecolor="0.75", edgecolor="0.2", linewidth=1.0))
+    if segments is not None:
+        segs = np.asarray(segments, dtype=float).reshape(-1, 2, 2)
+        ax.add_collection(LineCollection(segs, colors="0.2", linewidths=1.5, gid="obstacles"))
+    if circles is not None:
+        for x, y, r in np.asarray(circles, dtype=float).reshape(-1, 3):
+            ax.add_patch(Circle((x, y), r, facecolor="0.75", edgecolor="0.2", linewidth=1.0))
+    handles: list[Any] = []
+    for i, a in enumerate(pts):
+        colour = _PATH_COLOURS[i % len(_PATH_COLOURS)]
+        marker = markers[i] if markers is not None else None
+        label = labels[i] if labels is not None else None
+        (line,) = ax.plot(
+            a[:, 0],
+            a[:, 1],
+            color=colour,
+            linewidth=1.2,
+            marker=marker or "",
+            markersize=4.0,
+            label=label,
+            gid="path",
+        )
+        if label is not None:
+            handles.append(line)
+        if len(a):
+            ax.scatter(*a[0, :2], s=36, marker="o", facecolor="white", edgecolor=colour, zorder=3)
+            if a.shape[1] == 3:
+                h = a[0, 2]
+                ax.annotate(
+                    "",
+                    xy=(a[0, 0] + 1.8 * math.cos(h), a[0, 1] + 1.8 * math.sin(h)),
+                    xytext=(a[0, 0], a[0, 1]),
+                    arrowprops={"arrowstyle": "->", "color": colour, "linewidth": 1.2},
+                )
+            ax.scatter(*a[-1, :2], s=12, marker="o", color=colour, zorder=3)
+    g = np.asarray(goals, dtype=float).reshape(-1, 2)
+    if len(g):
+        ax.scatter(g[:, 0], g[:, 1], s=160, marker="x", color="black", linewidths=2.5, zorder=4)
+        handles.append(
+            Line2D([], [], linestyle="", marker="x", color="black", markersize=10, label="goal")
+        )
+    ax.set_xlim(-0.02 * size, 1.02 * size)
+    ax.set_ylim(-0.02 * size, 1.02 * size)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title)
+    if handles:
+        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
     return fig
