@@ -80,6 +80,11 @@ SUCCESS = 0.98  # a robot is successful when its mean payoff over the window exc
 #: thesis does not print where its + is; this is the cell it singles out everywhere else)
 BEST = (2.0, 0.25)
 
+#: the shipped rooms (sarsalab/data/rooms) of fig. 4.11 (hand-built, one of them a concave
+#: enclosure as in its bottom right) and fig. 4.12 bottom (concave obstacles)
+HAND_BUILT = ("corridor", "cluttered", "enclosure")
+CONCAVE = ("enclosure", "u-trap")
+
 #: room geometry of appendix A.2.1, stated in every configuration
 TRAINING_ROOM = {"size": 40.0, "gap": 2.0, "r_max": 5.0, "r_min": 2.5, "n_obstacles": 4}
 #: network and exploration of section 4.3
@@ -131,7 +136,7 @@ class Picture:
     title: str
     run: str  # label of the controller's training run
     world: str = "training"  # "training" | "circles" | "big" | "file"
-    rooms: str = ""  # for world "file": "hand-built" or "concave" (which shipped rooms)
+    rooms: tuple[str, ...] = ()  # for world "file": built-in room names (one PNG each)
     before: bool = False  # the initial weights of that run instead of the trained ones
     starts: int = 1
     target_speed: float | None = None  # catcher (fig. 4.14)
@@ -163,6 +168,8 @@ class Experiment:
     contours: bool = False  # grid: draw the final-payoff contours
     curves_by_updates: bool = False  # grid/curves: curves against updates as well
     after_updates: int | None = None  # contours of the payoff after this many updates
+    #: (group, robots above 0.95 after ``after_updates`` updates) as the thesis counts them
+    thesis_after: tuple[tuple[str, int], ...] = ()
     panels: tuple[tuple[str, ...], ...] = field(default=())  # curves: run labels per panel
 
     def run(self, label: str) -> RunSpec:
@@ -277,6 +284,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Contours of the average payoff over the last 5,000 of 30,000 trials: the "
             "performance of all three rules is very good over a wide range of eta and lambda."
             + _CURVES_NOTE,
+            _T41,
             contours=True,
         ),
         _grid_experiment(
@@ -293,6 +301,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "on-line: final payoff over (eta, lambda), 30,000 trials",
             _ONLINE,
             "The on-line contours are very similar to backward replay's (fig. 4.2)." + _CURVES_NOTE,
+            _T42,
             contours=True,
         ),
         _grid_experiment(
@@ -303,8 +312,10 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Q(lambda) takes over 2 million and standard Q 4 million. After 1 million "
             "updates no standard-Q robot averages over 0.95 (its plot is blank) and only 14 "
             "Q(lambda) robots do, at lambda = 0.75 and 0.85.",
+            _T42,
             curves_by_updates=True,
             after_updates=THESIS_UPDATES_MARK,
+            thesis_after=(("standard", 0), ("q-lambda", 14)),
         ),
         Experiment(
             "fig4.5",
@@ -332,6 +343,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             _REPLAY_DAMAGED,
             "Striking difference from fig. 4.2: very sensitive to eta and lambda; standard Q "
             "produces no truly successful robots." + _CURVES_NOTE,
+            _T43,
             contours=True,
         ),
         _grid_experiment(
@@ -349,6 +361,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             _ONLINE_DAMAGED,
             "Far less sensitivity to eta and lambda than backward replay (fig. 4.6); not as "
             "good as with the correct sensor (fig. 4.3)." + _CURVES_NOTE,
+            _T44,
             contours=True,
         ),
         _grid_experiment(
@@ -367,6 +380,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Contours for the normal (left) and damaged (right) sensor; the improvement is "
             "where eta is high. (The thesis notes a particularly bad result at eta = 2.0, "
             "lambda = 0.75 with the damaged sensor.)",
+            _T45,
             contours=True,
         ),
         Experiment(
@@ -460,7 +474,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                     "hand-built room",
                     "normal",
                     world="file",
-                    rooms="hand-built",
+                    rooms=HAND_BUILT,
                     starts=6,
                 ),
             ),
@@ -496,7 +510,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                     "concave obstacles",
                     "normal",
                     world="file",
-                    rooms="concave",
+                    rooms=CONCAVE,
                     starts=6,
                 ),
             ),
