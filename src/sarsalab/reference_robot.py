@@ -1,0 +1,290 @@
+"""Plain-Python / NumPy twins of the robot world's kernels (tests and the NumPy benchmark).
+
+Nothing here calls the compiled kernels of :mod:`sarsalab.envs.robot`; the sensors, the
+coding and the dynamics are written again from the module docstring there, in a different
+way, so the tests compare two implementations:
+
+* :func:`sense_np` intersects all five rays with *all* edges, circles and walls at once
+  (NumPy broadcasting, no culling, ``cos(theta + a)`` directly), exact;
+* :func:`march_ranges` is brute-force ray marching: fixed small steps along each ray until
+  a sample lies inside a polygon (even-odd test), inside a circle or outside the room, so
+  the true range lies within one step below the marched one (:func:`sense_py` wraps it);
+* :func:`clearance_np` is the distance to the nearest edge, circle or wall, point by point;
+* :func:`encode_np` evaluates eq. A.4 (NOTES.md reading) unit by unit, one exp per unit;
+* :func:`move_np` and :func:`free_place_py` are the dynamics and the start rule, drawing
+  from :class:`sarsalab._rng.PyStream`, the bit-identical twin of the compiled stream.
+
+The room arrays (``meta``, ``segs``, ``circs``, ``bounds``) and ``wp`` are shared with the
+compiled code: they are the data, not the method.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sarsalab._rng import PyStream
+from sarsalab.envs import robot as R
+
+ANGLES_DEG = (-30.0, -15.0, 0.0, 15.0, 30.0)
+
+
+# --------------------------------------------------------------------------------------------
+# the room arrays, read back
+
+
+def room_edges(meta: np.ndarray, segs: np.ndarray) -> np.ndarray:
+    """All polygon edges, (n, 4)."""
+    return segs[: int(meta[R.M_NSEGS])]
+
+
+def room_circles(meta: np.ndarray, circs: np.ndarray) -> np.ndarray:
+    return circs[: int(meta[R.M_NCIRCS])]
+
+
+def room_polygons(meta: np.ndarray, segs: np.ndarray) -> list[np.ndarray]:
+    """The polygons as vertex arrays (edge i runs from vertex i to vertex i + 1)."""
+    polys = []
+    first = 0
+    for g in range(int(meta[R.M_NGROUPS])):
+        end = int(meta[R.M_GROUPS + 4 * g + 3])
+        polys.append(segs[first:end, :2].copy())
+        first = end
+    return polys
+
+
+# --------------------------------------------------------------------------------------------
+# sensors
+
+
+def _ray_directions(heading: float) -> np.ndarray:
+    a = heading + np.radians(np.array(ANGLES_DEG))
+    return np.column_stack([np.cos(a), np.sin(a)])
+
+
+def sense_np(wp, meta, segs, circs, x: float, y: float, heading: float) -> np.ndarray:
+    """The seven raw sensor values, exact, by brute-force intersection with everything."""
+    size = wp[R.W_SIZE]
+    d = _ray_directions(heading)  # (5, 2)
+    dx, dy = d[:, 0:1], d[:, 1:2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # walls: the four lines x = 0, x = size, y = 0, y = size
+        tw = np.column_stack(
+            [
+                np.where(
+                    d[:, 0] > 0, (size - x) / d[:, 0], np.where(d[:, 0] < 0, -x / d[:, 0], np.inf)
+                ),
+                np.where(
+                    d[:, 1] > 0, (size - y) / d[:, 1], np.where(d[:, 1] < 0, -y / d[:, 1], np.inf)
+                ),
+            ]
+        )
+        best = np.maximum(tw.min(axis=1), 0.0)
+        e = room_edges(meta, segs)
+        if len(e):
+            ax, ay = e[:, 0][None], e[:, 1][None]
+            ex, ey = (e[:, 2] - e[:, 0])[None], (e[:, 3] - e[:, 1])[None]
+            # solve (x, y) + t d = a + u (b - a) by Cramer's rule
+            det = -dx * ey + dy * ex
+            rx, ry = ax - x, ay - y
+            t = (-rx * ey + ry * ex) / det
+            u = (dx * ry - dy * rx) / det
+            ok = (det != 0) & (t >= 0) & (u >= 0) & (u <= 1)
+            best = np.minimum(best, np.where(ok, t, np.inf).min(axis=1))
+        c = room_circles(meta, circs)
+        if len(c):
+            # |p + t d - c|^2 = r^2:  t^2 - 2 t (d . (c - p)) + |c - p|^2 - r^2 = 0
+            cx, cy, r = c[:, 0][None] - x, c[:, 1][None] - y, c[:, 2][None]
+            b = dx * cx + dy * cy
+            q = cx * cx + cy * cy - r * r
+            disc = b * b - q
+            t = b - np.sqrt(disc)
+            ok = (disc >= 0) & (t >= 0)
+            inside = (q <= 0).any(axis=1)
+            best = np.where(inside, 0.0, np.minimum(best, np.where(ok, t, np.inf).min(axis=1)))
+    raw = np.empty(R.N_RAW)
+    raw[:5] = best
+    gx, gy = meta[R.M_GOAL_X], meta[R.M_GOAL_Y]
+    raw[5] = math.hypot(gx - x, gy - y)
+    phi = math.atan2(gy - y, gx - x) % (2 * math.pi)
+    theta = heading % (2 * math.pi)
+    psi = phi - theta
+    if not wp[R.W_DAMAGED]:
+        psi = psi % (2 * math.pi)
+    raw[6] = psi
+    return raw
+
+
+def inside_solid(wp, meta, segs, circs, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Points outside the room, inside a circle or inside a polygon (even-odd rule)."""
+    size = wp[R.W_SIZE]
+    hit = (px < 0) | (px > size) | (py < 0) | (py > size)
+    for cx, cy, r in room_circles(meta, circs):
+        hit |= (px - cx) ** 2 + (py - cy) ** 2 <= r * r
+    for poly in room_polygons(meta, segs):
+        inside = np.zeros(px.shape, dtype=bool)
+        k = len(poly)
+        for i in range(k):
+            x1, y1 = poly[i]
+            x2, y2 = poly[(i + 1) % k]
+            if y1 == y2:
+                continue
+            crosses = (y1 > py) != (y2 > py)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xc = x1 + (py - y1) * (x2 - x1) / (y2 - y1)
+            inside ^= crosses & (px < xc)
+        hit |= inside
+    return hit
+
+
+def march_ranges(wp, meta, segs, circs, x, y, heading, step: float = 1e-3) -> np.ndarray:
+    """Brute-force ray marching: for each ray the first sample ``t = k step`` (k >= 1) that
+    lies in a solid.  The exact range is in ``(t - step, t]`` unless the ray clipped a
+    corner thinner than a step."""
+    out = np.empty(R.N_RANGES)
+    size = wp[R.W_SIZE]
+    chunk = 4096
+    for i, (dx, dy) in enumerate(_ray_directions(heading)):
+        k0 = 1
+        while True:
+            t = (np.arange(k0, k0 + chunk)) * step
+            hit = inside_solid(wp, meta, segs, circs, x + t * dx, y + t * dy)
+            if hit.any():
+                out[i] = t[np.argmax(hit)]
+                break
+            k0 += chunk
+            if k0 * step > 2 * size:  # pragma: no cover - the walls stop every ray
+                out[i] = np.inf
+                break
+    return out
+
+
+def sense_py(wp, meta, segs, circs, x, y, heading, step: float = 1e-3) -> np.ndarray:
+    """The raw sensors with the ranges found by :func:`march_ranges` (goal values exact)."""
+    raw = sense_np(wp, meta, segs, circs, x, y, heading)
+    raw[:5] = march_ranges(wp, meta, segs, circs, x, y, heading, step)
+    return raw
+
+
+def clearance_np(wp, meta, segs, circs, px, py) -> np.ndarray:
+    """Distance from each point to the nearest edge, circle or wall (negative outside the
+    room or inside a circle)."""
+    px = np.atleast_1d(np.asarray(px, dtype=float))
+    py = np.atleast_1d(np.asarray(py, dtype=float))
+    size = wp[R.W_SIZE]
+    best = np.minimum.reduce([px, size - px, py, size - py])
+    for x1, y1, x2, y2 in room_edges(meta, segs):
+        ex, ey = x2 - x1, y2 - y1
+        u = np.clip(((px - x1) * ex + (py - y1) * ey) / (ex * ex + ey * ey), 0, 1)
+        best = np.minimum(best, np.hypot(px - x1 - u * ex, py - y1 - u * ey))
+    for cx, cy, r in room_circles(meta, circs):
+        best = np.minimum(best, np.hypot(px - cx, py - cy) - r)
+    return best
+
+
+# --------------------------------------------------------------------------------------------
+# coding
+
+
+def _units(x: float, n_units: int, r: float) -> list[float]:
+    """Eq. A.4 with A.5-A.6, NOTES.md reading: 1 / (1 + exp(w_n (x - b_n)))."""
+    w = 4 * n_units / r
+    out = []
+    for n in range(1, n_units + 1):
+        b = (2 * n - 1) * r / (2 * n_units)
+        z = w * (x - b)
+        out.append(0.0 if z > 700 else 1.0 / (1.0 + math.exp(z)))
+    return out
+
+
+def encode_np(raw) -> np.ndarray:
+    """The 26 coded inputs of ``raw[7]``: 15 range units (sensor by sensor), 5 goal
+    distance units, 3 left-angle units, 3 right-angle units."""
+    out: list[float] = []
+    for i in range(5):
+        out += _units(float(raw[i]), 3, 8.0)
+    out += _units(float(raw[5]), 5, 25.0)
+    psi = float(raw[6])
+    left = math.pi - psi if 0.0 <= psi <= math.pi else math.pi
+    right = psi - math.pi if math.pi <= psi < 2 * math.pi else math.pi
+    out += _units(left, 3, math.pi)
+    out += _units(right, 3, math.pi)
+    return np.array(out)
+
+
+def observe_np(wp, meta, segs, circs, pose) -> tuple[np.ndarray, np.ndarray]:
+    raw = sense_np(wp, meta, segs, circs, pose[0], pose[1], pose[2])
+    return raw, encode_np(raw)
+
+
+# --------------------------------------------------------------------------------------------
+# dynamics
+
+
+def place_margin_np(wp, meta, bounds, px, py) -> float:
+    """How far ``(px, py)`` is beyond ``gap`` from the walls and every bounding circle."""
+    size, gap = wp[R.W_SIZE], wp[R.W_GAP]
+    m = min(px, size - px, py, size - py) - gap
+    for cx, cy, r in bounds[: int(meta[R.M_NBOUNDS])]:
+        m = min(m, math.hypot(px - cx, py - cy) - r - gap)
+    return m
+
+
+def free_place_py(wp, rng: PyStream, meta, bounds, pose) -> bool:
+    """The start rule with the attempts cap (best candidate when capped)."""
+    size = wp[R.W_SIZE]
+    best, bx, by = -math.inf, 0.5 * size, 0.5 * size
+    for _ in range(int(wp[R.W_TRIES])):
+        px = size * rng.uniform()
+        py = size * rng.uniform()
+        m = place_margin_np(wp, meta, bounds, px, py)
+        if m > 0:
+            pose[0], pose[1] = px, py
+            return True
+        if m > best:
+            best, bx, by = m, px, py
+    pose[0], pose[1] = bx, by
+    meta[R.M_CAPPED] += 1
+    return False
+
+
+def move_np(wp, meta, segs, circs, bounds, pose, action: int, rng: PyStream) -> int:
+    """One step (module docstring of sarsalab.envs.robot); pose changed in place."""
+    x, y = float(pose[0]), float(pose[1])
+    forward = False
+    if action == R.JUMP:
+        spot = np.array(pose, dtype=float)
+        free_place_py(wp, rng, meta, bounds, spot)
+        nx, ny = spot[0], spot[1]
+    else:
+        turn = {0: 1, 1: 0, 2: -1}[action % 3] * math.radians(15.0)
+        h = (pose[2] + turn) % (2 * math.pi)
+        pose[2] = h
+        nx, ny = x, y
+        if action < 3:
+            forward = True
+            nx = x + wp[R.W_D] * math.cos(h)
+            ny = y + wp[R.W_D] * math.sin(h)
+    if math.hypot(nx - meta[R.M_GOAL_X], ny - meta[R.M_GOAL_Y]) <= wp[R.W_GOAL_R]:
+        pose[0], pose[1] = nx, ny
+        return R.GOAL
+    if wp[R.W_CRASH] == R.CRASH_FORWARD:
+        if forward:
+            ahead = sense_np(wp, meta, segs, circs, x, y, pose[2])[2]
+            if ahead < wp[R.W_D] + wp[R.W_CRASH_R]:
+                return R.CRASH
+    elif clearance_np(wp, meta, segs, circs, nx, ny)[0] < wp[R.W_CRASH_R]:
+        pose[0], pose[1] = nx, ny
+        return R.CRASH
+    pose[0], pose[1] = nx, ny
+    return R.RUNNING
+
+
+def final_payoff_py(wp, meta, pose, outcome: int) -> float:
+    if outcome == R.GOAL:
+        return 1.0
+    if outcome not in (R.CRASH, R.TIMEOUT):
+        return 0.0
+    d = math.hypot(pose[0] - meta[R.M_GOAL_X], pose[1] - meta[R.M_GOAL_Y])
+    return 0.5 * math.exp(-2 * d / wp[R.W_SIZE]) + (0.3 if outcome == R.TIMEOUT else 0.0)
