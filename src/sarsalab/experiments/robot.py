@@ -170,7 +170,9 @@ class Experiment:
     after_updates: int | None = None  # contours of the payoff after this many updates
     #: (group, robots above 0.95 after ``after_updates`` updates) as the thesis counts them
     thesis_after: tuple[tuple[str, int], ...] = ()
-    panels: tuple[tuple[str, ...], ...] = field(default=())  # curves: run labels per panel
+    #: curves: run labels per panel (a payoff and a steps panel each); empty: one panel per
+    #: run with its payoff and (dashed) steps, as the thesis draws its training curves
+    panels: tuple[tuple[str, ...], ...] = field(default=())
 
     def run(self, label: str) -> RunSpec:
         for r in self.runs:
@@ -565,7 +567,6 @@ EXPERIMENTS: dict[str, Experiment] = {
             "On-line Modified Q, eta 2.0, lambda 0.25: the undiscounted robot does "
             "considerably worse, especially in the number of steps per trial.",
             groups=("gamma=0.99", "gamma=1"),
-            panels=(("gamma=0.99", "gamma=1"),),
         ),  # fmt: skip
     )
 }

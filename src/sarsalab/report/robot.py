@@ -737,7 +737,7 @@ def write_report(exp: Experiment, data: RobotData, out: Path) -> list[Path]:
     elif exp.kind == "curves":
         fig = _training_curves(
             data, exp.runs, f"{exp.id}: {exp.title}\n({note})", by_updates=False,
-            panels=exp.panels,
+            panels=exp.panels or None,
         )  # fmt: skip
         written.append(save_figure(fig, out / f"{exp.id}.png"))
         written.append(_curves_csv(data, exp.runs, out / f"{exp.id}.csv"))
