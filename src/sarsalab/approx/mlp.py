@@ -151,12 +151,22 @@ def _hidden(w, base, x, n_in, n_hid, hid, hoff):
     """Hidden units of the network whose hidden block starts at ``base``: ``hid[hoff + h] =
     f(sum_i W1[h, i] x_i + b1[h])``."""
     bias = base + n_hid * n_in
+    n4 = n_in - n_in % 4
     for h in range(n_hid):
         row = base + h * n_in
-        s = 0.0
-        for i in range(n_in):
-            s += w[row + i] * x[i]
-        hid[hoff + h] = sigmoid(s + w[bias + h])
+        # four partial sums: a chain of n_in dependent additions would cost its latency
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        for i in range(0, n4, 4):
+            s0 += w[row + i] * x[i]
+            s1 += w[row + i + 1] * x[i + 1]
+            s2 += w[row + i + 2] * x[i + 2]
+            s3 += w[row + i + 3] * x[i + 3]
+        for i in range(n4, n_in):
+            s0 += w[row + i] * x[i]
+        hid[hoff + h] = sigmoid(((s0 + s1) + (s2 + s3)) + w[bias + h])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -304,12 +314,12 @@ def apply_gradient(w, g, k, n_in, n_hid, n_out, multi, delta):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def all_finite(w):
-    """True if every weight is finite (``w * 0`` is 0 for a finite weight, NaN otherwise)."""
-    s = 0.0
+def all_within(w, bound):
+    """True if every weight is finite and of magnitude below ``bound``."""
     for j in range(w.shape[0]):
-        s += w[j] * 0.0
-    return s == 0.0
+        if not abs(w[j]) < bound:
+            return False
+    return True
 
 
 # --------------------------------------------------------------------------------------------

@@ -45,7 +45,10 @@ linearly from ``t_start`` to ``t_end`` over the first ``t_trials`` trials and is
 within a trial (``T = 0``: greedy, ties at random); ``corrected=False`` reads the values
 and gradients as they were when the action was selected; 'updates' counts applications
 of the update rule (one per step on-line, one per replayed transition).  A run whose TD
-error or weights stop being finite ends with ``status="diverged"`` and the trials done.
+error stops being finite, or whose weights stop being finite or exceed 1e15 in magnitude
+(checked at the end of each trial), ends with ``status="diverged"`` and the trials done:
+sigmoid units saturate rather than overflow, so a far too large eta shows as huge weights
+(a weight of 1e15 pins every unit it feeds at 0 or 1 for good) before it shows as NaN.
 
 Catcher evaluation (section 4.4.4, ``target_speed`` S): a target robot, driven by the same
 controller, heads for its own goal (the room's goal first, then a new one from the events
@@ -68,7 +71,7 @@ from sarsalab import _rng
 from sarsalab.approx.mlp import (
     ARCHITECTURES,
     Layout,
-    all_finite,
+    all_within,
     apply_gradient,
     forward,
     forward_one,
@@ -114,6 +117,8 @@ METHODS = ("online", "replay")
 #: the rules backward replay is defined for (section 3.3.3)
 REPLAY_RULES = ("standard", "q-lambda", "modified")
 _TWO_PI = 2.0 * math.pi
+#: a weight beyond this saturates every unit it feeds for good (as the tabular guard)
+_BLOWUP = 1e15
 
 
 @dataclass(frozen=True)
@@ -304,93 +309,118 @@ def _replay_trial(
 # the training loop
 
 
-# _nrt=False: the loop allocates nothing, so it needs no reference counting (every inlined
-# helper taking an array would otherwise cost atomic increments per step); all scratch
-# comes in as arguments.
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _train(
-    wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, n_in, n_hid, n_out, multi,
-    rule, replay, lam, gamma, eta, corrected, t_start, t_end, t_trials, trial0, trial1,
-    max_steps, w, e, g_t, g_n, x_t, x_n, hid_t, hid_n, q_t, q_n, p_t, p_n, X, A, G,
-    payoff_out, steps_out, outcome_out, updates_out, rooms_out, updates,
-):  # fmt: skip
-    """Trials ``trial0 .. trial1 - 1`` of a run; returns ``(status, trials_done, updates)``
-    (trials_done counts the trial a divergence happened in, whose record is partial)."""
-    n_w = w.shape[0]
-    for trial in range(trial0, trial1):
-        temp = _temperature(trial, t_start, t_end, t_trials)
-        generate_room(wp, rooms, meta, segs, circs, bounds, pose)
-        rooms_out[trial, 0] = meta[M_GOAL_X]
-        rooms_out[trial, 1] = meta[M_GOAL_Y]
-        rooms_out[trial, 2] = pose[0]
-        rooms_out[trial, 3] = pose[1]
-        rooms_out[trial, 4] = pose[2]
-        steps = max_steps
-        outcome = TIMEOUT
-        r = 0.0
-        ok = True
-        if replay:
-            for t in range(max_steps):
-                x = X[t]
-                observe(wp, meta, segs, circs, pose, raw, x)
-                forward(w, x, n_in, n_hid, n_out, multi, hid_t, q_t)
-                a = _select(temp, q_t, agent, p_t, n_out)
-                A[t] = a
-                top = q_t[0]
-                for i in range(1, n_out):
-                    if q_t[i] > top:
-                        top = q_t[i]
-                G[t] = q_t[a] >= top
-                out = move(wp, meta, segs, circs, bounds, pose, a, events)
-                if out != RUNNING:
-                    outcome = out
-                    steps = t + 1
-                    break
-            r = final_payoff(wp, meta, pose, outcome)
-            ok = _replay_trial(n_in, n_hid, n_out, multi, rule, lam, gamma, eta, w, X, A, G,
-                               steps, r, hid_t, q_t, g_t)  # fmt: skip
-            updates += steps
-        else:
-            for j in range(n_w):
-                e[j] = 0.0
-            observe(wp, meta, segs, circs, pose, raw, x_t)
-            forward(w, x_t, n_in, n_hid, n_out, multi, hid_t, q_t)
-            a = _select(temp, q_t, agent, p_t, n_out)
-            gradient(w, x_t, n_in, n_hid, n_out, multi, hid_t, q_t, a, eta, g_t)
-            for t in range(max_steps):
-                out = move(wp, meta, segs, circs, bounds, pose, a, events)
-                finished = out != RUNNING or t + 1 == max_steps
-                a2 = 0
-                if finished:
+_TRAIN_KERNELS: dict = {}
+
+
+def _train_kernel(layout: Layout):
+    """The training loop compiled for one layout (made once per layout and process, and
+    cached on disk by numba, which keys closures by the values they capture)."""
+    key = layout.args
+    if key not in _TRAIN_KERNELS:
+        _TRAIN_KERNELS[key] = _make_train_kernel(*key)
+    return _TRAIN_KERNELS[key]
+
+
+def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI):  # noqa: N803 (constants)
+    """The loop with the layout as compile-time constants: with the sizes known, the dot
+    products, the loops over actions and the update's block bounds have fixed trip counts
+    (forward pass 440 -> 310 ns, update 290 -> 120 ns for six 26-3-1 networks).
+
+    ``_nrt=False``: the loop allocates nothing, so it needs no reference counting (every
+    inlined helper taking an array would otherwise cost atomic increments per step); all
+    scratch comes in as arguments.
+    """
+
+    @njit(cache=True, error_model="numpy", _nrt=False)
+    def _train(
+        wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, rule, replay, lam,
+        gamma, eta, corrected, t_start, t_end, t_trials, trial0, trial1, max_steps, w, e, g_t,
+        g_n, x_t, x_n, hid_t, hid_n, q_t, q_n, p_t, p_n, X, A, G, payoff_out, steps_out,
+        outcome_out, updates_out, rooms_out, updates,
+    ):  # fmt: skip
+        """Trials ``trial0 .. trial1 - 1`` of a run; returns ``(status, trials_done, updates)``
+        (trials_done counts the trial a divergence happened in, whose record is partial)."""
+        n_in = N_IN  # compile-time constants: the loops over inputs, units and actions unroll
+        n_hid = N_HID
+        n_out = N_OUT
+        multi = MULTI
+        n_w = w.shape[0]
+        for trial in range(trial0, trial1):
+            temp = _temperature(trial, t_start, t_end, t_trials)
+            generate_room(wp, rooms, meta, segs, circs, bounds, pose)
+            rooms_out[trial, 0] = meta[M_GOAL_X]
+            rooms_out[trial, 1] = meta[M_GOAL_Y]
+            rooms_out[trial, 2] = pose[0]
+            rooms_out[trial, 3] = pose[1]
+            rooms_out[trial, 4] = pose[2]
+            steps = max_steps
+            outcome = TIMEOUT
+            r = 0.0
+            ok = True
+            if replay:
+                for t in range(max_steps):
+                    x = X[t]
+                    observe(wp, meta, segs, circs, pose, raw, x)
+                    forward(w, x, n_in, n_hid, n_out, multi, hid_t, q_t)
+                    a = _select(temp, q_t, agent, p_t, n_out)
+                    A[t] = a
+                    top = q_t[0]
+                    for i in range(1, n_out):
+                        if q_t[i] > top:
+                            top = q_t[i]
+                    G[t] = q_t[a] >= top
+                    out = move(wp, meta, segs, circs, bounds, pose, a, events)
                     if out != RUNNING:
                         outcome = out
-                    steps = t + 1
-                    r = final_payoff(wp, meta, pose, outcome)
-                else:
-                    observe(wp, meta, segs, circs, pose, raw, x_n)
-                    forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
-                    a2 = _select(temp, q_n, agent, p_n, n_out)
-                _d, ok = _online_update(
-                    n_in, n_hid, n_out, multi, rule, lam, gamma, eta, corrected, w, e, g_t, g_n,
-                    x_n, hid_n, q_t, p_t, a, q_n, p_n, a2, r, finished,
-                )  # fmt: skip
-                updates += 1
-                if finished or not ok:
-                    steps = t + 1
-                    break
-                x_t, x_n = x_n, x_t
-                hid_t, hid_n = hid_n, hid_t
-                q_t, q_n = q_n, q_t
-                p_t, p_n = p_n, p_t
-                g_t, g_n = g_n, g_t
-                a = a2
-        payoff_out[trial] = r
-        steps_out[trial] = steps
-        outcome_out[trial] = outcome
-        updates_out[trial] = updates
-        if not ok or not all_finite(w):
-            return DIVERGED, trial + 1, updates
-    return OK, trial1, updates
+                        steps = t + 1
+                        break
+                r = final_payoff(wp, meta, pose, outcome)
+                ok = _replay_trial(n_in, n_hid, n_out, multi, rule, lam, gamma, eta, w, X, A, G,
+                                   steps, r, hid_t, q_t, g_t)  # fmt: skip
+                updates += steps
+            else:
+                for j in range(n_w):
+                    e[j] = 0.0
+                observe(wp, meta, segs, circs, pose, raw, x_t)
+                forward(w, x_t, n_in, n_hid, n_out, multi, hid_t, q_t)
+                a = _select(temp, q_t, agent, p_t, n_out)
+                gradient(w, x_t, n_in, n_hid, n_out, multi, hid_t, q_t, a, eta, g_t)
+                for t in range(max_steps):
+                    out = move(wp, meta, segs, circs, bounds, pose, a, events)
+                    finished = out != RUNNING or t + 1 == max_steps
+                    a2 = 0
+                    if finished:
+                        if out != RUNNING:
+                            outcome = out
+                        steps = t + 1
+                        r = final_payoff(wp, meta, pose, outcome)
+                    else:
+                        observe(wp, meta, segs, circs, pose, raw, x_n)
+                        forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
+                        a2 = _select(temp, q_n, agent, p_n, n_out)
+                    _d, ok = _online_update(
+                        n_in, n_hid, n_out, multi, rule, lam, gamma, eta, corrected, w, e, g_t, g_n,
+                        x_n, hid_n, q_t, p_t, a, q_n, p_n, a2, r, finished,
+                    )  # fmt: skip
+                    updates += 1
+                    if finished or not ok:
+                        steps = t + 1
+                        break
+                    x_t, x_n = x_n, x_t
+                    hid_t, hid_n = hid_n, hid_t
+                    q_t, q_n = q_n, q_t
+                    p_t, p_n = p_n, p_t
+                    g_t, g_n = g_n, g_t
+                    a = a2
+            payoff_out[trial] = r
+            steps_out[trial] = steps
+            outcome_out[trial] = outcome
+            updates_out[trial] = updates
+            if not ok or not all_within(w, _BLOWUP):
+                return DIVERGED, trial + 1, updates
+        return OK, trial1, updates
+
+    return _train
 
 
 # --------------------------------------------------------------------------------------------
@@ -577,15 +607,15 @@ def train_robot(
     raw = np.zeros(env.N_RAW)
     chunk = n_trials if progress is None else 2000
     status, done, total = OK, 0, 0
+    kernel = _train_kernel(lay)
     t0 = time.perf_counter()
     while done < n_trials and status == OK:
         stop = min(n_trials, done + chunk)
-        status, done, total = _train(
-            wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, *lay.args,
+        status, done, total = kernel(
+            wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events,
             rule_id(params.rule), replay, params.lam, params.gamma, params.eta,
             params.corrected, params.t_start, params.t_end, params.t_trials, done, stop,
-            max_steps, w, *scratch, X, A, G,
-            payoff, steps, outcome, updates, room_log, total,
+            max_steps, w, *scratch, X, A, G, payoff, steps, outcome, updates, room_log, total,
         )  # fmt: skip
         if progress is not None:
             progress(done, n_trials)
