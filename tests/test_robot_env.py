@@ -140,6 +140,12 @@ def test_ranges_by_hand():
     assert raw[2] == pytest.approx(5.0)
     R.sense(wp, meta, segs, circs, 10.0, 20.0, math.pi / 2, raw)
     assert raw[2] == pytest.approx(4.0)  # the circle's bottom at y = 24
+    # a long bar along the ray, stored after a small box beyond it: its bounding circle
+    # reaches past the box's hit, but its near end is hit first
+    bar = _rect(12, 19.5, 30, 20.5)
+    wp, meta, segs, circs, _ = _hand_room(polys=[_rect(20, 18, 22, 22), bar])
+    R.sense(wp, meta, segs, circs, 10.0, 20.0, 0.0, raw)
+    assert raw[2] == pytest.approx(2.0)
 
 
 def test_goal_distance_and_angle_by_hand():
