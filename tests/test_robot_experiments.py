@@ -294,9 +294,17 @@ def test_real_run_config_at_a_tiny_scale():
     assert out["status"] in ("ok", "diverged") and res["trials_done"] == 30
     assert len(res["block_payoff"]) == 1 and res["window"] == 5
     assert res["weights"].shape == (510,) and np.isfinite(res["weights"]).all()
-    assert _stored_size(res) < 10_000
     assert math.isfinite(res["mean_payoff"]) and 0 <= res["mean_payoff"] <= 1
     assert ex.run_config(cfg)["result"]["mean_payoff"] == res["mean_payoff"]  # deterministic
+
+
+def test_real_paper_scale_run_is_small():
+    """The thesis's best robot, 30,000 trials (a few seconds): the stored result is ~10 kB."""
+    (cfg,) = ex.experiment_configs(ex.get_experiment("table4.6"), runs=1, trials=30_000)["normal"]
+    res = ex.run_config(cfg)["result"]
+    assert 5_000 < _stored_size(res) < 20_000
+    assert res["trials_done"] == 30_000 and len(res["block_payoff"]) == 300
+    assert res["block_updates"][-1] == res["updates"] > 0
 
 
 def test_real_evaluation_and_picture_reports(tmp_path: Path):
