@@ -28,7 +28,7 @@ from sarsalab.learners.connectionist import (
     train_robot,
     trajectories,
 )
-from sarsalab.reference_mlp import online_reference, replay_reference
+from sarsalab.reference_mlp import numpy_online_train, online_reference, replay_reference
 from sarsalab.rules import RULES
 from sarsalab.validation import ConfigError
 
@@ -112,6 +112,26 @@ def test_separate_networks_move_by_their_traces():
     step = W[6] - W[5]  # the update for row 6 (action 0): every network selected before
     for k in range(6):
         assert np.abs(step[k * 85 : (k + 1) * 85]).max() > 0
+
+
+@pytest.mark.parametrize(
+    "rule,arch,jump",
+    [(r, "separate", False) for r in RULES]
+    + [("modified", "multi", False), ("q-lambda", "multi", False), ("modified", "separate", True)],
+)
+def test_training_run_matches_numpy_run(rule, arch, jump):
+    """End to end: 25 trials of the compiled training loop (room generation, sensing,
+    Boltzmann draws, time-out and final payoffs, temperature schedule, the update) equal
+    :func:`numpy_online_train` (figs. 3.3 / 3.4 in NumPy over reference_robot's NumPy
+    world, the same streams): the same trial lengths and payoffs, weights to 1e-12."""
+    world = RobotWorld(jump=jump)
+    p = MLPParams(rule=rule, architecture=arch, t_trials=20)
+    fast = train_robot(world, p, n_trials=25, seed=3)
+    slow = numpy_online_train(world, p, 25, 3)
+    np.testing.assert_array_equal(fast.steps, slow["steps"])
+    np.testing.assert_allclose(fast.payoff, slow["payoff"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.weights, slow["weights"], rtol=0, atol=1e-12)
+    assert fast.steps.sum() > 400
 
 
 # --------------------------------------------------------------------------------------------

@@ -240,3 +240,95 @@ def replay_reference(
         q_t = ref_forward(layout, w, X[t])[a]
         w = w + eta * (q_dash - q_t) * ref_gradient(layout, w, X[t], a)
     return w
+
+
+# --------------------------------------------------------------------------------------------
+# a whole on-line training run in plain NumPy (end-to-end oracle and benchmark baseline)
+
+
+def _draw(q: np.ndarray, temperature: float, stream) -> tuple[int, np.ndarray]:
+    """An action and the probabilities it was drawn with, consuming ``stream`` (a
+    :class:`sarsalab._rng.PyStream`) exactly as sarsalab's selectors do: Boltzmann weights
+    ``exp((Q - max Q) / T)`` (taken as 0 below ``exp(-37)``), ``u = uniform * total``, the
+    first action whose cumulative weight exceeds ``u``; at ``T = 0`` a uniformly random one
+    of the tied maxima (``randint(k)``, drawn only if ``k > 1``)."""
+    n = len(q)
+    if temperature == 0.0:
+        top = [i for i in range(n) if q[i] == q.max()]
+        pick = 0 if len(top) == 1 else stream.randint(len(top))
+        return top[pick], probabilities(q, 0.0)
+    x = (q - q.max()) / temperature
+    z = np.where(x > -37.0, np.exp(x), 0.0)
+    u = stream.uniform() * z.sum()
+    a = min(int((np.cumsum(z) <= u).sum()), n - 1)
+    return a, z / z.sum()
+
+
+def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
+    """On-line training on the robot world in plain NumPy: figs. 3.3 / 3.4 as in
+    :func:`online_reference` (uncorrected), with the world of
+    :mod:`sarsalab.reference_robot` (NumPy sensors, coding and moves).  Rooms come from
+    the compiled generator (the data, not the method), the streams are the compiled
+    learner's (ROOMS, AGENT, EVENTS, INIT of ``seed``), so for as long as no action is a
+    near tie the two runs take the same actions.  Returns ``payoff``, ``steps``,
+    ``weights``; also the benchmark's plain-NumPy baseline (same work per step: sensing,
+    all K networks, Boltzmann selection, TD error, trace and weight updates)."""
+    from sarsalab import _rng
+    from sarsalab.approx.mlp import Layout
+    from sarsalab.envs import robot as env
+    from sarsalab.reference_robot import final_payoff_py, move_np, observe_np
+
+    if params.corrected or params.method != "online":
+        raise ValueError("numpy_online_train does the uncorrected on-line method only")
+    rule = params.rule
+    two = rule in TWO_ERROR
+    lay = Layout(env.N_INPUTS, params.hidden, world.n_actions, params.architecture)
+    init = _rng.PyStream(_rng.make_stream(seed, env.INIT))
+    w = np.array([params.init_scale * (2.0 * init.uniform() - 1.0) for _ in range(lay.n_weights)])
+    wp = world.params_array()
+    meta, segs, circs, bounds = world.new_room()
+    rooms = _rng.make_stream(seed, env.ROOMS)
+    agent = _rng.PyStream(_rng.make_stream(seed, env.AGENT))
+    events = _rng.PyStream(_rng.make_stream(seed, env.EVENTS))
+    lam, gamma, eta = params.lam, params.gamma, params.eta
+    pose = np.zeros(3)
+    payoffs, lengths = [], []
+    for trial in range(n_trials):
+        if trial >= params.t_trials:
+            temp = params.t_end
+        else:
+            temp = params.t_start + (params.t_end - params.t_start) * (trial / params.t_trials)
+        env.generate_room(wp, rooms, meta, segs, circs, bounds, pose)
+        x = observe_np(wp, meta, segs, circs, pose)[1]
+        q = ref_forward(lay, w, x)
+        a, p = _draw(q, temp, agent)
+        grad = ref_gradient(lay, w, x, a)
+        e = np.zeros_like(w) if two else grad.copy()
+        for t in range(world.max_steps):
+            out = move_np(wp, meta, segs, circs, bounds, pose, a, events)
+            q_prev, p_prev, grad_prev, a_prev = q, p, grad, a
+            if out != env.RUNNING or t + 1 == world.max_steps:
+                end = out if out != env.RUNNING else env.TIMEOUT
+                target = final_payoff_py(wp, meta, pose, end)
+                finished = True
+            else:
+                x = observe_np(wp, meta, segs, circs, pose)[1]
+                q = ref_forward(lay, w, x)
+                a, p = _draw(q, temp, agent)
+                grad = ref_gradient(lay, w, x, a)
+                target = gamma * _bootstrap(rule, q, p, a)
+                finished = False
+            delta = target - q_prev[a_prev]
+            if two:
+                base = q_prev.max() if rule == "q-lambda" else float(p_prev @ q_prev)
+                w = w + eta * (delta * grad_prev + (target - base) * e)
+                e = gamma * lam * (e + grad_prev)
+            else:
+                w = w + eta * delta * e
+                if not finished:
+                    e = _trace_factor(rule, gamma, q, p, a) * lam * e + grad
+            if finished:
+                payoffs.append(target)
+                lengths.append(t + 1)
+                break
+    return {"payoff": np.array(payoffs), "steps": np.array(lengths), "weights": w}
