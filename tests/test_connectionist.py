@@ -267,12 +267,12 @@ def test_reproducible_and_same_rooms_for_every_rule():
 
 
 def test_chunked_run_equals_one_call():
-    """A progress callback splits the run into chunks of 2,000 trials; same numbers."""
+    """A progress callback splits the run into chunks of 2,000 trials and is told how many
+    trials each chunk finished; same numbers as one call."""
     calls = []
     a = train_robot(WORLD, MLPParams(), n_trials=4500, seed=3)
-    b = train_robot(WORLD, MLPParams(), n_trials=4500, seed=3,
-                    progress=lambda d, n: calls.append((d, n)))  # fmt: skip
-    assert calls == [(2000, 4500), (4000, 4500), (4500, 4500)]
+    b = train_robot(WORLD, MLPParams(), n_trials=4500, seed=3, progress=calls.append)
+    assert calls == [2000, 2000, 500]
     assert _same(a, b) and np.array_equal(a.updates, b.updates)
 
 
@@ -431,6 +431,11 @@ def test_trajectories(trained):
     assert "goal" in tr["outcomes"]
     cat = trajectories(WORLD, trained, MLPParams(), seed=3, starts=2, max_steps=500,
                        target_speed=0.5, temperature=0.01)  # fmt: skip
-    for path, target in zip(cat["paths"], cat["targets"], strict=True):
+    for path, target, goals in zip(cat["paths"], cat["targets"], cat["target_goals"],
+                                   strict=True):  # fmt: skip
         assert len(path) == len(target)
         assert (np.hypot(*np.diff(target[:, :2], axis=0).T) <= 0.45 + 1e-9).all()
+        assert tuple(goals[0]) == cat["goal"]
+    polys = tr["polygons"]
+    assert len(polys) == 4 and all(p.shape == (4, 2) for p in polys)
+    assert sum(len(p) for p in polys) == len(tr["segments"])

@@ -566,8 +566,9 @@ def train_robot(
 
     Streams from ``seed``: ROOMS (room generation only, so every rule sees the same rooms),
     AGENT (action selection), EVENTS (the jump), INIT (initial weights, unless ``weights``
-    is given).  ``progress(trials_done, n_trials)`` is called between chunks of about
-    2,000 trials if given (otherwise the run is one compiled call).
+    is given).  ``progress(n)`` is called after each chunk of (at most) 2,000 trials with
+    the number of trials that chunk finished, e.g. ``Progress.update`` of
+    :mod:`sarsalab.experiments.progress` (without it the run is one compiled call).
     """
     if not isinstance(world, RobotWorld):
         raise ConfigError("world must be a RobotWorld")
@@ -610,6 +611,7 @@ def train_robot(
     kernel = _train_kernel(lay)
     t0 = time.perf_counter()
     while done < n_trials and status == OK:
+        before = done
         stop = min(n_trials, done + chunk)
         status, done, total = kernel(
             wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events,
@@ -618,7 +620,7 @@ def train_robot(
             max_steps, w, *scratch, X, A, G, payoff, steps, outcome, updates, room_log, total,
         )  # fmt: skip
         if progress is not None:
-            progress(done, n_trials)
+            progress(done - before)
     seconds = time.perf_counter() - t0
     n = done
     return RobotTrainResult(
@@ -643,11 +645,12 @@ def train_robot(
 @njit(cache=True, inline="always", error_model="numpy")
 def _episode(
     wp, meta, segs, circs, bounds, pose, raw, x, hid, q, p, n_in, n_hid, n_out, multi, w,
-    temp, max_steps, agent, events, catcher, wp_t, meta_t, pose_t, record, path, path_t,
+    temp, max_steps, agent, events, catcher, wp_t, meta_t, pose_t, record, path, path_t, goals,
 ):  # fmt: skip
     """One trial without learning from ``pose``; returns ``(outcome, steps)``.  With
     ``catcher`` the goal is the target robot's position (module docstring).  With
-    ``record`` the poses (and the target's) go to ``path[0 .. steps]``."""
+    ``record`` the poses (and the target's, and the target's goal) go to
+    ``path[0 .. steps]`` (``path_t``, ``goals``)."""
     gr = wp[W_GOAL_R]
     for t in range(max_steps):
         if catcher:
@@ -657,6 +660,8 @@ def _episode(
             for i in range(3):
                 path[t, i] = pose[i]
                 path_t[t, i] = pose_t[i]
+            goals[t, 0] = meta_t[M_GOAL_X]
+            goals[t, 1] = meta_t[M_GOAL_Y]
         observe(wp, meta, segs, circs, pose, raw, x)
         forward(w, x, n_in, n_hid, n_out, multi, hid, q)
         a = _select(temp, q, agent, p, n_out)
@@ -686,11 +691,15 @@ def _episode(
                 for i in range(3):
                     path[t + 1, i] = pose[i]
                     path_t[t + 1, i] = pose_t[i]
+                goals[t + 1, 0] = meta_t[M_GOAL_X]
+                goals[t + 1, 1] = meta_t[M_GOAL_Y]
             return out, t + 1
     if record:
         for i in range(3):
             path[max_steps, i] = pose[i]
             path_t[max_steps, i] = pose_t[i]
+        goals[max_steps, 0] = meta_t[M_GOAL_X]
+        goals[max_steps, 1] = meta_t[M_GOAL_Y]
     return TIMEOUT, max_steps
 
 
@@ -718,6 +727,7 @@ def _evaluate(
         out, steps = _episode(
             wp, meta, segs, circs, bounds, pose, raw, x, hid, q, p, n_in, n_hid, n_out, multi,
             w, temp, max_steps, agent, events, catcher, wp_t, meta_t, pose_t, False, path, path,
+            path,
         )  # fmt: skip
         payoff_out[k] = final_payoff(wp, meta, pose, out)
         steps_out[k] = steps
@@ -727,11 +737,12 @@ def _evaluate(
 @njit(cache=True, error_model="numpy")
 def _record(
     wp, meta, segs, circs, bounds, pose, raw, x, hid, q, p, n_in, n_hid, n_out, multi, w,
-    temp, max_steps, agent, events, catcher, wp_t, meta_t, pose_t, path, path_t,
+    temp, max_steps, agent, events, catcher, wp_t, meta_t, pose_t, path, path_t, goals,
 ):  # fmt: skip
     return _episode(
         wp, meta, segs, circs, bounds, pose, raw, x, hid, q, p, n_in, n_hid, n_out, multi, w,
         temp, max_steps, agent, events, catcher, wp_t, meta_t, pose_t, True, path, path_t,
+        goals,
     )  # fmt: skip
 
 
@@ -797,7 +808,8 @@ def evaluate_robot(
     ``temperature`` 0 is greedy (ties at random), else Boltzmann.  ``target_speed`` S
     makes it the catcher task (module docstring; 'goal' then counts catches).  Returns
     ``payoff`` (mean final payoff), ``goal`` (and ``caught`` for the catcher), ``crash``,
-    ``timeout`` (counts), ``steps`` (mean trial length), ``n_rooms`` and the per-room
+    ``timeout`` (counts), ``mean_steps`` (mean trial length; also as ``steps``),
+    ``n_rooms`` and the per-room
     arrays ``payoffs``, ``lengths``, ``outcomes``.
     """
     lay, w, (raw, x, hid, q, p) = _eval_setup(world, weights, params, temperature, max_steps)
@@ -821,6 +833,7 @@ def evaluate_robot(
         "crash": int((outcome == CRASH).sum()),
         "timeout": int((outcome == TIMEOUT).sum()),
         "steps": float(steps.mean()),
+        "mean_steps": float(steps.mean()),
         "n_rooms": n_rooms,
         "payoffs": payoff,
         "lengths": steps,
@@ -829,6 +842,16 @@ def evaluate_robot(
     if target_speed is not None:
         res["caught"] = res["goal"]
     return res
+
+
+def _polygons(meta: np.ndarray, segs: np.ndarray) -> list[np.ndarray]:
+    """The obstacle polygons as ``(k, 2)`` vertex arrays (edge groups of ``meta``)."""
+    polys, first = [], 0
+    for g in range(int(meta[env.M_NGROUPS])):
+        end = int(meta[env.M_GROUPS + 4 * g + 3])
+        polys.append(segs[first:end, :2].copy())
+        first = end
+    return polys
 
 
 def trajectories(
@@ -851,9 +874,10 @@ def trajectories(
     the room's own start pose (a given room: drawn like the others), the others are drawn
     by the start rule (a fixed room: its start poses).  Returns ``paths`` (one ``(n, 3)``
     array of poses x, y, heading per start, start and end included), ``outcomes``,
-    ``steps``, ``size``, ``goal``, ``segments`` and ``circles`` of the room, ``room`` (its
-    arrays) and, for the catcher, ``targets`` (the target's paths; the room goal is the
-    target's first goal).
+    ``steps``, ``size``, ``goal``, ``segments``, ``polygons`` (vertex arrays) and
+    ``circles`` of the room, ``room`` (its arrays) and, for the catcher, ``targets`` (the
+    target's paths) and ``target_goals`` (per start, the ``(m, 2)`` goals the target
+    headed for in turn; the room's goal is the first).
     """
     lay, w, (raw, x, hid, q, p) = _eval_setup(world, weights, params, temperature, max_steps)
     starts = check_int("starts", starts, 1, 10_000)
@@ -873,20 +897,25 @@ def trajectories(
         _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
     goal = (float(meta[M_GOAL_X]), float(meta[M_GOAL_Y]))
     room_arrays = tuple(a.copy() for a in (meta, segs, circs, bounds))
-    paths, targets, outcomes, lengths = [], [], [], []
+    paths, targets, target_goals, outcomes, lengths = [], [], [], [], []
     for k in range(starts):
         if k > 0:
             meta[M_GOAL_X], meta[M_GOAL_Y] = goal
             _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
         path = np.zeros((max_steps + 1, 3))
         path_t = np.zeros((max_steps + 1, 3))
+        goal_t = np.zeros((max_steps + 1, 2))
         out, n = _record(
             wp, meta, segs, circs, bounds, pose, raw, x, hid, q, p, *lay.args, w,
             float(temperature), int(max_steps), agent, events, catcher, wp_t, meta_t, pose_t,
-            path, path_t,
+            path, path_t, goal_t,
         )  # fmt: skip
         paths.append(path[: n + 1].copy())
         targets.append(path_t[: n + 1].copy())
+        g = goal_t[: n + 1]
+        keep = np.ones(len(g), dtype=bool)
+        keep[1:] = (g[1:] != g[:-1]).any(axis=1)
+        target_goals.append(g[keep].copy())
         outcomes.append(env.OUTCOME_NAMES[out])
         lengths.append(int(n))
     meta[M_GOAL_X], meta[M_GOAL_Y] = goal
@@ -897,9 +926,11 @@ def trajectories(
         "size": float(wp[env.W_SIZE]),
         "goal": goal,
         "segments": segs[: int(meta[env.M_NSEGS])].copy(),
+        "polygons": _polygons(meta, segs),
         "circles": circs[: int(meta[env.M_NCIRCS])].copy(),
         "room": room_arrays,
     }
     if catcher:
         res["targets"] = targets
+        res["target_goals"] = target_goals
     return res
