@@ -903,7 +903,9 @@ def format_table(summ: dict) -> str:
         f"scale {sc['name']}: {sc['robots_per_cell']} robot(s) per cell, trials "
         + ", ".join(f"{n:,}" for n in sorted(set(summ["n_trials"].values())))
         + f" (thesis 30,000 / 50,000), T over {sc['t_trials']:,} trials, success window "
-        f"{sc['window']:,}; crash test {sc['crash']}; base seed {sc['base_seed']}",
+        f"{sc['window']:,}; crash test {sc['crash']}; base seed {sc['base_seed']} (run seeds "
+        + ", ".join(str(x) for x in sc["seeds"])
+        + ")",
         "",
     ]
     lines += {
