@@ -142,6 +142,9 @@ class Picture:
     target_speed: float | None = None  # catcher (fig. 4.14)
     room_index: int = 0  # which generated room; equal indices give the same room
     max_steps: int = 200
+    #: take the first room from room_index on (of 50) whose first path lasts at least this
+    #: many steps (the longest if none does), so that a catcher picture shows a chase
+    min_steps: int = 0
 
 
 @dataclass(frozen=True)
@@ -545,6 +548,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                     "normal",
                     target_speed=0.5,
                     max_steps=500,
+                    min_steps=40,
                 ),
                 Picture(
                     "speed-0.9",
@@ -553,6 +557,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                     target_speed=0.9,
                     room_index=1,
                     max_steps=500,
+                    min_steps=40,
                 ),
             ),
         ),  # fmt: skip

@@ -316,16 +316,23 @@ def _picture(pic: Picture, rd: RunData) -> dict:
             out.append(_picture_record(name, tr, world.room.polygons))
         return {"picture": pic, "rooms": out}
     world = _eval_world(cfg, pic.world, pic.max_steps)
-    tr = trajectories(
-        world,
-        weights,
-        params,
-        seed=(cfg["seed"] + pic.room_index) % 2**63,
-        starts=pic.starts,
-        max_steps=pic.max_steps,
-        target_speed=pic.target_speed,
-    )
-    return {"picture": pic, "rooms": [_picture_record("", tr)]}
+    best = None
+    for i in range(pic.room_index, pic.room_index + (50 if pic.min_steps else 1)):
+        tr = trajectories(
+            world,
+            weights,
+            params,
+            seed=(cfg["seed"] + i) % 2**63,
+            starts=pic.starts,
+            max_steps=pic.max_steps,
+            target_speed=pic.target_speed,
+        )
+        if best is None or len(tr["paths"][0]) > len(best["paths"][0]):
+            best = tr
+        if len(tr["paths"][0]) - 1 >= pic.min_steps:
+            best = tr
+            break
+    return {"picture": pic, "rooms": [_picture_record("", best)]}
 
 
 def room_polygons(meta: np.ndarray, segs: np.ndarray) -> list[np.ndarray]:
@@ -344,18 +351,18 @@ def room_polygons(meta: np.ndarray, segs: np.ndarray) -> list[np.ndarray]:
 
 def _picture_record(room: str, tr: dict, polygons=None) -> dict:
     """A trajectories() answer as plain arrays for plotting; for the catcher the paths are
-    (target, catcher) of the first start."""
+    (target, catcher) of the first start and the goals every goal the target headed for."""
     catcher = "targets" in tr
     paths = [tr["targets"][0], tr["paths"][0]] if catcher else tr["paths"]
     if polygons is None:
-        meta, segs = tr["room"][0], tr["room"][1]
-        polygons = room_polygons(meta, segs)
+        polygons = tr["polygons"] if "polygons" in tr else room_polygons(*tr["room"][:2])
+    goals = tr["target_goals"][0] if catcher and "target_goals" in tr else tr["goal"]
     return {
         "room": room,
         "size": float(tr["size"]),
         "polygons": [np.asarray(p) for p in polygons],
         "circles": np.asarray(tr["circles"]),
-        "goals": np.asarray(tr["goal"], dtype=np.float64).reshape(-1, 2),
+        "goals": np.asarray(goals, dtype=np.float64).reshape(-1, 2),
         "paths": [np.asarray(p) for p in paths],
         "outcomes": list(tr["outcomes"][:1] if catcher else tr["outcomes"]),
         "labels": ["target", "catcher"] if catcher else None,
