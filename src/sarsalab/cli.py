@@ -18,25 +18,80 @@ from sarsalab import __version__
 EXIT_BAD_INPUT = 2
 
 
-def _experiments():
-    from sarsalab.experiments import racetrack
+def _chapters() -> dict:
+    """Group id -> the experiments module of that chapter (each has the same shape:
+    EXPERIMENTS, get_experiment, resolve_scale, experiment_configs, run_config)."""
+    from sarsalab.experiments import racetrack, robot
 
-    return racetrack
+    return {"chapter2": racetrack, "chapter4": robot}
 
 
 def _groups() -> dict[str, tuple[str, ...]]:
-    """Ids that name several experiments at once."""
-    ids = tuple(_experiments().EXPERIMENTS)
-    return {"chapter2": tuple(i for i in ids if i.startswith("fig2."))}
+    """Ids that name several experiments at once: one per chapter."""
+    return {g: tuple(m.EXPERIMENTS) for g, m in _chapters().items()}
 
 
-def _resolve_ids(eid: str) -> tuple[str, ...]:
-    ex = _experiments()
-    groups = _groups()
-    if eid in groups:
-        return groups[eid]
-    ex.get_experiment(eid)
-    return (eid,)
+def _resolve_ids(eid: str) -> tuple[str, tuple[str, ...]]:
+    """``(chapter group, experiment ids)`` of an experiment or group id."""
+    chapters = _chapters()
+    if eid in chapters:
+        return eid, tuple(chapters[eid].EXPERIMENTS)
+    for group, mod in chapters.items():
+        if eid in mod.EXPERIMENTS:
+            return group, (eid,)
+    from sarsalab.validation import ConfigError
+
+    valid = [i for m in chapters.values() for i in m.EXPERIMENTS] + list(chapters)
+    raise ConfigError(f"unknown experiment {eid!r}; valid experiments are: {', '.join(valid)}")
+
+
+def _scale(group: str, args) -> dict:
+    """The scale options of a chapter, validated; options of another chapter are refused."""
+    from sarsalab.validation import ConfigError
+
+    mod = _chapters()[group]
+    if group == "chapter2":
+        for opt, val in (("--trials", args.trials), ("--crash", args.crash)):
+            if val is not None:
+                raise ConfigError(
+                    f"{opt} applies to the robot experiments (chapter 4); the race-track "
+                    "experiments take --epochs"
+                )
+        runs, epochs = mod.resolve_scale(args.scale, args.runs, args.epochs)
+        return {"runs": runs, "epochs": epochs}
+    if args.epochs is not None:
+        raise ConfigError(
+            "--epochs applies to the race-track experiments (chapter 2); the robot "
+            "experiments take --trials"
+        )
+    runs, trials = mod.resolve_scale(args.scale, args.runs, args.trials)
+    return {"runs": runs, "trials": trials, "crash": args.crash or "forward"}
+
+
+def _scale_text(scale: dict) -> str:
+    if "epochs" in scale:
+        return f"{scale['runs']} per curve, {scale['epochs']} epochs of 20 trials"
+    return (
+        f"{scale['runs']} per cell, {scale['trials']:,} trials per 30,000-trial run, "
+        f"crash test {scale['crash']}"
+    )
+
+
+def _same_options(args) -> str:
+    """The scale and store options the user gave, so that a printed next step selects
+    exactly the same runs."""
+    parts = []
+    if args.scale != "paper":
+        parts.append(f"--scale {args.scale}")
+    for opt in ("runs", "epochs", "trials", "crash"):
+        val = getattr(args, opt, None)
+        if val is not None:
+            parts.append(f"--{opt} {val}")
+    if args.seed != 0:
+        parts.append(f"--seed {args.seed}")
+    if str(args.store) != "sarsalab-results.db":
+        parts.append(f"--store {args.store}")
+    return "".join(" " + p for p in parts)
 
 
 def _dump(obj) -> None:
@@ -57,8 +112,11 @@ def _emit(args, obj, render) -> int:
 
 
 def cmd_list(args) -> int:
-    ex = _experiments()
-    rows = [{"id": e.id, "what": e.title} for e in ex.EXPERIMENTS.values()]
+    rows = [
+        {"id": e.id, "what": e.title, "chapter": g}
+        for g, mod in _chapters().items()
+        for e in mod.EXPERIMENTS.values()
+    ]
     rows += [{"id": g, "what": "all of " + ", ".join(ids)} for g, ids in _groups().items()]
     if args.json:
         _dump(rows)
@@ -69,19 +127,17 @@ def cmd_list(args) -> int:
     return 0
 
 
-def _configs_for(ids, args):
-    ex = _experiments()
-    runs, epochs = ex.resolve_scale(args.scale, args.runs, args.epochs)
+def _configs_for(group: str, ids, args, scale: dict) -> dict[str, list[dict]]:
+    """Experiment id -> the configurations of all its runs."""
+    mod = _chapters()[group]
     per_exp = {}
     for i in ids:
-        cfgs = ex.experiment_configs(
-            ex.get_experiment(i), runs=runs, epochs=epochs, base_seed=args.seed
-        )
+        cfgs = mod.experiment_configs(mod.get_experiment(i), base_seed=args.seed, **scale)
         per_exp[i] = [c for cs in cfgs.values() for c in cs]
-    return runs, epochs, per_exp
+    return per_exp
 
 
-def _cost(config: dict) -> float:
+def _racetrack_cost(config: dict) -> float:
     """A rough relative cost, so the longest runs start first and the cores stay busy."""
     rule = config["params"]["rule"]
     per_rule = {
@@ -96,19 +152,21 @@ def _cost(config: dict) -> float:
 
 
 def cmd_run(args) -> int:
-    from sarsalab.experiments.racetrack import run_config
     from sarsalab.experiments.store import ResultStore, config_key
     from sarsalab.experiments.sweep import run_sweep
 
-    ids = _resolve_ids(args.experiment)
-    runs, epochs, per_exp = _configs_for(ids, args)
+    group, ids = _resolve_ids(args.experiment)
+    mod = _chapters()[group]
+    scale = _scale(group, args)
+    per_exp = _configs_for(group, ids, args, scale)
     unique = {config_key(c): c for cs in per_exp.values() for c in cs}
-    configs = sorted(unique.values(), key=_cost, reverse=True)
+    cost = _racetrack_cost if group == "chapter2" else mod.cost
+    configs = sorted(unique.values(), key=cost, reverse=True)
     t0 = time.perf_counter()
     with ResultStore(args.store) as store:
         summary = run_sweep(
             configs,
-            run_config,
+            mod.run_config,
             store,
             workers=args.workers,
             experiment=args.experiment,
@@ -119,56 +177,63 @@ def cmd_run(args) -> int:
             store.tag_many([config_key(c) for c in cs], i)
     out = {
         "experiment": args.experiment,
-        "runs_per_curve": runs,
-        "epochs": epochs,
+        **scale,
         "store": str(args.store),
         "distinct_runs": summary.total,
         "already_done": summary.already_done,
         "ran": summary.ran,
         "diverged": summary.diverged,
         "wall_seconds": time.perf_counter() - t0,
+        "next": f"sarsalab report {args.experiment}{_same_options(args)}",
     }
     if args.json:
         _dump(out)
     else:
         print(
-            f"{args.experiment}: {summary.total} distinct runs ({runs} per curve, {epochs} "
-            f"epochs of 20 trials): {summary.already_done} already in {args.store}, "
-            f"{summary.ran} run now ({summary.diverged} diverged) in "
-            f"{out['wall_seconds']:.1f} s"
+            f"{args.experiment}: {summary.total} distinct runs ({_scale_text(scale)}): "
+            f"{summary.already_done} already in {args.store}, {summary.ran} run now "
+            f"({summary.diverged} diverged) in {out['wall_seconds']:.1f} s"
         )
-        print(
-            f"next: sarsalab report {args.experiment}"
-            + (f" --store {args.store}" if str(args.store) != "sarsalab-results.db" else "")
-        )
+        print(f"next: {out['next']}")
     return 0
+
+
+def _report_module(group: str):
+    if group == "chapter2":
+        from sarsalab.report import racetrack
+
+        return racetrack
+    from sarsalab.report import robot
+
+    return robot
 
 
 def cmd_report(args) -> int:
     from sarsalab.experiments.store import ResultStore
-    from sarsalab.report.racetrack import collect, format_table, summary, write_report
 
-    ex = _experiments()
-    ids = _resolve_ids(args.experiment)
-    runs, epochs = ex.resolve_scale(args.scale, args.runs, args.epochs)
+    group, ids = _resolve_ids(args.experiment)
+    mod = _chapters()[group]
+    rep = _report_module(group)
+    scale = _scale(group, args)
     if not Path(args.store).exists():
         raise FileNotFoundError(
-            f"no results store at {args.store}; run `sarsalab run {args.experiment}` first"
+            f"no results store at {args.store}; run "
+            f"`sarsalab run {args.experiment}{_same_options(args)}` first"
         )
     results = []
     with ResultStore(args.store) as store:
         for i in ids:
-            exp = ex.get_experiment(i)
-            data = collect(exp, store, runs=runs, epochs=epochs, base_seed=args.seed)
-            files = write_report(exp, data, Path(args.out) / i)
-            summ = summary(exp, data)
+            exp = mod.get_experiment(i)
+            data = rep.collect(exp, store, base_seed=args.seed, **scale)
+            files = rep.write_report(exp, data, Path(args.out) / i)
+            summ = rep.summary(exp, data)
             summ["files"] = [str(f) for f in files]
             results.append(summ)
     if args.json:
         _dump(results if len(results) > 1 else results[0])
     else:
         for summ in results:
-            print(format_table(summ))
+            print(rep.format_table(summ))
             print("wrote: " + ", ".join(summ["files"]))
             print()
     return 0
@@ -178,9 +243,22 @@ def cmd_bench(args) -> int:
     from sarsalab.bench import bench_racetrack, format_bench
     from sarsalab.validation import check_int
 
+    if args.target == "robot":
+        from sarsalab.bench import bench_robot, format_bench_robot
+
+        b = bench_robot(
+            n_trials=check_int("trials", 2_000 if args.trials is None else args.trials, 1),
+            numpy_steps=check_int(
+                "python-steps", 20_000 if args.python_steps is None else args.python_steps, 1
+            ),
+            repeats=check_int("repeats", args.repeats, 1),
+        )
+        return _emit(args, b, format_bench_robot)
     b = bench_racetrack(
-        n_trials=check_int("trials", args.trials, 1),
-        python_steps=check_int("python-steps", args.python_steps, 1),
+        n_trials=check_int("trials", 100 if args.trials is None else args.trials, 1),
+        python_steps=check_int(
+            "python-steps", 100_000 if args.python_steps is None else args.python_steps, 1
+        ),
         repeats=check_int("repeats", args.repeats, 1),
     )
     return _emit(args, b, format_bench)
@@ -193,19 +271,38 @@ def cmd_demo(args) -> int:
     return _emit(args, s, format_demo)
 
 
+_RACETRACK_ONLY = ("track", "tau", "threshold", "policy")
+_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "jump", "hidden", "architecture",
+               "max_steps", "world_kind")  # fmt: skip
+
+
+def _refuse_other_world(args, names: tuple[str, ...], world: str, other: str) -> None:
+    from sarsalab.validation import ConfigError
+
+    for name in names:
+        if getattr(args, name) not in (None, False):
+            opt = "--" + ("world" if name == "world_kind" else name.replace("_", "-"))
+            raise ConfigError(f"{opt} applies to `sarsalab train {other}`, not to {world}")
+
+
 def cmd_train(args) -> int:
+    if args.world == "robot":
+        return cmd_train_robot(args)
+    _refuse_other_world(args, _ROBOT_ONLY, "the race track", "robot")
     import numpy as np
 
     from sarsalab.envs.racetrack import load_track
     from sarsalab.learners.tabular import evaluate_greedy, train
     from sarsalab.solvers import optimal_expected_steps
 
-    track = load_track(args.track)
+    track = load_track(args.track or "small")
     t0 = time.perf_counter()
     res = train(
-        track, args.rule, n_trials=args.trials, seed=args.seed, lam=args.lam,
-        alpha0=args.alpha0, tau=args.tau, threshold=args.threshold, policy=args.policy,
-        corrected=args.corrected,
+        track, args.rule, n_trials=200 if args.trials is None else args.trials, seed=args.seed,
+        lam=0.75 if args.lam is None else args.lam,
+        alpha0=0.5 if args.eta is None else args.eta, tau=args.tau or 300.0,
+        threshold=0.1 if args.threshold is None else args.threshold,
+        policy=args.policy or "boltzmann", corrected=args.corrected,
     )  # fmt: skip
     ev = evaluate_greedy(track, res.q, n_trials=100, seed=args.seed)
     out = {
@@ -233,6 +330,192 @@ def cmd_train(args) -> int:
     return _emit(args, out, lambda o: "\n".join(f"{k:<26} {v}" for k, v in o.items()))
 
 
+def cmd_train_robot(args) -> int:
+    from sarsalab.validation import ConfigError
+
+    _refuse_other_world(args, _RACETRACK_ONLY, "the robot", "racetrack")
+    if not args.save:
+        raise ConfigError("sarsalab train robot needs --save FILE (where the controller goes)")
+    from sarsalab.envs.robot import RobotWorld
+    from sarsalab.experiments.progress import Progress
+    from sarsalab.experiments.robot import compact_result
+    from sarsalab.learners.connectionist import MLPParams, train_robot
+    from sarsalab.learners.controller import save_controller
+
+    world = RobotWorld(
+        kind=args.world_kind or "training",
+        crash=args.crash or "forward",
+        damaged=bool(args.damaged_sensor),
+        max_steps=200 if args.max_steps is None else args.max_steps,
+        jump=bool(args.jump),
+    )
+    params = MLPParams(
+        rule=args.rule,
+        method=args.method or "online",
+        eta=2.0 if args.eta is None else args.eta,
+        lam=0.25 if args.lam is None else args.lam,
+        gamma=0.99 if args.gamma is None else args.gamma,
+        hidden=3 if args.hidden is None else args.hidden,
+        architecture=args.architecture or "separate",
+        corrected=args.corrected,
+    )
+    from sarsalab.validation import check_int
+
+    n_trials = check_int("trials", 30_000 if args.trials is None else args.trials, 1)
+    t0 = time.perf_counter()
+    with Progress(n_trials, desc="train robot", enabled=not args.json) as bar:
+        res = train_robot(world, params, n_trials=n_trials, seed=args.seed, progress=bar.update)
+    seconds = time.perf_counter() - t0
+    r = compact_result(res, block=100, window=min(5_000, n_trials))
+    out = {
+        "world": world.to_dict(),
+        "params": params.to_dict(),
+        "trials": r["trials_done"],
+        "seed": args.seed,
+        "status": r["status"],
+        "window": r["window"],
+        "final_payoff": r["mean_payoff"],
+        "successful": r["successful"],
+        "goal": r["window_goal"],
+        "crash": r["window_crash"],
+        "timeout": r["window_timeout"],
+        "updates": r["updates"],
+        "mean_steps": r["mean_steps"],
+        "seconds": seconds,
+        "saved": str(args.save),
+    }
+    save_controller(
+        args.save,
+        weights=res.weights,
+        world=world.to_dict(),
+        params=params.to_dict(),
+        n_trials=n_trials,
+        seed=args.seed,
+        summary=out,
+    )
+    return _emit(args, out, format_robot_training)
+
+
+def format_robot_training(o: dict) -> str:
+    w = o["window"]
+    return "\n".join(
+        [
+            f"robot, {o['params']['method']} {o['params']['rule']}, eta = {o['params']['eta']}, "
+            f"lambda = {o['params']['lam']}, gamma = {o['params']['gamma']}, "
+            f"{o['trials']:,} trials (seed {o['seed']}), {o['seconds']:.1f} s, "
+            f"status {o['status']}",
+            f"  average final payoff, last {w:,} trials: {o['final_payoff']:.4f}"
+            f"  (successful: {'yes' if o['successful'] else 'no'}, threshold 0.98)",
+            f"  goal / crash / time-out, last {w:,} trials: {o['goal']} / {o['crash']} / "
+            f"{o['timeout']}",
+            f"  updates taken: {o['updates']:,}",
+            f"  mean trial length, last {w:,} trials: {o['mean_steps']:.1f} steps",
+            f"  saved: {o['saved']}",
+        ]
+    )
+
+
+def _world_for_evaluation(ctrl, args):
+    """The controller's world, with the sensor it was trained with, in the room kind the
+    user asks for."""
+    from sarsalab.envs.robot import RobotWorld
+
+    w = dict(ctrl.world)
+    kind = args.world_kind or "training"
+    if args.room_file:
+        kind = "file"
+    defaults = RobotWorld(kind=kind, room_file=args.room_file).to_dict()
+    keep = {"crash", "damaged", "jump"}  # the robot's own make-up; the room comes from `kind`
+    w = {**defaults, **{k: v for k, v in w.items() if k in keep}}
+    if args.crash:
+        w["crash"] = args.crash
+    if args.max_steps is not None:
+        w["max_steps"] = args.max_steps
+    return RobotWorld(**w)
+
+
+def cmd_evaluate(args) -> int:
+    from sarsalab.learners.connectionist import MLPParams, evaluate_robot
+    from sarsalab.learners.controller import load_controller
+
+    ctrl = load_controller(args.file)
+    params = MLPParams(**ctrl.params)
+    if args.max_steps is None and args.target_speed is not None:
+        args.max_steps = 500  # table 4.9's time-out
+    world = _world_for_evaluation(ctrl, args)
+    t0 = time.perf_counter()
+    ev = evaluate_robot(
+        world,
+        ctrl.weights,
+        params,
+        n_rooms=args.rooms,
+        max_steps=world.max_steps,
+        temperature=args.temperature,
+        seed=args.seed,
+        target_speed=args.target_speed,
+    )
+    out = {
+        "controller": ctrl.path,
+        "world": world.to_dict(),
+        "rooms": args.rooms,
+        "temperature": args.temperature,
+        "target_speed": args.target_speed,
+        "seed": args.seed,
+        **{k: v for k, v in ev.items() if k not in ("payoffs", "lengths", "outcomes")},
+        "seconds": time.perf_counter() - t0,
+    }
+    return _emit(args, out, format_evaluation)
+
+
+def format_evaluation(o: dict) -> str:
+    w = o["world"]
+    reached = "caught" if o["target_speed"] is not None else "goal"
+    head = (
+        f"{o['controller']}: {o['rooms']} new {w['kind']} rooms, max {w['max_steps']} steps, "
+        f"T = {o['temperature']}, crash test {w['crash']}"
+        + (", damaged goal-angle sensor" if w["damaged"] else "")
+        + (f", target speed {o['target_speed']}" if o["target_speed"] is not None else "")
+    )
+    return "\n".join(
+        [
+            head,
+            f"{'average payoff':>16}{reached:>8}{'crash':>8}{'timed-out':>11}{'mean steps':>12}",
+            f"{o['payoff']:>16.3f}{o['goal']:>8}{o['crash']:>8}{o['timeout']:>11}"
+            f"{o['steps']:>12.1f}",
+        ]
+    )
+
+
+def cmd_show(args) -> int:
+    from sarsalab.io import save_figure
+    from sarsalab.learners.connectionist import MLPParams, trajectories
+    from sarsalab.learners.controller import load_controller
+    from sarsalab.report.robot import trajectory_figure
+
+    ctrl = load_controller(args.file)
+    params = MLPParams(**ctrl.params)
+    if args.max_steps is None and args.target_speed is not None:
+        args.max_steps = 500
+    world = _world_for_evaluation(ctrl, args)
+    paths = trajectories(
+        world,
+        ctrl.weights,
+        params,
+        seed=args.seed,
+        starts=args.starts,
+        max_steps=world.max_steps,
+        temperature=args.temperature,
+        target_speed=args.target_speed,
+    )
+    title = f"{Path(ctrl.path).name}: {world.kind} room" + (
+        f" {Path(args.room_file).stem}" if args.room_file else f", seed {args.seed}"
+    )
+    fig = trajectory_figure(paths, title=title)
+    saved = save_figure(fig, args.out)
+    out = {"controller": ctrl.path, "picture": str(saved), "starts": args.starts}
+    return _emit(args, out, lambda o: f"wrote: {o['picture']}")
+
+
 # --------------------------------------------------------------------------------------------
 # parser
 
@@ -241,10 +524,23 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scale",
         default="paper",
-        help="paper (25 runs, 500 epochs) or quick (5 runs, 50 epochs); default paper",
+        help="paper (the thesis's scale) or quick (a short look); default paper",
     )
     p.add_argument("--runs", type=int, help="runs per curve (overrides the scale)")
-    p.add_argument("--epochs", type=int, help="epochs of 20 trials (overrides the scale)")
+    p.add_argument(
+        "--epochs", type=int, help="race track: epochs of 20 trials (overrides the scale)"
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        help="robot: trials of a run the thesis trains for 30,000 (overrides the scale; "
+        "schedule, window and the 50,000-trial runs scale with it)",
+    )
+    p.add_argument(
+        "--crash",
+        choices=["forward", "proximity"],
+        help="robot: the crash test (NOTES.md's two readings; default forward)",
+    )
     p.add_argument("--seed", type=int, default=0, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
@@ -290,14 +586,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_report)
 
     p = sub.add_parser("bench", help="steps per second, compiled vs plain Python")
-    p.add_argument("target", choices=["racetrack"], help="what to measure")
-    p.add_argument("--trials", type=int, default=100, help="trials per method (default 100)")
+    p.add_argument("target", choices=["racetrack", "robot"], help="what to measure")
     p.add_argument(
-        "--python-steps",
-        type=int,
-        default=100_000,
-        help="steps of the plain-Python reference (default 100000)",
-    )
+        "--trials", type=int, default=None,
+        help="trials per method (default 100 race track, 2000 robot)",
+    )  # fmt: skip
+    p.add_argument(
+        "--python-steps", type=int, default=None,
+        help="steps of the plain-Python / plain-NumPy reference (default 100000 race track, "
+        "20000 robot)",
+    )  # fmt: skip
     p.add_argument(
         "--repeats",
         type=int,
@@ -314,46 +612,118 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(fn=cmd_demo)
 
-    p = sub.add_parser("train", help="train one run of any rule on a track and summarise it")
-    p.add_argument("--track", default="small", help="small, large or a track file")
+    p = sub.add_parser(
+        "train",
+        help="train one run: a race-track table (default) or a robot controller",
+        description="`sarsalab train [racetrack] --track small ...` trains a lookup table on a "
+        "race track; `sarsalab train robot --save FILE ...` trains an MLP robot controller "
+        "(chapter 4) and saves it for `evaluate` and `show`.",
+    )
+    p.add_argument(
+        "world", nargs="?", default="racetrack", choices=["racetrack", "robot"],
+        help="racetrack (default) or robot",
+    )  # fmt: skip
     p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
     p.add_argument(
-        "--lam",
-        "--lambda",
-        dest="lam",
-        type=float,
-        default=0.75,
-        help="lambda in [0, 1] (default 0.75)",
-    )
+        "--lam", "--lambda", dest="lam", type=float, default=None,
+        help="lambda in [0, 1] (default 0.75 race track, 0.25 robot)",
+    )  # fmt: skip
     p.add_argument(
-        "--alpha0",
-        "--eta",
-        dest="alpha0",
-        type=float,
-        default=0.5,
-        help="initial learning rate alpha0 (eta) > 0, eq. A.3 (default 0.5)",
-    )
-    p.add_argument("--tau", type=float, default=300.0, help="tau of eq. A.3 (default 300)")
+        "--eta", "--alpha0", dest="eta", type=float, default=None,
+        help="learning rate > 0: the race track's alpha0 of eq. A.3 (default 0.5), the "
+        "robot's eta (default 2.0)",
+    )  # fmt: skip
     p.add_argument(
-        "--threshold",
-        type=float,
-        default=0.1,
-        help="eligibility-buffer threshold in [0, 1) (default 0.1)",
-    )
-    p.add_argument("--policy", default="boltzmann", help="boltzmann, greedy or uniform")
+        "--trials", type=int, default=None,
+        help="training trials (default 200 race track, 30000 robot)",
+    )  # fmt: skip
     p.add_argument(
-        "--corrected", action="store_true", help="read Q afresh at update time (fig. 3.2 step 5b)"
-    )
-    p.add_argument("--trials", type=int, default=200, help="training trials (default 200)")
+        "--corrected", action="store_true",
+        help="corrected outputs (fig. 3.2 step 5b): read Q afresh after each update",
+    )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--save", help="write the final Q table and steps to this .npz file")
+    p.add_argument(
+        "--save", help="race track: write Q and steps to this .npz; robot: the controller file"
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
+    g = p.add_argument_group("race track only")
+    g.add_argument("--track", default=None, help="small (default), large or a track file")
+    g.add_argument("--tau", type=float, default=None, help="tau of eq. A.3 (default 300)")
+    g.add_argument(
+        "--threshold", type=float, default=None,
+        help="eligibility-buffer threshold in [0, 1) (default 0.1)",
+    )  # fmt: skip
+    g.add_argument("--policy", default=None, help="boltzmann (default), greedy or uniform")
+    g = p.add_argument_group("robot only")
+    g.add_argument("--method", default=None, help="online (default) or replay")
+    g.add_argument("--gamma", type=float, default=None, help="discount in [0, 1] (default 0.99)")
+    g.add_argument(
+        "--damaged-sensor", action="store_true",
+        help="goal angle without the mod (section 4.4.1)",
+    )  # fmt: skip
+    g.add_argument(
+        "--crash", default=None, choices=["forward", "proximity"],
+        help="crash test (default forward; see NOTES.md)",
+    )  # fmt: skip
+    g.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
+    g.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
+    g.add_argument(
+        "--architecture", default=None,
+        help="separate (one network per action, default) or multi (one network)",
+    )  # fmt: skip
+    g.add_argument(
+        "--max-steps", type=int, default=None, help="steps before a time-out (default 200)"
+    )
+    g.add_argument(
+        "--world", dest="world_kind", default=None,
+        help="rooms to train in: training (default), circles or big",
+    )  # fmt: skip
     p.set_defaults(fn=cmd_train)
+
+    def robot_view_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("file", help="a controller file written by `sarsalab train robot --save`")
+        p.add_argument(
+            "--world", dest="world_kind", default=None,
+            help="training (default), circles or big rooms",
+        )  # fmt: skip
+        p.add_argument("--room-file", default=None, help="a JSON room file or a built-in room")
+        p.add_argument(
+            "--max-steps", type=int, default=None,
+            help="steps before a time-out (default 200; 500 with --target-speed)",
+        )  # fmt: skip
+        p.add_argument(
+            "--temperature", type=float, default=0.0,
+            help="Boltzmann temperature; 0 (default) is greedy, ties at random",
+        )  # fmt: skip
+        p.add_argument(
+            "--target-speed", type=float, default=None,
+            help="catcher task: the target robot's speed as a fraction of d",
+        )  # fmt: skip
+        p.add_argument(
+            "--crash", default=None, choices=["forward", "proximity"],
+            help="crash test (default: the controller's)",
+        )  # fmt: skip
+        p.add_argument("--seed", type=int, default=0, help="seed of the rooms (default 0)")
+        p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = sub.add_parser(
+        "evaluate", help="a saved robot controller on new rooms: payoff, goal, crash, time-out"
+    )
+    robot_view_options(p)
+    p.add_argument("--rooms", type=int, default=1000, help="rooms (trials), default 1000")
+    p.set_defaults(fn=cmd_evaluate)
+
+    p = sub.add_parser("show", help="draw a saved robot controller's trajectories in a room")
+    robot_view_options(p)
+    p.add_argument("--starts", type=int, default=4, help="start poses to draw (default 4)")
+    p.add_argument("--out", required=True, help="the picture to write (.png)")
+    p.set_defaults(fn=cmd_show)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     from sarsalab.envs.racetrack import TrackError
+    from sarsalab.envs.robot_rooms import RoomError
     from sarsalab.experiments.store import StoreError
     from sarsalab.report.racetrack import MissingRuns
     from sarsalab.validation import ConfigError
@@ -361,7 +731,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.fn(args)
-    except (ConfigError, TrackError, StoreError, MissingRuns, FileNotFoundError) as e:
+    except (ConfigError, TrackError, RoomError, StoreError, MissingRuns, FileNotFoundError) as e:
         print(f"sarsalab: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `sarsalab list --json | head`: stop quietly

@@ -1,7 +1,11 @@
-"""The main job of the README: Modified Q-Learning (lambda = 0.75) on the small track.
+"""The main job of the README: Modified Q-Learning on the small race track, then the best
+robot controller of chapter 4.
 
-Trains one run for a few hundred trials, prints a short summary, and writes the learning
-curve (PNG and CSV) and a picture of a greedy trajectory into the output folder.
+Race track: trains one run for a few hundred trials, prints a short summary, and writes the
+learning curve (PNG and CSV) and a picture of a greedy trajectory.  Robot: trains the
+thesis's best controller (on-line Modified Q, eta = 2.0, lambda = 0.25, 30,000 rooms),
+evaluates it greedily on 1,000 new rooms (table 4.6's test) and draws its trajectories from
+several starts in a new room.  Everything goes into the output folder.
 """
 
 from __future__ import annotations
@@ -17,8 +21,14 @@ from sarsalab.report.racetrack import trajectory_figure
 from sarsalab.solvers import optimal_expected_steps
 
 
-def run_demo(out: str | Path = "sarsalab-demo", n_trials: int = 500, seed: int = 0) -> dict:
-    """Train, evaluate, draw; return the summary."""
+def run_demo(
+    out: str | Path = "sarsalab-demo",
+    n_trials: int = 500,
+    seed: int = 0,
+    robot_trials: int = 30_000,
+    robot_rooms: int = 1_000,
+) -> dict:
+    """Train, evaluate, draw; return the summary (the robot's part under ``"robot"``)."""
     out = Path(out)
     t0 = time.perf_counter()
     track = load_track("small")
@@ -61,9 +71,71 @@ def run_demo(out: str | Path = "sarsalab-demo", n_trials: int = 500, seed: int =
         "seconds": time.perf_counter() - t0,
         "files": [str(f) for f in files],
     }
+    if robot_trials > 0:
+        summ["robot"] = run_robot_demo(out, n_trials=robot_trials, rooms=robot_rooms, seed=seed)
+        summ["files"] += summ["robot"]["files"]
+    summ["total_seconds"] = time.perf_counter() - t0
     files.append(write_json(out / "summary.json", summ))
     summ["files"].append(str(files[-1]))
     return summ
+
+
+def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
+    """The best controller of chapter 4: train, save, evaluate on new rooms, draw."""
+    from sarsalab.envs.robot import RobotWorld
+    from sarsalab.experiments.robot import compact_result
+    from sarsalab.learners.connectionist import MLPParams, evaluate_robot, train_robot
+    from sarsalab.learners.controller import save_controller
+    from sarsalab.report.robot import trajectory_figure
+
+    t0 = time.perf_counter()
+    world = RobotWorld()
+    params = MLPParams(rule="modified", method="online", eta=2.0, lam=0.25)
+    res = train_robot(world, params, n_trials=n_trials, seed=seed)
+    window = min(5_000, n_trials)
+    r = compact_result(res, block=100, window=window)
+    train_seconds = time.perf_counter() - t0
+    saved = save_controller(
+        out / "robot-controller.npz",
+        weights=res.weights,
+        world=world.to_dict(),
+        params=params.to_dict(),
+        n_trials=n_trials,
+        seed=seed,
+        summary={k: r[k] for k in ("mean_payoff", "mean_steps", "updates", "successful")},
+    )
+    ev = evaluate_robot(world, res.weights, params, n_rooms=rooms, temperature=0.0, seed=seed)
+    paths = trajectories_for_demo(world, res.weights, params, seed)
+    fig = trajectory_figure(
+        paths, title=f"trained robot (on-line Modified Q, {n_trials:,} rooms): a new room"
+    )
+    pic = save_figure(fig, out / "robot-trajectories.png")
+    return {
+        "rule": "modified",
+        "method": "online",
+        "eta": 2.0,
+        "lambda": 0.25,
+        "trials": n_trials,
+        "train_seconds": train_seconds,
+        "window": window,
+        "final_payoff": r["mean_payoff"],
+        "updates": r["updates"],
+        "mean_steps": r["mean_steps"],
+        "status": r["status"],
+        "evaluation": {
+            "rooms": rooms,
+            "temperature": 0.0,
+            **{k: ev[k] for k in ("payoff", "goal", "crash", "timeout", "steps")},
+        },
+        "seconds": time.perf_counter() - t0,
+        "files": [str(saved), str(pic)],
+    }
+
+
+def trajectories_for_demo(world, weights, params, seed: int):
+    from sarsalab.learners.connectionist import trajectories
+
+    return trajectories(world, weights, params, seed=seed, starts=4, max_steps=world.max_steps)
 
 
 def format_demo(s: dict) -> str:
@@ -76,6 +148,21 @@ def format_demo(s: dict) -> str:
             f"  greedy policy, 200 trials:   {s['greedy_median_steps']:>8.1f} steps (median; "
             f"{s['greedy_capped_trials']} trials did not finish within 1000 steps)",
             f"  optimal (value iteration):   {s['optimal_expected_steps']:>8.2f} steps",
-            "  wrote: " + ", ".join(s["files"]),
         ]
+        + (_format_robot(s["robot"]) if "robot" in s else [])
+        + ["  wrote: " + ", ".join(s["files"])]
     )
+
+
+def _format_robot(r: dict) -> list[str]:
+    ev = r["evaluation"]
+    n = ev["rooms"]
+    return [
+        "",
+        f"Robot (chapter 4): on-line Modified Q, eta = {r['eta']}, lambda = {r['lambda']}, "
+        f"{r['trials']:,} training rooms, {r['train_seconds']:.1f} s",
+        f"  average final payoff, last {r['window']:,} rooms: {r['final_payoff']:.3f}  "
+        f"(updates {r['updates']:,}, mean trial {r['mean_steps']:.1f} steps)",
+        f"  greedy on {n:,} new rooms:   goal {ev['goal']} ({100 * ev['goal'] / n:.1f} %), "
+        f"crash {ev['crash']}, time-out {ev['timeout']}, average payoff {ev['payoff']:.3f}",
+    ]

@@ -651,6 +651,25 @@ def _contours(exp, data, summ, key: str, title: str, out: Path, name: str) -> li
     return written
 
 
+def trajectory_figure(tr: dict, *, title: str):
+    """The picture of one :func:`~sarsalab.learners.connectionist.trajectories` answer:
+    the room, its goal(s) and every path (for the catcher: target ``+`` and catcher ``x``
+    of the first start), as figs. 4.9-4.14 draw them.  Used by ``sarsalab show`` and the
+    demo."""
+    room = _picture_record("", tr)
+    catcher = room["labels"] is not None
+    return robot_trajectories(
+        room["size"],
+        room["paths"],
+        title=title,
+        polygons=room["polygons"],
+        circles=room["circles"],
+        goals=room["goals"],
+        labels=room["labels"],
+        markers=["+", "x"] if catcher else None,
+    )
+
+
 def _picture_files(exp, data, out: Path) -> list[Path]:
     written = []
     for p in data.pictures:
