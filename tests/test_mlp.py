@@ -150,3 +150,28 @@ def test_bad_layout_refused():
             Layout(**kw)
     with pytest.raises(ConfigError, match="510"):
         Layout().check_weights(np.zeros(10))
+
+
+@pytest.mark.parametrize("arch", ["separate", "multi"])
+def test_live_mask_skips_only_zero_traces(arch):
+    """From zero traces, a run of updates that tracks the live mask (skipping networks
+    never selected since) gives exactly the weights and traces of the full update; the
+    mask has the selected outputs' bits and is 0 after a factor-0 (terminal) update."""
+    lay = Layout(26, 3, 6, arch)
+    rng = np.random.default_rng(12)
+    w_a = _weights(lay, 5)
+    w_b = w_a.copy()
+    e_a = np.zeros(lay.n_weights)
+    e_b = np.zeros(lay.n_weights)
+    live = 0
+    for k in (2, 2, 5, 0, 5):
+        x = rng.uniform(0, 1, 26)
+        g = 0.5 * output_gradient(lay, w_a, x, k)
+        d_new, d_old = rng.normal(size=2)
+        live = apply_update(lay, w_a, e_a, g, k, d_new, d_old, 0.7, live)
+        apply_update(lay, w_b, e_b, g, k, d_new, d_old, 0.7, -1)
+        np.testing.assert_array_equal(w_a, w_b)
+        np.testing.assert_array_equal(e_a, e_b)
+    assert live == (1 << 0) | (1 << 2) | (1 << 5)
+    assert apply_update(lay, w_a, e_a, g, 1, 0.1, 0.1, 0.0, live) == 0
+    assert not e_a.any()

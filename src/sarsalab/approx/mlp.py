@@ -270,29 +270,42 @@ def _with_gradient(w, e, g, lo, hi, d_new, d_old, factor):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor):
+def update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live):
     """``w += d_new g + d_old e;  e = factor (e + g)`` over every weight, ``g`` being the
     gradient buffer of output ``k`` (zero outside the ranges that output touches).
 
     With separate networks this is eq. 3.17: every network moves by ``d_old e`` and its
     trace decays; only network ``k``'s block gets the new gradient.
+
+    ``live`` is a bit mask of the output blocks whose traces may be non-zero (bit ``kk``
+    for output ``kk``; -1: all).  A block whose trace is exactly 0 and that gets no
+    gradient is unchanged by the formula, so it is skipped: after the traces are reset
+    (trial start, ``live = 0``) only the networks selected since are touched.  Returns the
+    new mask (0 when ``factor`` is 0: every trace is then 0).
     """
     hb = n_hid * (n_in + 1)
     ob = n_hid + 1
     if multi:
-        lo = hb + k * ob
-        hi = lo + ob
         _with_gradient(w, e, g, 0, hb, d_new, d_old, factor)
-        _decay_only(w, e, hb, lo, d_old, factor)
-        _with_gradient(w, e, g, lo, hi, d_new, d_old, factor)
-        _decay_only(w, e, hi, hb + n_out * ob, d_old, factor)
+        for kk in range(n_out):
+            lo = hb + kk * ob
+            if kk == k:
+                _with_gradient(w, e, g, lo, lo + ob, d_new, d_old, factor)
+            elif (live >> kk) & 1:
+                _decay_only(w, e, lo, lo + ob, d_old, factor)
     else:
+        # network by network: every inner loop has the same trip count (a constant in the
+        # training loop), so only the tests on kk depend on the action
         nb = hb + ob
-        lo = k * nb
-        hi = lo + nb
-        _decay_only(w, e, 0, lo, d_old, factor)
-        _with_gradient(w, e, g, lo, hi, d_new, d_old, factor)
-        _decay_only(w, e, hi, n_out * nb, d_old, factor)
+        for kk in range(n_out):
+            lo = kk * nb
+            if kk == k:
+                _with_gradient(w, e, g, lo, lo + nb, d_new, d_old, factor)
+            elif (live >> kk) & 1:
+                _decay_only(w, e, lo, lo + nb, d_old, factor)
+    if factor == 0.0:
+        return 0
+    return live | (1 << k)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -338,8 +351,8 @@ def _gradient_py(w, x, n_in, n_hid, n_out, multi, hid, q, k, eta, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _update_py(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor):
-    update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor)
+def _update_py(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live):
+    return update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live)
 
 
 def action_values(layout: Layout, w: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -361,7 +374,11 @@ def output_gradient(layout: Layout, w: np.ndarray, x: np.ndarray, k: int) -> np.
 
 
 def apply_update(
-    layout: Layout, w, e, g, k: int, d_new: float, d_old: float, factor: float
-) -> None:
-    """The spine's update in place (see :func:`update`)."""
-    _update_py(w, e, g, int(k), *layout.args, float(d_new), float(d_old), float(factor))
+    layout: Layout, w, e, g, k: int, d_new: float, d_old: float, factor: float, live: int = -1
+) -> int:
+    """The spine's update in place (see :func:`update`); returns the new live mask."""
+    return int(
+        _update_py(
+            w, e, g, int(k), *layout.args, float(d_new), float(d_old), float(factor), int(live)
+        )
+    )

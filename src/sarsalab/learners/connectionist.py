@@ -226,12 +226,13 @@ def _select(temp, q, rng, p, n):
 @njit(cache=True, inline="always", error_model="numpy")
 def _online_update(
     n_in, n_hid, n_out, multi, rule, lam, gamma, eta, corrected, w, e, g_t, g_n, x_n, hid_n,
-    q_t, p_t, a, q_n, p_n, a2, r, finished,
+    q_t, p_t, a, q_n, p_n, a2, r, finished, live,
 ):  # fmt: skip
     """One application of the update rule for ``x_t, a_t -> r_t -> x_{t+1}, a_{t+1}``
     (the module docstring's loop body from the TD error on).  ``q_n, p_n, hid_n`` hold
     ``x_{t+1}``'s forward pass and the probabilities ``a2`` was drawn from.  Returns
-    ``(delta_new, ok)``; ``ok`` is False (and nothing is changed) if an error is not finite.
+    ``(delta_new, ok, live)``; ``ok`` is False (and nothing is changed) if an error is not
+    finite; ``live`` is the mask of networks with non-zero traces (:func:`update`).
     """
     next_sel = 0.0
     next_max = 0.0
@@ -262,15 +263,16 @@ def _online_update(
         rule, r, gamma, finished, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
     )
     if not (math.isfinite(d_new) and math.isfinite(d_old)):
-        return d_new, False
-    update(w, e, g_t, a, n_in, n_hid, n_out, multi, d_new, d_old, 0.0 if finished else decay * lam)
+        return d_new, False, live
+    factor = 0.0 if finished else decay * lam
+    live = update(w, e, g_t, a, n_in, n_hid, n_out, multi, d_new, d_old, factor, live)
     if corrected and not finished:  # fig. 3.2 step 5b
         if rule == Q_LAMBDA or rule == SUMMATION_Q_LAMBDA:
             forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
         else:
             forward_one(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2)
         gradient(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2, eta, g_n)
-    return d_new, True
+    return d_new, True, live
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -381,6 +383,7 @@ def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI):  # noqa: N803 (constants)
             else:
                 for j in range(n_w):
                     e[j] = 0.0
+                live = 0
                 observe(wp, meta, segs, circs, pose, raw, x_t)
                 forward(w, x_t, n_in, n_hid, n_out, multi, hid_t, q_t)
                 a = _select(temp, q_t, agent, p_t, n_out)
@@ -398,9 +401,9 @@ def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI):  # noqa: N803 (constants)
                         observe(wp, meta, segs, circs, pose, raw, x_n)
                         forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
                         a2 = _select(temp, q_n, agent, p_n, n_out)
-                    _d, ok = _online_update(
+                    _d, ok, live = _online_update(
                         n_in, n_hid, n_out, multi, rule, lam, gamma, eta, corrected, w, e, g_t, g_n,
-                        x_n, hid_n, q_t, p_t, a, q_n, p_n, a2, r, finished,
+                        x_n, hid_n, q_t, p_t, a, q_n, p_n, a2, r, finished, live,
                     )  # fmt: skip
                     updates += 1
                     if finished or not ok:
@@ -448,9 +451,11 @@ def _online_sequence(
     p_n = np.zeros(n_out)
     dummy = np.array([1, 2], dtype=np.uint64)  # the selector's draw is not used
     start = True
+    live = 0
     for t in range(A.shape[0]):
         if start:
             e[:] = 0.0
+            live = 0
             forward(w, X[t], n_in, n_hid, n_out, multi, hid_t, q_t)
             _select(temp, q_t, dummy, p_t, n_out)
             gradient(w, X[t], n_in, n_hid, n_out, multi, hid_t, q_t, A[t], eta, g_t)
@@ -463,9 +468,9 @@ def _online_sequence(
             forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
             _select(temp, q_n, dummy, p_n, n_out)
             a2 = A[t + 1]
-        d, ok = _online_update(
+        d, ok, live = _online_update(
             n_in, n_hid, n_out, multi, rule, lam, gamma, eta, corrected, w, e, g_t, g_n, x_n,
-            hid_n, q_t, p_t, A[t], q_n, p_n, a2, R[t], finished,
+            hid_n, q_t, p_t, A[t], q_n, p_n, a2, R[t], finished, live,
         )  # fmt: skip
         W_out[t] = w
         D_out[t] = d
