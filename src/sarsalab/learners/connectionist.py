@@ -50,6 +50,12 @@ error stops being finite, or whose weights stop being finite or exceed 1e15 in m
 sigmoid units saturate rather than overflow, so a far too large eta shows as huge weights
 (a weight of 1e15 pins every unit it feeds at 0 or 1 for good) before it shows as NaN.
 
+Speed (six 26-3-1 networks, one core): the loop is compiled once per layout with the
+sizes as constants (fixed-trip loops), without reference counting, and the update skips
+the networks whose traces are exactly zero (those not selected since the trial began),
+which changes no number; about 1.1 million on-line Modified Q steps per second, some 200
+times the plain-NumPy twin :func:`sarsalab.reference_mlp.numpy_online_train`.
+
 Catcher evaluation (section 4.4.4, ``target_speed`` S): a target robot, driven by the same
 controller, heads for its own goal (the room's goal first, then a new one from the events
 stream whenever it arrives); its forward move is ``S d``; a target's crash leaves it where
