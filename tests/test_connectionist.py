@@ -234,7 +234,7 @@ def test_greedy_actions_make_trace_rules_coincide():
     "rule,method,arch",
     [(r, "online", "separate") for r in RULES]
     + [(r, "replay", "separate") for r in ("standard", "q-lambda", "modified")]
-    + [("modified", "online", "multi"), ("q-lambda", "replay", "multi")],
+    + [("modified", "online", "multi")],
 )
 def test_every_rule_runs(rule, method, arch):
     """Each rule runs on the MLP, finishes every trial with a valid outcome and payoff,

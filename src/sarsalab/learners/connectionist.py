@@ -320,19 +320,21 @@ def _replay_trial(
 _TRAIN_KERNELS: dict = {}
 
 
-def _train_kernel(layout: Layout):
-    """The training loop compiled for one layout (made once per layout and process, and
+def _train_kernel(layout: Layout, replay: bool):
+    """The training loop compiled for one layout and method (made once per process, and
     cached on disk by numba, which keys closures by the values they capture)."""
-    key = layout.args
+    key = (*layout.args, bool(replay))
     if key not in _TRAIN_KERNELS:
         _TRAIN_KERNELS[key] = _make_train_kernel(*key)
     return _TRAIN_KERNELS[key]
 
 
-def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI):  # noqa: N803 (constants)
+def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI, REPLAY):  # noqa: N803 (constants)
     """The loop with the layout as compile-time constants: with the sizes known, the dot
     products, the loops over actions and the update's block bounds have fixed trip counts
-    (forward pass 440 -> 310 ns, update 290 -> 120 ns for six 26-3-1 networks).
+    (forward pass 440 -> 310 ns, update 290 -> 120 ns for six 26-3-1 networks).  The
+    method is a constant too, so each kernel holds one method's code (half the
+    compilation time of a kernel with both).
 
     ``_nrt=False``: the loop allocates nothing, so it needs no reference counting (every
     inlined helper taking an array would otherwise cost atomic increments per step); all
@@ -341,10 +343,10 @@ def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI):  # noqa: N803 (constants)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def _train(
-        wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, rule, replay, lam,
-        gamma, eta, corrected, t_start, t_end, t_trials, trial0, trial1, max_steps, w, e, g_t,
-        g_n, x_t, x_n, hid_t, hid_n, q_t, q_n, p_t, p_n, X, A, G, payoff_out, steps_out,
-        outcome_out, updates_out, rooms_out, updates,
+        wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, rule, lam, gamma, eta,
+        corrected, t_start, t_end, t_trials, trial0, trial1, max_steps, w, e, g_t, g_n, x_t,
+        x_n, hid_t, hid_n, q_t, q_n, p_t, p_n, X, A, G, payoff_out, steps_out, outcome_out,
+        updates_out, rooms_out, updates,
     ):  # fmt: skip
         """Trials ``trial0 .. trial1 - 1`` of a run; returns ``(status, trials_done, updates)``
         (trials_done counts the trial a divergence happened in, whose record is partial)."""
@@ -352,6 +354,7 @@ def _make_train_kernel(N_IN, N_HID, N_OUT, MULTI):  # noqa: N803 (constants)
         n_hid = N_HID
         n_out = N_OUT
         multi = MULTI
+        replay = REPLAY
         n_w = w.shape[0]
         for trial in range(trial0, trial1):
             temp = _temperature(trial, t_start, t_end, t_trials)
@@ -619,14 +622,14 @@ def train_robot(
     raw = np.zeros(env.N_RAW)
     chunk = n_trials if progress is None else 2000
     status, done, total = OK, 0, 0
-    kernel = _train_kernel(lay)
+    kernel = _train_kernel(lay, replay)
     t0 = time.perf_counter()
     while done < n_trials and status == OK:
         before = done
         stop = min(n_trials, done + chunk)
         status, done, total = kernel(
             wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events,
-            rule_id(params.rule), replay, params.lam, params.gamma, params.eta,
+            rule_id(params.rule), params.lam, params.gamma, params.eta,
             params.corrected, params.t_start, params.t_end, params.t_trials, done, stop,
             max_steps, w, *scratch, X, A, G, payoff, steps, outcome, updates, room_log, total,
         )  # fmt: skip
