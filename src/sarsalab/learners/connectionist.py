@@ -50,11 +50,11 @@ error stops being finite, or whose weights stop being finite or exceed 1e15 in m
 sigmoid units saturate rather than overflow, so a far too large eta shows as huge weights
 (a weight of 1e15 pins every unit it feeds at 0 or 1 for good) before it shows as NaN.
 
-Speed (six 26-3-1 networks, one core): the loop is compiled once per layout with the
-sizes as constants (fixed-trip loops), without reference counting, and the update skips
-the networks whose traces are exactly zero (those not selected since the trial began),
-which changes no number; about 1.1 million on-line Modified Q steps per second, some 200
-times the plain-NumPy twin :func:`sarsalab.reference_mlp.numpy_online_train`.
+Speed (six 26-3-1 networks, one core): the loop is compiled once per layout and method
+with the sizes as constants (fixed-trip loops), without reference counting, and the update
+skips the networks whose traces are exactly zero (those not selected since the trial
+began), which changes no number; about 1.1 million on-line Modified Q steps per second,
+some 200 times the plain-NumPy twin :func:`sarsalab.reference_mlp.numpy_online_train`.
 
 Catcher evaluation (section 4.4.4, ``target_speed`` S): a target robot, driven by the same
 controller, heads for its own goal (the room's goal first, then a new one from the events
@@ -623,16 +623,20 @@ def train_robot(
     chunk = n_trials if progress is None else 2000
     status, done, total = OK, 0, 0
     kernel = _train_kernel(lay, replay)
+
+    def run(first: int, stop: int, total: int):
+        return kernel(
+            wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events,
+            rule_id(params.rule), params.lam, params.gamma, params.eta,
+            params.corrected, params.t_start, params.t_end, params.t_trials, first, stop,
+            max_steps, w, *scratch, X, A, G, payoff, steps, outcome, updates, room_log, total,
+        )  # fmt: skip
+
+    run(0, 0, 0)  # no trials: compiles or loads the kernel, so `seconds` is the run alone
     t0 = time.perf_counter()
     while done < n_trials and status == OK:
         before = done
-        stop = min(n_trials, done + chunk)
-        status, done, total = kernel(
-            wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events,
-            rule_id(params.rule), params.lam, params.gamma, params.eta,
-            params.corrected, params.t_start, params.t_end, params.t_trials, done, stop,
-            max_steps, w, *scratch, X, A, G, payoff, steps, outcome, updates, room_log, total,
-        )  # fmt: skip
+        status, done, total = run(done, min(n_trials, done + chunk), total)
         if progress is not None:
             progress(done - before)
     seconds = time.perf_counter() - t0
