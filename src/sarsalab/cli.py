@@ -434,15 +434,22 @@ def _world_for_evaluation(ctrl, args):
     return RobotWorld(**w)
 
 
-def cmd_evaluate(args) -> int:
-    from sarsalab.learners.connectionist import MLPParams, evaluate_robot
+def _controller_and_world(args):
+    """The saved controller, its parameters and the world to put it in (evaluate, show)."""
+    from sarsalab.learners.connectionist import MLPParams
     from sarsalab.learners.controller import load_controller
 
     ctrl = load_controller(args.file)
     params = MLPParams(**ctrl.params)
     if args.max_steps is None and args.target_speed is not None:
         args.max_steps = 500  # table 4.9's time-out
-    world = _world_for_evaluation(ctrl, args)
+    return ctrl, params, _world_for_evaluation(ctrl, args)
+
+
+def cmd_evaluate(args) -> int:
+    from sarsalab.learners.connectionist import evaluate_robot
+
+    ctrl, params, world = _controller_and_world(args)
     t0 = time.perf_counter()
     ev = evaluate_robot(
         world,
@@ -488,15 +495,10 @@ def format_evaluation(o: dict) -> str:
 
 def cmd_show(args) -> int:
     from sarsalab.io import save_figure
-    from sarsalab.learners.connectionist import MLPParams, trajectories
-    from sarsalab.learners.controller import load_controller
+    from sarsalab.learners.connectionist import trajectories
     from sarsalab.report.robot import trajectory_figure
 
-    ctrl = load_controller(args.file)
-    params = MLPParams(**ctrl.params)
-    if args.max_steps is None and args.target_speed is not None:
-        args.max_steps = 500
-    world = _world_for_evaluation(ctrl, args)
+    ctrl, params, world = _controller_and_world(args)
     paths = trajectories(
         world,
         ctrl.weights,

@@ -890,7 +890,8 @@ def trajectories(
     RobotWorld's ``new_room()`` after ``generate_room``) or else the first room of the
     EVAL_ROOMS stream of ``seed`` (for kind 'file': the file's room).  The first start is
     the room's own start pose (a given room: drawn like the others), the others are drawn
-    by the start rule (a fixed room: its start poses).  Returns ``paths`` (one ``(n, 3)``
+    by the start rule; a room file's listed start poses are taken in their order instead.
+    Returns ``paths`` (one ``(n, 3)``
     array of poses x, y, heading per start, start and end included), ``outcomes``,
     ``steps``, ``size``, ``goal``, ``segments``, ``polygons`` (vertex arrays) and
     ``circles`` of the room, ``room`` (its arrays) and, for the catcher, ``targets`` (the
@@ -915,11 +916,17 @@ def trajectories(
         _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
     goal = (float(meta[M_GOAL_X]), float(meta[M_GOAL_Y]))
     room_arrays = tuple(a.copy() for a in (meta, segs, circs, bounds))
+    # a room file's own start poses are taken in their order (then again from the first),
+    # so that `show --starts K` shows each of them, as figs. 4.11-4.12 do
+    listed = int(meta[env.M_NSTARTS]) if wp[W_KIND] == FIXED else 0
     paths, targets, target_goals, outcomes, lengths = [], [], [], [], []
     for k in range(starts):
         if k > 0:
             meta[M_GOAL_X], meta[M_GOAL_Y] = goal
             _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
+        if listed:
+            i = env.M_STARTS + 3 * (k % listed)
+            pose[:] = meta[i : i + 3]
         path = np.zeros((max_steps + 1, 3))
         path_t = np.zeros((max_steps + 1, 3))
         goal_t = np.zeros((max_steps + 1, 2))
