@@ -12,7 +12,8 @@ way, so the tests compare two implementations:
 * :func:`clearance_np` is the distance to the nearest edge, circle or wall, point by point;
 * :func:`encode_np` evaluates eq. A.4 (NOTES.md reading) unit by unit, one exp per unit;
 * :func:`move_np` and :func:`free_place_py` are the dynamics and the start rule, drawing
-  from :class:`sarsalab._rng.PyStream`, the bit-identical twin of the compiled stream.
+  from :class:`sarsalab._rng.PyStream`, the bit-identical twin of the compiled stream;
+  :func:`move_real_np` is the real-valued step ``(turn, speed)`` of chapter 5.
 
 The room arrays (``meta``, ``segs``, ``circs``, ``bounds``) and ``wp`` are shared with the
 compiled code: they are the data, not the method.
@@ -273,6 +274,34 @@ def move_np(wp, meta, segs, circs, bounds, pose, action: int, rng: PyStream) -> 
         if forward:
             ahead = sense_np(wp, meta, segs, circs, x, y, pose[2])[2]
             if ahead < wp[R.W_D] + wp[R.W_CRASH_R]:
+                return R.CRASH
+    elif clearance_np(wp, meta, segs, circs, nx, ny)[0] < wp[R.W_CRASH_R]:
+        pose[0], pose[1] = nx, ny
+        return R.CRASH
+    pose[0], pose[1] = nx, ny
+    return R.RUNNING
+
+
+def move_real_np(wp, meta, segs, circs, bounds, pose, turn: float, speed: float, rng=None) -> int:
+    """One real-valued step (chapter 5, module docstring of sarsalab.envs.robot): turn by
+    ``turn`` clipped to +-15 degrees, move ``speed`` clipped to ``[0, d]``; goal first,
+    then the crash test (forward: ``speed > 0`` and the range ahead below ``speed`` plus
+    the crash radius, no move; proximity: the end position's clearance below the crash
+    radius).  ``bounds`` and ``rng`` are unused."""
+    lim = math.radians(15.0)
+    turn = min(max(float(turn), -lim), lim)
+    speed = min(max(float(speed), 0.0), float(wp[R.W_D]))
+    x, y = float(pose[0]), float(pose[1])
+    h = (pose[2] + turn) % (2 * math.pi)
+    pose[2] = h
+    nx, ny = x + speed * math.cos(h), y + speed * math.sin(h)
+    if math.hypot(nx - meta[R.M_GOAL_X], ny - meta[R.M_GOAL_Y]) <= wp[R.W_GOAL_R]:
+        pose[0], pose[1] = nx, ny
+        return R.GOAL
+    if wp[R.W_CRASH] == R.CRASH_FORWARD:
+        if speed > 0.0:
+            ahead = sense_np(wp, meta, segs, circs, x, y, h)[2]
+            if ahead < speed + wp[R.W_CRASH_R]:
                 return R.CRASH
     elif clearance_np(wp, meta, segs, circs, nx, ny)[0] < wp[R.W_CRASH_R]:
         pose[0], pose[1] = nx, ny

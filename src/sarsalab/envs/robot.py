@@ -99,6 +99,20 @@ the robot on a free place (the start rule, drawn from the EVENTS stream), headin
 4. Otherwise the robot moves and the outcome is RUNNING.  TIMEOUT is the caller's
    decision (``max_steps``, 200).
 
+Real-valued actions (chapter 5)
+-------------------------------
+``RobotWorld.task`` names the action set: ``"discrete"`` (the six actions above),
+``"steering"`` (a steering angle in ``[-TURN_MAX, TURN_MAX]``, ``TURN_MAX`` = 15 degrees,
+speed fixed at ``d``) or ``"vector"`` (angle as steering and speed in ``[0, d]``);
+:func:`action_bounds` gives the ranges.  :func:`move_real` is one step of ``(turn, speed)``:
+turn by ``turn``, then move ``speed`` along the new heading, with the same goal test and
+crash tests as above, ``d`` replaced by ``speed`` in the forward test (a move with
+``speed > 0`` crashes when the range ahead is less than ``speed + W_CRASH_R``; ``speed = 0``
+never crashes there).  ``move`` is ``move_real`` with ``(+15, 0, -15)`` degrees and speed
+``d`` or 0 (the same arithmetic, so the same numbers bit for bit), and JUMP as before.
+The task is also ``wp[W_TASK]``; the kernels do not read it (the caller picks ``move`` or
+``move_real``), it is there so that a compiled loop can branch on it.
+
 Payoffs: GOAL 1; CRASH ``0.5 exp(-2 d_goal / size)``; TIMEOUT that plus 0.3; 0 otherwise.
 
 The kernels take flat float64 arrays (``wp``, the room arrays ``meta, segs, circs,
@@ -142,6 +156,7 @@ N_INPUTS = 26
 N_MOVES = 6
 JUMP = 6
 TURN = math.radians(15.0)
+TURN_MAX = TURN  # real-valued steering: the angle lies in [-TURN_MAX, TURN_MAX]
 
 RUNNING, GOAL, CRASH, TIMEOUT = 0, 1, 2, 3
 OUTCOME_NAMES = ("running", "goal", "crash", "timeout")
@@ -149,6 +164,8 @@ CRASH_FORWARD, CRASH_PROXIMITY = 0, 1
 CRASH_MODES = ("forward", "proximity")
 TRAINING, CIRCLES, BIG, FIXED = 0, 1, 2, 3
 KINDS = ("training", "circles", "big", "file")
+TASK_DISCRETE, TASK_STEERING, TASK_VECTOR = 0, 1, 2
+TASKS = ("discrete", "steering", "vector")
 
 # coarse coding: w = 4N/r for each value; exp(-w b_n) = exp(-2 (2n - 1))
 RANGE_N, RANGE_R = 3, 8.0
@@ -180,7 +197,8 @@ W_JUMP = 11
 W_NSTARTS = 12
 W_MAXSTEPS = 13
 W_TRIES = 14
-WP_LEN = 15
+W_TASK = 15  # TASKS index (appended: the indices before it keep chapter 4's meaning)
+WP_LEN = 16
 
 D_MOVE = 0.9  # A.2.2
 GOAL_RADIUS = 1.0
@@ -606,30 +624,11 @@ def observe(wp, meta, segs, circs, pose, raw, inputs):
 # compiled dynamics and payoffs
 
 
-@njit(cache=True, error_model="numpy")
-def move(wp, meta, segs, circs, bounds, pose, action, rng):
-    """One step of ``action`` from ``pose`` (changed in place); returns RUNNING, GOAL or
-    CRASH.  Turn, then move; goal test before crash test; crash per ``wp[W_CRASH]``
-    (module docstring).  ``rng`` (the EVENTS stream) is drawn only by JUMP."""
-    x = pose[0]
-    y = pose[1]
-    forward = False
-    if action == JUMP:
-        free_place(wp, rng, meta, bounds, pose)
-        nx = pose[0]
-        ny = pose[1]
-        pose[0] = x
-        pose[1] = y
-    else:
-        k = action % 3
-        h = _wrap_angle(pose[2] + TURN * (1 - k))
-        pose[2] = h
-        nx = x
-        ny = y
-        if action < 3:
-            forward = True
-            nx = x + wp[W_D] * math.cos(h)
-            ny = y + wp[W_D] * math.sin(h)
+@njit(cache=True, inline="always", error_model="numpy")
+def _land(wp, meta, segs, circs, pose, x, y, nx, ny, ahead):
+    """The end of a step from ``(x, y)`` to ``(nx, ny)``, the heading ``pose[2]`` already
+    set: goal test, then the crash test (forward: only when ``ahead``, the distance moved,
+    is positive, against the range along ``pose[2]``); writes the position that results."""
     vx = nx - meta[M_GOAL_X]
     vy = ny - meta[M_GOAL_Y]
     gr = wp[W_GOAL_R]
@@ -639,10 +638,10 @@ def move(wp, meta, segs, circs, bounds, pose, action, rng):
         return GOAL
     size = wp[W_SIZE]
     if wp[W_CRASH] == CRASH_FORWARD:
-        if forward:
+        if ahead > 0.0:
             h = pose[2]
             if ray(size, meta, segs, circs, x, y, math.cos(h), math.sin(h)) < (
-                wp[W_D] + wp[W_CRASH_R]
+                ahead + wp[W_CRASH_R]
             ):
                 return CRASH
     else:
@@ -653,6 +652,75 @@ def move(wp, meta, segs, circs, bounds, pose, action, rng):
     pose[0] = nx
     pose[1] = ny
     return RUNNING
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _turn_and_go(wp, meta, segs, circs, pose, turn, speed):
+    """Turn by ``turn``, then move ``speed`` (both already in range)."""
+    x = pose[0]
+    y = pose[1]
+    h = _wrap_angle(pose[2] + turn)
+    pose[2] = h
+    nx = x
+    ny = y
+    if speed > 0.0:
+        nx = x + speed * math.cos(h)
+        ny = y + speed * math.sin(h)
+    return _land(wp, meta, segs, circs, pose, x, y, nx, ny, speed)
+
+
+@njit(cache=True, error_model="numpy")
+def move(wp, meta, segs, circs, bounds, pose, action, rng):
+    """One step of ``action`` from ``pose`` (changed in place); returns RUNNING, GOAL or
+    CRASH.  Turn, then move; goal test before crash test; crash per ``wp[W_CRASH]``
+    (module docstring).  ``rng`` (the EVENTS stream) is drawn only by JUMP.  Actions 0-5
+    are :func:`move_real` with turn ``TURN * (1 - action % 3)`` and speed ``d`` (actions
+    0-2) or 0 (3-5), through the same code."""
+    if action == JUMP:
+        x = pose[0]
+        y = pose[1]
+        free_place(wp, rng, meta, bounds, pose)
+        nx = pose[0]
+        ny = pose[1]
+        pose[0] = x
+        pose[1] = y
+        return _land(wp, meta, segs, circs, pose, x, y, nx, ny, 0.0)
+    speed = wp[W_D] if action < 3 else 0.0
+    return _turn_and_go(wp, meta, segs, circs, pose, TURN * (1 - action % 3), speed)
+
+
+@njit(cache=True, error_model="numpy")
+def move_real(wp, meta, segs, circs, bounds, pose, turn, speed, rng):
+    """One step of the real-valued action ``(turn, speed)`` from ``pose`` (changed in
+    place); returns RUNNING, GOAL or CRASH.  Turn by ``turn`` radians (clipped to
+    ``[-TURN_MAX, TURN_MAX]``), then move ``speed`` (clipped to ``[0, d]``) along the new
+    heading; goal test before crash test; forward crash when ``speed > 0`` and the range
+    ahead is less than ``speed + W_CRASH_R`` (the robot keeps its place and new heading),
+    proximity crash when the end position's clearance is less than ``W_CRASH_R``.  The
+    steering task passes ``speed = d``.  ``bounds`` and ``rng`` are not used (the same
+    arguments as :func:`move`)."""
+    if turn > TURN_MAX:
+        turn = TURN_MAX
+    elif turn < -TURN_MAX:
+        turn = -TURN_MAX
+    d = wp[W_D]
+    if speed > d:
+        speed = d
+    elif speed < 0.0:
+        speed = 0.0
+    return _turn_and_go(wp, meta, segs, circs, pose, turn, speed)
+
+
+def action_bounds(task: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` float64 arrays of a real-valued task's action: steering
+    ``[turn]``, vector ``[turn, speed]`` (turn in radians within ``+-TURN_MAX``, speed in
+    ``[0, d]``).  The discrete task has no bounds (ConfigError)."""
+    check_choice("task", task, TASKS, "tasks")
+    if task == "steering":
+        return np.array([-TURN_MAX]), np.array([TURN_MAX])
+    if task == "vector":
+        return np.array([-TURN_MAX, 0.0]), np.array([TURN_MAX, D_MOVE])
+    raise ConfigError("task 'discrete' has six discrete actions, not real-valued bounds")
 
 
 @njit(cache=True, error_model="numpy")
@@ -692,6 +760,13 @@ class RobotWorld:
     kind's values (:data:`KIND_DEFAULTS`); for ``kind="file"`` the size is the room file's
     and only ``gap`` may be set (the obstacles are the file's).  ``room_file`` is a path or
     the name of a built-in room (:data:`sarsalab.envs.robot_rooms.BUILTIN_ROOMS`).
+
+    ``task`` is the action set (:data:`TASKS`, module docstring): ``"discrete"`` (chapter
+    4), ``"steering"`` or ``"vector"`` (chapter 5, :func:`move_real`, :func:`action_bounds`);
+    the jump is a discrete action, so ``jump`` needs the discrete task.  ``to_dict()``
+    always lists ``task``: the stored runs' configuration hashes do not come from
+    ``to_dict()`` (:mod:`sarsalab.experiments.robot` writes each run's world out
+    explicitly), and older saved controllers without it load as ``"discrete"``.
     """
 
     kind: str = "training"
@@ -705,17 +780,23 @@ class RobotWorld:
     r_max: float | None = None
     r_min: float | None = None
     n_obstacles: int | None = None
+    task: str = "discrete"
     _room: object = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         check_choice("kind", self.kind, KINDS, "world kinds")
         check_choice("crash", self.crash, CRASH_MODES, "crash modes")
+        check_choice("task", self.task, TASKS, "tasks")
         for name in ("damaged", "jump"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
             set_(self, name, bool(getattr(self, name)))
         set_(self, "max_steps", check_int("max_steps", self.max_steps, 1, 10_000_000))
+        if self.jump and self.task != "discrete":
+            raise ConfigError(
+                f"jump is a discrete action: it needs task 'discrete', not {self.task!r}"
+            )
         if self.kind == "file":
             if self.room_file is None:
                 raise ConfigError("room_file is required for kind 'file' (a path or a name)")
@@ -761,8 +842,13 @@ class RobotWorld:
 
     @property
     def n_actions(self) -> int:
-        """6, or 7 with the jump action."""
+        """The discrete actions: 6, or 7 with the jump action (whatever the task)."""
         return N_MOVES + 1 if self.jump else N_MOVES
+
+    @property
+    def action_dim(self) -> int:
+        """The components of a real-valued action: 0 (discrete), 1 (steering), 2 (vector)."""
+        return TASKS.index(self.task)
 
     @property
     def room(self):
@@ -793,6 +879,7 @@ class RobotWorld:
         wp[W_NSTARTS] = 0 if self._room is None else len(self._room.starts)
         wp[W_MAXSTEPS] = self.max_steps
         wp[W_TRIES] = MAX_TRIES
+        wp[W_TASK] = TASKS.index(self.task)
         return wp
 
     def new_room(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
