@@ -4,8 +4,19 @@
 ``gymnasium.make("sarsalab/Robot-v0", kind="circles")`` or ``RobotEnv(world=RobotWorld(...))``.
 
 * Observation: the 26 coarse-coded inputs, ``Box(0, 1, (26,), float64)``.
-* Action: ``Discrete(6)``, ``a = 3 m + k`` (k: left / straight / right, m: move / stay), or
-  ``Discrete(7)`` with the jump.
+* Action, by the world's ``task``:
+
+  - ``"discrete"``: ``Discrete(6)``, ``a = 3 m + k`` (k: left / straight / right, m: move /
+    stay), or ``Discrete(7)`` with the jump;
+  - ``"steering"``: ``Box(-TURN_MAX, TURN_MAX, (1,), float64)``, the steering angle in
+    radians (15 degrees either way); the speed is fixed at ``d`` = 0.9;
+  - ``"vector"``: ``Box([-TURN_MAX, 0], [TURN_MAX, d], (2,), float64)``, ``[turn, speed]``.
+
+  A real-valued action outside the box is clipped to it (as Gymnasium's Pendulum does, so
+  a Gaussian policy's samples may be passed as they are); one of the wrong shape or with
+  a NaN or infinite component raises ValueError, as does a discrete action not in the
+  space.  ``RobotEnv(task="vector")`` or ``gymnasium.make("sarsalab/Robot-v0",
+  task="vector")``.
 * Reward: 0 on every step but the last, which pays the final payoff (goal 1, crash
   ``0.5 exp(-2 d_goal/size)``, time-out that + 0.3).
 * ``terminated`` on reaching the goal or crashing; ``truncated`` after ``max_steps`` steps
@@ -52,7 +63,11 @@ class RobotEnv(gym.Env):
         self.world = world
         self.render_mode = render_mode
         self.observation_space = spaces.Box(0.0, 1.0, (R.N_INPUTS,), dtype=np.float64)
-        self.action_space = spaces.Discrete(world.n_actions)
+        if world.task == "discrete":
+            self.action_space = spaces.Discrete(world.n_actions)
+        else:
+            low, high = R.action_bounds(world.task)
+            self.action_space = spaces.Box(low, high, dtype=np.float64)
         self._wp = world.params_array()
         self._meta, self._segs, self._circs, self._bounds = world.new_room()
         self._pose = np.zeros(3)
@@ -99,18 +114,14 @@ class RobotEnv(gym.Env):
     def step(self, action):
         if self._outcome != R.RUNNING:
             raise RuntimeError("call reset() first: no trial is running")
-        if not self.action_space.contains(action):
-            raise ValueError(f"action {action!r} is not in {self.action_space}")
-        out = R.move(
-            self._wp,
-            self._meta,
-            self._segs,
-            self._circs,
-            self._bounds,
-            self._pose,
-            int(action),
-            self._events,
-        )
+        room = (self._wp, self._meta, self._segs, self._circs, self._bounds, self._pose)
+        if self.world.task == "discrete":
+            if not self.action_space.contains(action):
+                raise ValueError(f"action {action!r} is not in {self.action_space}")
+            out = R.move(*room, int(action), self._events)
+        else:
+            turn, speed = self._real_action(action)
+            out = R.move_real(*room, turn, speed, self._events)
         self._t += 1
         terminated = out != R.RUNNING
         truncated = not terminated and self._t >= self.world.max_steps
@@ -124,6 +135,21 @@ class RobotEnv(gym.Env):
         self._outcome = out
         obs = self._observe()
         return obs, reward, bool(terminated), bool(truncated), self._info()
+
+    def _real_action(self, action) -> tuple[float, float]:
+        """``(turn, speed)`` of a Box action, clipped to the box (steering: speed ``d``)."""
+        shape = self.action_space.shape
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action {action!r} is not a real vector of shape {shape}") from None
+        if a.shape != shape:
+            raise ValueError(f"action {action!r} has shape {a.shape}, not {shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action {action!r} is not finite")
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        speed = float(a[1]) if self.world.task == "vector" else float(self._wp[R.W_D])
+        return float(a[0]), speed
 
     # ------------------------------------------------------------------------------------
     def render(self):
