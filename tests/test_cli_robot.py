@@ -119,3 +119,40 @@ def test_bad_room_file_is_refused_before_work(controller, tmp_path, capsys):
     assert main(["evaluate", str(controller), "--room-file", str(room)]) == 2
     err = capsys.readouterr().err
     assert "obstacles[0]" in err and "room.json" in err
+
+
+def test_chapter5_learner_trains_saves_evaluates_and_shows(tmp_path, capsys):
+    """`--learner q-ahc` (steering task) goes through the same train -> evaluate -> show."""
+    ctrl = tmp_path / "qahc.npz"
+    assert main(["train", "robot", "--learner", "q-ahc", "--trials", "200", "--save", str(ctrl),
+                 "--json"]) == 0  # fmt: skip
+    o = json.loads(capsys.readouterr().out)
+    assert o["learner"] == "q-ahc" and o["world"]["task"] == "steering"
+    assert o["goal"] + o["crash"] + o["timeout"] == 200
+    saved = load_controller(ctrl)
+    assert saved.params["learner"] == "q-ahc" and saved.world["task"] == "steering"
+    assert main(["evaluate", str(ctrl), "--rooms", "20", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["world"]["task"] == "steering" and ev["goal"] + ev["crash"] + ev["timeout"] == 20
+    pic = tmp_path / "qahc.png"
+    assert main(["show", str(ctrl), "--starts", "2", "--out", str(pic)]) == 0
+    assert pic.read_bytes()[:4] == b"\x89PNG"
+    # the catcher is chapter 4's
+    assert main(["evaluate", str(ctrl), "--target-speed", "0.5"]) == 2
+    assert "--target-speed (the catcher) takes a chapter-4 Q controller" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--learner", "foo"], "valid learners are: ahc, srv, q-ahc"),
+        (["--learner", "q-ahc", "--task", "vector"], "acts on the steering task"),
+        (["--learner", "q", "--task", "steering"], "takes --task discrete"),
+        (["--learner", "ahc", "--method", "replay"], "--method applies to --learner q"),
+        (["--task", "sideways"], "task"),
+    ],
+)
+def test_bad_learner_options_exit_2(args, needle, tmp_path, capsys):
+    assert main(["train", "robot", *args, "--save", str(tmp_path / "x.npz")]) == 2
+    assert needle in capsys.readouterr().err
+    assert not (tmp_path / "x.npz").exists()

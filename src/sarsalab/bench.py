@@ -100,6 +100,11 @@ def format_bench(b: dict) -> str:
 # the robot (chapters 3-4)
 
 
+def _q_ahc_steps(n_trials: int, fn) -> int:
+    steps, _ = fn(n_trials=n_trials)
+    return steps
+
+
 def bench_robot(n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int = 3) -> dict:
     """Agent steps per second of the compiled robot learners (on-line Modified Q and
     backward replay, six 26-3-1 networks, one core) beside the plain-NumPy on-line step
@@ -125,6 +130,16 @@ def bench_robot(n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int =
         rows.append(
             {"method": label, "steps": steps, "seconds": dt, "steps_per_second": steps / dt}
         )
+    # chapter 5: steering-task Q-AHC (3 elements: 9 networks, Gaussian actions)
+    from sarsalab.learners.actor_critic import bench_steps_q_ahc
+
+    bench_steps_q_ahc(n_trials=2)  # warm-up
+    rows.append(
+        _best_rate(
+            "steering q-ahc (3 elements)", lambda: _q_ahc_steps(n_trials, bench_steps_q_ahc),
+            repeats,
+        )
+    )  # fmt: skip
     # the plain-NumPy twin of the same run (reference_mlp.numpy_online_train: sensing,
     # coding, six networks, selection, TD error, traces and weights in NumPy), over as many
     # of the same first trials as make about `numpy_steps` steps

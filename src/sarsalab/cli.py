@@ -273,7 +273,7 @@ def cmd_demo(args) -> int:
 
 _RACETRACK_ONLY = ("track", "tau", "threshold", "policy")
 _ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "jump", "hidden", "architecture",
-               "max_steps", "world_kind")  # fmt: skip
+               "max_steps", "world_kind", "learner", "task")  # fmt: skip
 
 
 def _refuse_other_world(args, names: tuple[str, ...], world: str, other: str) -> None:
@@ -330,6 +330,24 @@ def cmd_train(args) -> int:
     return _emit(args, out, lambda o: "\n".join(f"{k:<26} {v}" for k, v in o.items()))
 
 
+def _ac():
+    """The chapter-5 learners (imported on demand)."""
+    from sarsalab.learners import actor_critic
+
+    return actor_critic
+
+
+def _learner_of(params: dict):
+    """``(params object, evaluate, trajectories)`` of a saved controller's parameters."""
+    if params.get("learner", "q") != "q":
+        ac = _ac()
+        return ac.ACParams(**params), ac.evaluate_ac, ac.trajectories_ac
+    from sarsalab.learners.connectionist import MLPParams, evaluate_robot, trajectories
+
+    q = {k: v for k, v in params.items() if k != "learner"}
+    return MLPParams(**q), evaluate_robot, trajectories
+
+
 def cmd_train_robot(args) -> int:
     from sarsalab.validation import ConfigError
 
@@ -342,23 +360,46 @@ def cmd_train_robot(args) -> int:
     from sarsalab.learners.connectionist import MLPParams, train_robot
     from sarsalab.learners.controller import save_controller
 
+    learner = args.learner or "q"
+    task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
     world = RobotWorld(
         kind=args.world_kind or "training",
         crash=args.crash or "forward",
         damaged=bool(args.damaged_sensor),
         max_steps=200 if args.max_steps is None else args.max_steps,
         jump=bool(args.jump),
+        task=task,
     )
-    params = MLPParams(
-        rule=args.rule,
-        method=args.method or "online",
-        eta=2.0 if args.eta is None else args.eta,
-        lam=0.25 if args.lam is None else args.lam,
-        gamma=0.99 if args.gamma is None else args.gamma,
-        hidden=3 if args.hidden is None else args.hidden,
-        architecture=args.architecture or "separate",
-        corrected=args.corrected,
-    )
+    common = {
+        "eta": 2.0 if args.eta is None else args.eta,
+        "lam": 0.25 if args.lam is None else args.lam,
+        "gamma": 0.99 if args.gamma is None else args.gamma,
+        "hidden": 3 if args.hidden is None else args.hidden,
+    }
+    if learner == "q":
+        if task != "discrete":
+            raise ConfigError(
+                f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
+                f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
+            )
+        params = MLPParams(
+            rule=args.rule,
+            method=args.method or "online",
+            architecture=args.architecture or "separate",
+            corrected=args.corrected,
+            **common,
+        )
+    else:
+        for opt, val in (("--method", args.method), ("--architecture", args.architecture),
+                         ("--corrected", args.corrected)):  # fmt: skip
+            if val not in (None, False):
+                raise ConfigError(f"{opt} applies to --learner q, not to {learner!r}")
+        params = _ac().ACParams(learner=learner, **common)
+        if params.task != task:
+            raise ConfigError(
+                f"--learner {learner} acts on the {params.task} task, not on --task {task}"
+            )
+        train_robot = _ac().train_ac
     from sarsalab.validation import check_int
 
     n_trials = check_int("trials", 30_000 if args.trials is None else args.trials, 1)
@@ -368,8 +409,9 @@ def cmd_train_robot(args) -> int:
     seconds = time.perf_counter() - t0
     r = compact_result(res, block=100, window=min(5_000, n_trials))
     out = {
+        "learner": learner,
         "world": world.to_dict(),
-        "params": params.to_dict(),
+        "params": {"learner": learner, **params.to_dict()},
         "trials": r["trials_done"],
         "seed": args.seed,
         "status": r["status"],
@@ -388,7 +430,7 @@ def cmd_train_robot(args) -> int:
         args.save,
         weights=res.weights,
         world=world.to_dict(),
-        params=params.to_dict(),
+        params=out["params"],
         n_trials=n_trials,
         seed=args.seed,
         summary=out,
@@ -396,11 +438,17 @@ def cmd_train_robot(args) -> int:
     return _emit(args, out, format_robot_training)
 
 
+def _describe_learner(p: dict) -> str:
+    if p.get("learner", "q") == "q":
+        return f"{p['method']} {p['rule']}"
+    return f"{p['learner']} (on-line, modified TD error)"
+
+
 def format_robot_training(o: dict) -> str:
     w = o["window"]
     return "\n".join(
         [
-            f"robot, {o['params']['method']} {o['params']['rule']}, eta = {o['params']['eta']}, "
+            f"robot, {_describe_learner(o['params'])}, eta = {o['params']['eta']}, "
             f"lambda = {o['params']['lam']}, gamma = {o['params']['gamma']}, "
             f"{o['trials']:,} trials (seed {o['seed']}), {o['seconds']:.1f} s, "
             f"status {o['status']}",
@@ -425,7 +473,7 @@ def _world_for_evaluation(ctrl, args):
     if args.room_file:
         kind = "file"
     defaults = RobotWorld(kind=kind, room_file=args.room_file).to_dict()
-    keep = {"crash", "damaged", "jump"}  # the robot's own make-up; the room comes from `kind`
+    keep = {"crash", "damaged", "jump", "task"}  # the robot's make-up; the room is `kind`'s
     w = {**defaults, **{k: v for k, v in w.items() if k in keep}}
     if args.crash:
         w["crash"] = args.crash
@@ -435,23 +483,27 @@ def _world_for_evaluation(ctrl, args):
 
 
 def _controller_and_world(args):
-    """The saved controller, its parameters and the world to put it in (evaluate, show)."""
-    from sarsalab.learners.connectionist import MLPParams
+    """The saved controller, its parameters, the functions that evaluate and draw it, and
+    the world to put it in (evaluate, show)."""
     from sarsalab.learners.controller import load_controller
+    from sarsalab.validation import ConfigError
 
     ctrl = load_controller(args.file)
-    params = MLPParams(**ctrl.params)
-    if args.max_steps is None and args.target_speed is not None:
-        args.max_steps = 500  # table 4.9's time-out
-    return ctrl, params, _world_for_evaluation(ctrl, args)
+    params, evaluate, trajectories = _learner_of(ctrl.params)
+    extra = {}
+    if args.target_speed is not None:
+        if ctrl.params.get("learner", "q") != "q":
+            raise ConfigError("--target-speed (the catcher) takes a chapter-4 Q controller")
+        extra["target_speed"] = args.target_speed
+        if args.max_steps is None:
+            args.max_steps = 500  # table 4.9's time-out
+    return ctrl, params, evaluate, trajectories, extra, _world_for_evaluation(ctrl, args)
 
 
 def cmd_evaluate(args) -> int:
-    from sarsalab.learners.connectionist import evaluate_robot
-
-    ctrl, params, world = _controller_and_world(args)
+    ctrl, params, evaluate, _, extra, world = _controller_and_world(args)
     t0 = time.perf_counter()
-    ev = evaluate_robot(
+    ev = evaluate(
         world,
         ctrl.weights,
         params,
@@ -459,7 +511,7 @@ def cmd_evaluate(args) -> int:
         max_steps=world.max_steps,
         temperature=args.temperature,
         seed=args.seed,
-        target_speed=args.target_speed,
+        **extra,
     )
     out = {
         "controller": ctrl.path,
@@ -495,10 +547,9 @@ def format_evaluation(o: dict) -> str:
 
 def cmd_show(args) -> int:
     from sarsalab.io import save_figure
-    from sarsalab.learners.connectionist import trajectories
     from sarsalab.report.robot import trajectory_figure
 
-    ctrl, params, world = _controller_and_world(args)
+    ctrl, params, _, trajectories, extra, world = _controller_and_world(args)
     paths = trajectories(
         world,
         ctrl.weights,
@@ -507,7 +558,7 @@ def cmd_show(args) -> int:
         starts=args.starts,
         max_steps=world.max_steps,
         temperature=args.temperature,
-        target_speed=args.target_speed,
+        **extra,
     )
     title = f"{Path(ctrl.path).name}: {world.kind} room" + (
         f" {Path(args.room_file).stem}" if args.room_file else f", seed {args.seed}"
@@ -657,7 +708,17 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     g.add_argument("--policy", default=None, help="boltzmann (default), greedy or uniform")
     g = p.add_argument_group("robot only")
-    g.add_argument("--method", default=None, help="online (default) or replay")
+    g.add_argument(
+        "--learner", default=None,
+        help="q (chapter 4's Q-learner, default), or a chapter-5 learner: ahc, srv, q-ahc, "
+        "vector-ahc, separate-q-ahc, combined-q-ahc, grouped-q-ahc",
+    )  # fmt: skip
+    g.add_argument(
+        "--task", default=None,
+        help="discrete (six actions, default for q), steering (angle only, speed d) or "
+        "vector (angle and speed); default: the learner's",
+    )  # fmt: skip
+    g.add_argument("--method", default=None, help="q: online (default) or replay")
     g.add_argument("--gamma", type=float, default=None, help="discount in [0, 1] (default 0.99)")
     g.add_argument(
         "--damaged-sensor", action="store_true",
