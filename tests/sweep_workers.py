@@ -92,3 +92,30 @@ def dies_on_seed(config: dict[str, Any]) -> dict[str, Any]:
     if config["seed"] == config["bad_seed"]:
         os._exit(3)
     return {"seed": config["seed"]}
+
+
+MARKER = "as imported"
+"""Module state a worker reports (:func:`reports_marker`); a parent that changes it before a sweep
+sees its change in the workers only if they were forked from it."""
+
+
+def reports_marker(config: dict[str, Any]) -> dict[str, Any]:
+    """Report this process's :data:`MARKER` and pid."""
+    return {"marker": MARKER, "pid": os.getpid()}
+
+
+class TwoArgError(Exception):
+    """An exception that pickles but cannot be unpickled (its constructor needs two args)."""
+
+    def __init__(self, a: int, b: int) -> None:
+        super().__init__(f"{a}/{b}")
+
+
+def raises_unpicklable(config: dict[str, Any]) -> dict[str, Any]:
+    """Raise an exception that cannot be sent back as it is."""
+    raise TwoArgError(config["seed"], 2)
+
+
+def returns_unpicklable(config: dict[str, Any]) -> dict[str, Any]:
+    """Return a result that cannot be sent to the parent."""
+    return {"f": lambda: config["seed"]}

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import ast
 import io
 import multiprocessing
 import os
+import pickle
 import signal
 import sqlite3
 import subprocess
 import sys
 import textwrap
 import time
+import types
 from collections import Counter
 from pathlib import Path
 
@@ -157,12 +160,12 @@ def test_unpicklable_run_fn_needs_workers_1(store):
 def test_never_more_workers_than_missing_runs(store, monkeypatch):
     created: list[int] = []
 
-    class RecordingPool(sweep_module.ProcessPoolExecutor):
-        def __init__(self, max_workers=None, **kwargs):
-            created.append(max_workers)
-            super().__init__(max_workers=max_workers, **kwargs)
+    class RecordingPool(sweep_module._WorkerPool):
+        def __init__(self, run_fn, workers):
+            created.append(workers)
+            super().__init__(run_fn, workers)
 
-    monkeypatch.setattr(sweep_module, "ProcessPoolExecutor", RecordingPool)
+    monkeypatch.setattr(sweep_module, "_WorkerPool", RecordingPool)
     configs = [{"seed": s} for s in range(5)]
     run_sweep(configs[:3], sweep_workers.seeded_sum, store, workers=1)
     assert created == []  # workers=1: no pool at all
@@ -186,6 +189,9 @@ def test_raising_run_fn_gives_sweep_error_and_stores_nothing_for_it(store, worke
     assert err.key == config_key(configs[3])
     assert '"seed": 3' in str(err) and "boom on seed 3" in str(err)
     assert isinstance(err.__cause__, ValueError)
+    if workers == 2:  # the worker's traceback comes back as the cause of the exception
+        assert "in fails_on_seed" in str(err.__cause__.__cause__)
+        assert "boom on seed 3" in str(err.__cause__.__cause__)
     assert not store.has(config_key(configs[3]))
     stored = {r.config["seed"] for r in store.runs()}
     assert 3 not in stored
@@ -207,6 +213,33 @@ def test_dead_worker_is_a_sweep_error(store):
     assert store.done_keys(config_key(c) for c in configs[3:]) == {
         config_key(c) for c in configs[3:]
     }
+
+
+def test_unpicklable_exception_comes_back_with_type_and_message(store):
+    with pytest.raises(SweepError, match=r"TwoArgError: 5/2") as info:
+        run_sweep([{"seed": 5}], sweep_workers.raises_unpicklable, store, workers=2)
+    assert info.value.config == {"seed": 5}
+    assert "in raises_unpicklable" in str(info.value.__cause__.__cause__)
+    assert store.count() == 0
+
+
+def test_unpicklable_result_is_a_sweep_error(store):
+    configs = [{"seed": 1}, {"seed": 2}]
+    with pytest.raises(SweepError, match=r"[Pp]ickle") as info:
+        run_sweep(configs, sweep_workers.returns_unpicklable, store, workers=2, progress=False)
+    assert info.value.config in configs
+    assert store.count() == 0
+
+
+def test_run_fn_not_importable_in_workers_is_a_sweep_error(store, monkeypatch):
+    """A function the parent can pickle but a worker cannot import: reported, not a hang."""
+    module = types.ModuleType("sweep_only_in_parent")
+    exec("def run(config):\n    return {'x': 1}\n", module.__dict__)
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    with pytest.raises(SweepError, match="ModuleNotFoundError.*sweep_only_in_parent"):
+        run_sweep([{"seed": 1}, {"seed": 2}], module.run, store, workers=2, progress=False)
+    assert store.count() == 0
+    assert multiprocessing.active_children() == []
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -260,6 +293,120 @@ def test_keyboard_interrupt_in_parent_stops_pool_workers(store, monkeypatch):
     monkeypatch.undo()
     summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
     assert (summary.already_done, summary.ran, store.count()) == (2, 8, 10)
+
+
+def test_workers_are_not_forked_from_the_parent(store, monkeypatch):
+    """Workers import run_fn's module afresh (forkserver or spawn), so they do not see state the
+    parent changed; a forked worker would (and forking a threaded parent is unsafe)."""
+    assert sweep_module._start_method() in ("forkserver", "spawn")
+    monkeypatch.setattr(sweep_workers, "MARKER", "changed in the parent")
+    run_sweep([{"seed": s} for s in range(3)], sweep_workers.reports_marker, store, workers=2)
+    assert {r.result["marker"] for r in store.runs()} == {"as imported"}
+
+
+WARNINGS_SCRIPT = textwrap.dedent(
+    """
+    import sys, threading, time
+    import sweep_workers
+    from sarsalab.experiments.store import ResultStore
+    from sarsalab.experiments.sweep import SweepError, run_sweep
+
+    if __name__ == "__main__":
+        # A live thread in the parent: Python 3.12+ warns (DeprecationWarning) on a fork now.
+        threading.Thread(target=time.sleep, args=(30,), daemon=True).start()
+        with ResultStore(sys.argv[1]) as store:
+            configs = [{"seed": s} for s in range(6)]
+            summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2)
+            assert summary.ran == 6, summary
+            try:  # the error and stop paths too
+                run_sweep([{"seed": 9, "bad_seed": 9}, {"seed": 10, "bad_seed": 9}],
+                          sweep_workers.fails_on_seed, store, workers=2, progress=False)
+            except SweepError:
+                pass
+            else:
+                raise AssertionError("no SweepError")
+        print("done")
+    """
+)
+
+
+def test_pool_runs_warning_free(tmp_path):
+    """The whole parallel path, with a thread alive in the parent, under -W error."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC_DIR), str(TESTS_DIR)]))
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-W",
+            "error::DeprecationWarning",
+            "-W",
+            "error::RuntimeWarning",
+            "-W",
+            "error::ResourceWarning",
+            "-c",
+            WARNINGS_SCRIPT,
+            str(tmp_path / "r.db"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "done"
+    assert "Warning" not in res.stderr, res.stderr
+
+
+def test_pool_uses_no_private_api():
+    """No concurrent.futures, and no private attribute of anything but the module's own
+    objects (``self._x``); os._exit is public (documented) API."""
+    source = Path(sweep_module.__file__).read_text()
+    tree = ast.parse(source)
+    imported = {
+        alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Import)
+        for alias in node.names
+    } | {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module}
+    assert not any(name.startswith("concurrent") for name in imported), imported
+    assert "ProcessPoolExecutor" not in source
+    private = [
+        ast.unparse(node)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute)
+        and node.attr.startswith("_")
+        and not node.attr.startswith("__")
+        and not (isinstance(node.value, ast.Name) and node.value.id == "self")
+    ]
+    assert set(private) <= {"os._exit"}, private
+
+
+def test_lifeline_stops_a_busy_worker_when_the_parent_goes(tmp_path):
+    """The portable parent-death fallback: a worker in the middle of a (30 s) run exits once
+    the lifeline's writer is closed, though its task pipe is still open."""
+    ctx = multiprocessing.get_context(sweep_module._start_method())
+    conn, child_conn = ctx.Pipe()
+    lifeline_r, lifeline_w = ctx.Pipe(duplex=False)
+    log = tmp_path / "log.txt"
+    proc = ctx.Process(
+        target=sweep_module._worker_main,
+        args=(child_conn, lifeline_r, pickle.dumps(sweep_workers.seeded_sum)),
+    )
+    proc.start()
+    try:
+        child_conn.close()
+        lifeline_r.close()
+        conn.send(("k", {"seed": 1, "sleep": 30, "log": str(log)}))
+        deadline = time.monotonic() + 30
+        while not log.exists() and time.monotonic() < deadline:  # the run has started
+            time.sleep(0.02)
+        assert log.exists()
+        lifeline_w.close()
+        proc.join(5)
+        assert proc.exitcode == 1
+    finally:
+        proc.kill()
+        proc.join(5)
+        conn.close()
 
 
 def test_bad_config_refused_before_running(store):
@@ -400,8 +547,10 @@ def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
     """SIGINT to the parent alone, or to the whole group as a terminal's Ctrl-C does."""
     proc, db, log = sweep_proc
     _wait_for_runs(proc, db, 3)
-    workers = [pid for pid in _session_processes(proc.pid) if pid != proc.pid]
-    assert len(workers) == 2
+    with ResultStore(db) as s:
+        workers = {r.result["pid"] for r in s.runs()}  # the processes that made the runs
+    assert 1 <= len(workers) <= 2 and proc.pid not in workers
+    assert workers <= set(_session_processes(proc.pid))  # alive in the session until SIGINT
     if target == "parent":
         os.kill(proc.pid, signal.SIGINT)
     else:

@@ -13,6 +13,37 @@ Why errors stop the sweep: a run function that raises is a bug, not a result. Th
 nothing for that configuration, cancels the remaining work and raises :class:`SweepError` naming
 the configuration, rather than recording a failure that later looks like data. (Numerical
 divergence is a result; ``run_fn`` reports it by returning status ``"diverged"``.)
+
+How the worker processes are run (public standard-library API only, no
+``concurrent.futures``):
+
+- Workers are :mod:`multiprocessing` processes of the ``"forkserver"`` context on Linux and of
+  ``"spawn"`` elsewhere, never ``"fork"``: forking a parent that has threads is unsafe (and
+  warned about from Python 3.12 on). A worker therefore imports what it needs afresh: the
+  module of ``run_fn`` (which must be a top-level function of an importable module; numba
+  kernels it calls are compiled, or loaded from numba's cache, in each worker).
+- Each worker has its own duplex :func:`multiprocessing.Pipe` and runs one configuration at a
+  time: the parent sends ``(key, config)``, the worker answers ``(key, True, result, wall
+  time)`` or ``(key, False, (exception, type name, message, traceback text), wall time)``. With
+  one run in flight per worker, a dead worker is known to have died running the configuration
+  it was given, and Ctrl-C has no queued work to cancel. The parent waits on every worker's
+  pipe and :attr:`~multiprocessing.Process.sentinel` at once
+  (:func:`multiprocessing.connection.wait`); a pipe at end-of-file or a sentinel that fires
+  without an answer is a dead worker, hence a :class:`SweepError` naming that configuration.
+- An exception raised by ``run_fn`` comes back pickled (or, if it cannot be pickled, as a
+  ``RuntimeError`` carrying its type and message) with the worker's traceback text attached as
+  its ``__cause__``, so the SweepError traceback shows where in the worker it failed.
+- Stopping: on success each worker is sent a stop message and joined; on an error or
+  KeyboardInterrupt every worker is :meth:`~multiprocessing.Process.terminate`\\ d, joined
+  until a short shared deadline, and the stragglers are :meth:`~multiprocessing.Process.kill`\\
+  ed and joined with a deadline too. Every wait is bounded, so stopping never hangs; the
+  parent is the only process that reaps its workers, so an exit code is never lost.
+- Workers ignore SIGINT (a terminal's Ctrl-C goes to the whole process group; the parent
+  handles it and stops them). They die with the parent: on Linux by ``prctl(PR_SET_PDEATHSIG,
+  SIGKILL)`` (relative to the forkserver, which exits when the parent does), and everywhere
+  by a thread that waits on a "lifeline" pipe whose only writer is the parent, which reaches
+  end-of-file when the parent dies however it dies; a worker idle on its task pipe also exits
+  at end-of-file.
 """
 
 from __future__ import annotations
@@ -21,14 +52,15 @@ import copy
 import ctypes
 import json
 import multiprocessing
+import multiprocessing.connection
 import os
 import pickle
 import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+import traceback
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,8 +70,12 @@ from .store import STATUSES, ResultStore, config_key
 __all__ = ["SweepError", "SweepSummary", "run_sweep"]
 
 RunFn = Callable[[dict[str, Any]], Mapping[str, Any]]
+Task = tuple[str, dict[str, Any]]  # (config key, config)
 
-_TERMINATE_GRACE = 2.0  # seconds a worker gets after SIGTERM before SIGKILL
+_TERMINATE_GRACE = 1.0  # seconds all workers get, together, after SIGTERM before SIGKILL
+_STOP_GRACE = 5.0  # seconds idle workers get to exit after the stop message, at a normal end
+_KILL_WAIT = 2.0  # seconds, together, to reap the workers after SIGKILL
+_POLL = 1.0  # seconds between checks while waiting for answers
 
 
 class SweepError(RuntimeError):
@@ -78,10 +114,11 @@ class SweepSummary:
 # --------------------------------------------------------------------------- worker side
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """Make this worker receive SIGKILL when the parent dies (Linux), so none is orphaned.
+def _die_with_parent() -> None:
+    """Linux: make this worker receive SIGKILL when the process that started it dies.
 
-    Without this, a SIGKILLed parent leaves its workers blocked forever on the task queue.
+    That process is the forkserver, which exits when the sweep's parent does. The lifeline
+    thread of :func:`_worker_main` covers every platform (and the moment before this call).
     """
     if sys.platform.startswith("linux"):
         try:
@@ -89,18 +126,66 @@ def _die_with_parent(parent_pid: int) -> None:
             libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 == PR_SET_PDEATHSIG
         except (OSError, AttributeError):
             pass
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
 
 
-def _init_worker(parent_pid: int) -> None:
-    """Worker initialiser: Ctrl-C is handled by the parent alone, which then stops the workers.
+def _watch_lifeline(lifeline: multiprocessing.connection.Connection) -> None:
+    """Exit the worker when the parent is gone: it never writes, so any wake-up means EOF."""
+    try:
+        lifeline.poll(None)
+    except (OSError, EOFError):
+        pass
+    os._exit(1)
 
-    A terminal sends SIGINT to the whole foreground process group; if workers reacted too, a
-    KeyboardInterrupt inside ``run_fn`` would come back as an ordinary task failure.
+
+def _exception_payload(exc: BaseException) -> tuple[BaseException | None, str, str, str]:
+    """What the parent needs to report ``exc``: the exception itself if it survives pickling."""
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    try:
+        sendable: BaseException | None = pickle.loads(pickle.dumps(exc))
+    except Exception:
+        sendable = None
+    return sendable, type(exc).__name__, str(exc), text
+
+
+def _worker_main(
+    conn: multiprocessing.connection.Connection,
+    lifeline: multiprocessing.connection.Connection,
+    pickled_fn: bytes,
+) -> None:
+    """A worker: answer ``(key, config)`` messages on ``conn`` until ``None`` or end-of-file.
+
+    SIGINT is ignored: a terminal sends it to the whole foreground process group, and the
+    parent, which handles it, stops the workers; a KeyboardInterrupt inside ``run_fn`` would
+    otherwise come back as an ordinary run failure.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent(parent_pid)
+    _die_with_parent()
+    threading.Thread(target=_watch_lifeline, args=(lifeline,), daemon=True).start()
+    try:
+        run_fn, load_error = pickle.loads(pickled_fn), None
+    except Exception as exc:  # e.g. run_fn's module cannot be imported here
+        run_fn, load_error = None, exc
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return  # the parent is gone
+        if task is None:
+            return
+        key, config = task
+        start = time.perf_counter()
+        try:
+            if load_error is not None:
+                raise load_error
+            reply = (key, True, run_fn(config), time.perf_counter() - start)
+        except Exception as exc:
+            reply = (key, False, _exception_payload(exc), time.perf_counter() - start)
+        try:
+            conn.send(reply)
+        except (EOFError, OSError):
+            return
+        except Exception as exc:  # the result cannot be pickled: report that instead
+            conn.send((key, False, _exception_payload(exc), reply[3]))
 
 
 def _timed_call(run_fn: RunFn, config: dict[str, Any]) -> tuple[Any, float]:
@@ -174,49 +259,176 @@ class _Recorder:
         self.progress.update(1, info=info)
 
 
+class _RemoteTraceback(Exception):
+    """The traceback text of an exception raised in a worker (shown as its ``__cause__``)."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+
+    def __str__(self) -> str:
+        return f'\n"""\n{self.text.rstrip()}\n"""'
+
+
+def _remote_exception(payload: tuple[BaseException | None, str, str, str]) -> BaseException:
+    exc, type_name, message, text = payload
+    if exc is None:
+        exc = RuntimeError(f"{type_name}: {message} (the exception could not be pickled)")
+    exc.__cause__ = _RemoteTraceback(text)
+    return exc
+
+
 def _failure(config: dict[str, Any], key: str, exc: BaseException) -> SweepError:
-    if isinstance(exc, BrokenProcessPool):
-        return SweepError(
-            "a worker process died (crash, out of memory or killed from outside) while running "
-            f"config {_describe(config)} or another run in flight: {exc}",
-            config,
-            key,
-        )
     return SweepError(
         f"run failed for config {_describe(config)}: {type(exc).__name__}: {exc}", config, key
     )
 
 
-def _mp_context() -> multiprocessing.context.BaseContext | None:
-    """Fork on Linux (fast start, no re-import); the platform default elsewhere."""
-    if sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("fork")
-    return None
+def _start_method() -> str:
+    """``"forkserver"`` on Linux, ``"spawn"`` elsewhere; never ``"fork"`` (see the module doc)."""
+    if sys.platform.startswith("linux") and "forkserver" in multiprocessing.get_all_start_methods():
+        return "forkserver"
+    return "spawn"
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel queued work and make sure no worker process survives, without waiting for runs.
+class _Worker:
+    """One worker process, the parent's end of its pipe and the run it was given, if any."""
 
-    Workers are killed first, so the pool's manager thread takes its "broken pool" path, which
-    also unblocks its queues; then that thread is joined, because it is the one reaping the
-    workers (polling them from here as well could report a dead, just-reaped worker as alive).
-    """
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    manager = getattr(pool, "_executor_manager_thread", None)
-    for proc in processes:
-        proc.terminate()  # no-op for a worker already reaped
-    pool.shutdown(wait=False, cancel_futures=True)
-    deadline = time.monotonic() + _TERMINATE_GRACE
-    if manager is not None:
-        manager.join(_TERMINATE_GRACE)
-    for proc in processes:
-        proc.join(max(0.0, deadline - time.monotonic()))
-        if proc.exitcode is None:
+    def __init__(self, proc: multiprocessing.process.BaseProcess, conn: Any) -> None:
+        self.proc = proc
+        self.conn = conn
+        self.task: Task | None = None
+        self.answers = 0  # runs it has answered
+
+
+class _WorkerPool:
+    """``workers`` processes that each run one configuration at a time; see the module doc."""
+
+    def __init__(self, run_fn: RunFn, workers: int) -> None:
+        ctx = multiprocessing.get_context(_start_method())
+        pickled_fn = pickle.dumps(run_fn)
+        self.workers: list[_Worker] = []
+        lifeline_r, self._lifeline = ctx.Pipe(duplex=False)
+        try:
+            for i in range(workers):
+                conn, child_conn = ctx.Pipe()
+                proc = ctx.Process(
+                    target=_worker_main,
+                    args=(child_conn, lifeline_r, pickled_fn),
+                    name=f"sarsalab-sweep-worker-{i}",
+                )
+                self.workers.append(_Worker(proc, conn))
+                proc.start()
+                child_conn.close()  # the worker's copy is its own: EOF here when it dies
+        except BaseException:
+            self.stop(graceful=False)
+            raise
+        finally:
+            lifeline_r.close()
+
+    def run(self, todo: list[Task], recorder: _Recorder) -> None:
+        """Run every task, recording each result as it arrives; raise on the first failure."""
+        pending = iter(todo)
+        self._feed(self.workers, pending)
+        while busy := [w for w in self.workers if w.task is not None]:
+            waitables = [w.conn for w in busy] + [w.proc.sentinel for w in busy]
+            ready = set(multiprocessing.connection.wait(waitables, timeout=_POLL))
+            done: list[tuple[_Worker, Task, Any, float]] = []
+            failed: SweepError | None = None
+            for w in busy:
+                if w.conn not in ready and w.proc.sentinel not in ready:
+                    continue
+                task = w.task
+                assert task is not None
+                if not w.conn.poll():  # exited without answering
+                    raise self._died(w, task)
+                try:
+                    key, ok, payload, wall_time = w.conn.recv()
+                except (EOFError, OSError):
+                    raise self._died(w, task) from None
+                assert key == task[0], (key, task[0])
+                w.task = None
+                w.answers += 1
+                if ok:
+                    done.append((w, task, payload, wall_time))
+                elif failed is None:
+                    exc = _remote_exception(payload)
+                    failed = _failure(task[1], task[0], exc)
+                    failed.__cause__ = exc
+            if failed is None:
+                self._feed([w for w, *_ in done], pending)  # next runs start before storing
+            for _, (key, config), out, wall_time in done:  # valid results, even beside a failure
+                recorder.record(key, config, out, wall_time)
+            if failed is not None:
+                raise failed
+
+    def _feed(self, idle: list[_Worker], pending: Any) -> None:
+        for w in idle:
+            task = next(pending, None)
+            if task is None:
+                return
+            w.task = task
+            try:
+                w.conn.send(task)
+            except OSError:
+                raise self._died(w, task) from None
+
+    def _died(self, w: _Worker, task: Task) -> SweepError:
+        w.proc.join(0.5)  # let its exit code arrive
+        code = w.proc.exitcode
+        if code is None:
+            how = "it closed its pipe"
+        elif code < 0:
+            how = f"killed by signal {-code}"
+        else:
+            how = f"exit code {code}"
+        key, config = task
+        hint = ""
+        if w.answers == 0:
+            hint = (
+                "; it had not finished a run yet, so its start-up may have failed (see its "
+                "error output above; a script that calls run_sweep must do so under "
+                "`if __name__ == '__main__':`, as worker processes import the main module)"
+            )
+        return SweepError(
+            f"a worker process died ({how}: a crash, out of memory or killed from outside) "
+            f"while running config {_describe(config)}{hint}",
+            config,
+            key,
+        )
+
+    def stop(self, graceful: bool) -> None:
+        """Make sure no worker survives, waiting a bounded time only; never raises.
+
+        ``graceful``: the workers are idle, so ask them to exit; otherwise SIGTERM them at once
+        (their runs are abandoned). Either way, stragglers get SIGKILL.
+        """
+        procs = [w.proc for w in self.workers if w.proc.pid is not None]
+        for w in self.workers:
+            if graceful and w.proc.pid is not None:
+                try:
+                    w.conn.send(None)
+                except OSError:
+                    pass
+            elif w.proc.pid is not None:
+                w.proc.terminate()
+        deadline = time.monotonic() + (_STOP_GRACE if graceful else _TERMINATE_GRACE)
+        for proc in procs:
+            proc.join(max(0.0, deadline - time.monotonic()))
+        stragglers = [proc for proc in procs if proc.exitcode is None]
+        for proc in stragglers:
             proc.kill()
-            proc.join(_TERMINATE_GRACE)
+        deadline = time.monotonic() + _KILL_WAIT
+        for proc in stragglers:
+            proc.join(max(0.0, deadline - time.monotonic()))
+        for w in self.workers:
+            w.conn.close()
+            if w.proc.pid is not None and w.proc.exitcode is not None:
+                w.proc.close()
+        self._lifeline.close()
 
 
-def _run_serial(todo: list[tuple[str, dict[str, Any]]], run_fn: RunFn, recorder: _Recorder) -> None:
+def _run_serial(todo: list[Task], run_fn: RunFn, recorder: _Recorder) -> None:
     for key, config in todo:
         try:
             # A copy, so a run function that mutates its argument cannot change what is stored.
@@ -226,9 +438,7 @@ def _run_serial(todo: list[tuple[str, dict[str, Any]]], run_fn: RunFn, recorder:
         recorder.record(key, config, out, wall_time)
 
 
-def _run_parallel(
-    todo: list[tuple[str, dict[str, Any]]], run_fn: RunFn, recorder: _Recorder, workers: int
-) -> None:
+def _run_parallel(todo: list[Task], run_fn: RunFn, recorder: _Recorder, workers: int) -> None:
     try:
         pickle.dumps(run_fn)
     except Exception as exc:
@@ -237,52 +447,13 @@ def _run_parallel(
             "function of an importable module, or workers=1"
         ) from exc
 
-    pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=_mp_context(),
-        initializer=_init_worker,
-        initargs=(os.getpid(),),
-    )
-    queue: Iterator[tuple[str, dict[str, Any]]] = iter(todo)
-    in_flight: dict[Future, tuple[str, dict[str, Any]]] = {}
-    # Keep only a few runs queued beyond those running: an interrupt then has little to cancel.
-    limit = 2 * workers
-
-    def refill() -> None:
-        while len(in_flight) < limit:
-            item = next(queue, None)
-            if item is None:
-                return
-            try:
-                future = pool.submit(_timed_call, run_fn, item[1])
-            except BrokenProcessPool as exc:
-                # A worker died; the run it was doing is in flight and will fail next, naming
-                # its configuration. Only with nothing in flight is there no better culprit.
-                if not in_flight:
-                    raise _failure(item[1], item[0], exc) from exc
-                return
-            in_flight[future] = item
-
+    pool = _WorkerPool(run_fn, workers)
     try:
-        refill()
-        while in_flight:
-            finished, _ = wait(in_flight, timeout=0.5, return_when=FIRST_COMPLETED)
-            failed: list[tuple[str, dict[str, Any], BaseException]] = []
-            for future in finished:
-                key, config = in_flight.pop(future)
-                exc = future.exception()
-                if exc is not None:
-                    failed.append((key, config, exc))
-                else:
-                    recorder.record(key, config, *future.result())
-            if failed:  # store the successes of this batch first: they are valid results
-                key, config, exc = failed[0]
-                raise _failure(config, key, exc) from exc
-            refill()
+        pool.run(todo, recorder)
     except BaseException:
-        _stop_pool(pool)
+        pool.stop(graceful=False)
         raise
-    pool.shutdown(wait=True)
+    pool.stop(graceful=True)
 
 
 def run_sweep(
@@ -301,7 +472,9 @@ def run_sweep(
         configs: run configurations (JSON-serialisable dicts). Equal configurations run once.
         run_fn: ``run_fn(config)`` returns the result dict, or
             ``{"status": "ok" | "diverged", "result": {...}}``. With ``workers > 1`` it must be
-            picklable (a top-level function of an importable module).
+            picklable and importable in a fresh process (a top-level function of an importable
+            module), and a script that calls run_sweep must do so under
+            ``if __name__ == "__main__":``, because workers import the main module.
         store: where results go; written only by this (the calling) process.
         workers: worker processes; None means ``os.cpu_count()``, 1 runs everything in this
             process. Never more workers than runs to do.
