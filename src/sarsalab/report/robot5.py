@@ -1,0 +1,433 @@
+"""Reports for chapter 5: success tables, contour plots at the thesis's levels, training
+curves, the policy analysis of the Q-AHC systems and the remedies' verdicts, each beside
+the thesis.
+
+Built on :mod:`sarsalab.report.robot` (its RunData/RobotData, grid summary, text table,
+training curves and MissingRuns with the ``sarsalab run`` command that stores exactly the
+missing runs).  Groups that cannot be run yet (:func:`sarsalab.experiments.robot5.unavailable`)
+are listed as not run instead of being asked for.
+
+Policy analysis (readings of 'almost exclusively' and 'at the limits'): a robot uses a
+*single* element when one option takes at least :data:`SINGLE` of the steps of its success
+window; an element's mean action is *at a limit* when it lies within :data:`LIMIT` of an
+end of its range (as a fraction of the range); a robot's elements are at *opposite ends*
+when, for some component, one element sits at each end.
+
+Remedy verdicts: a remedied Q-AHC *beats* its reference when it has more successful robots
+(of 36), *matches* it with as many, and is *worse* with fewer; the mean final payoff over
+the 36 cells, the best cell and the cells where it is at least as good are given beside.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from sarsalab.experiments.robot5 import (
+    ETAS,
+    FIXED_LEARNERS,
+    LAMBDAS,
+    Experiment5,
+    experiment_configs,
+    unavailable,
+)
+from sarsalab.experiments.store import ResultStore, config_key
+from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report import robot as rep4
+from sarsalab.report.plots import contour_grid
+from sarsalab.report.robot import MissingRuns, RobotData, RunData, run_command
+
+__all__ = [
+    "LIMIT",
+    "SINGLE",
+    "MissingRuns",
+    "collect",
+    "format_table",
+    "summary",
+    "write_report",
+]
+
+SINGLE = 0.9
+LIMIT = 0.1
+
+
+def _available_view(exp: Experiment5) -> Experiment5:
+    """The experiment restricted to its runnable groups."""
+    runs = tuple(r for r in exp.runs if unavailable(r) is None)
+    groups = tuple(g for g in exp.groups if any(r.group == g for r in runs))
+    return dataclasses.replace(exp, runs=runs, groups=groups)
+
+
+def _unavailable_groups(exp: Experiment5) -> list[dict]:
+    out = []
+    for g in exp.groups:
+        why = unavailable(exp.group_runs(g)[0])
+        if why is not None:
+            out.append({"group": g, "reason": why})
+    return out
+
+
+def collect(
+    exp: Experiment5,
+    store: ResultStore,
+    *,
+    runs: int,
+    trials: int,
+    base_seed: int = 0,
+    crash: str = "forward",
+) -> RobotData:
+    """Read every runnable run of the experiment from the store (MissingRuns naming the
+    ``sarsalab run`` command if any is absent)."""
+    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
+    out: dict[str, RunData] = {}
+    missing = total = 0
+    for spec in exp.runs:
+        if spec.label not in configs:
+            continue
+        cs = configs[spec.label]
+        rows = [store.get(config_key(c)) for c in cs]
+        total += len(rows)
+        missing += sum(r is None for r in rows)
+        if any(r is None for r in rows):
+            continue
+        out[spec.label] = RunData(
+            spec, cs, [dict(r.result) for r in rows], [r.status for r in rows]
+        )
+    if missing:
+        cmd = run_command(
+            exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash
+        )
+        raise MissingRuns(
+            f"the store {store.path} lacks {missing} of the {total} run(s) of {exp.id} at "
+            f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
+            f"crash test {crash}, base seed {base_seed}); run `{cmd}` first"
+        )
+    first = next(iter(configs.values()))
+    return RobotData(exp, out, runs, trials, base_seed, crash, [c["seed"] for c in first])
+
+
+# --------------------------------------------------------------------------------------------
+# summaries
+
+
+def _marked(exp: Experiment5, groups: list[dict]) -> tuple[float, float]:
+    if not isinstance(exp.marked, str):
+        return tuple(exp.marked)
+    cells = [c for c in groups[0]["cells"] if c["mean_payoff"] is not None]
+    if not cells:
+        return (2.0, 0.25)
+    best = max(cells, key=lambda c: c["mean_payoff"])
+    if exp.marked == "best":
+        return best["eta"], best["lambda"]
+    other = [c for c in cells if c["eta"] != best["eta"]] or cells
+    c = max(other, key=lambda c: c["mean_payoff"])
+    return c["eta"], c["lambda"]
+
+
+def _robot_policy(res: dict) -> dict:
+    share = np.asarray(res["window_selection"], dtype=np.float64)
+    fr = np.array([np.nan if v is None else v for v in res["mean_action_fractions"]])
+    comp = np.asarray(res["element_component"])
+    at_lo, at_hi = fr <= LIMIT, fr >= 1.0 - LIMIT
+    opposite = any(at_lo[comp == c].any() and at_hi[comp == c].any() for c in np.unique(comp))
+    single = bool(share.size and share.max() >= SINGLE)
+    return {
+        "dominant_share": float(share.max()) if share.size else None,
+        "options_used": int((share >= 0.1).sum()),
+        "single": single,
+        "opposite_ends": bool(opposite),
+        "q_like": bool(opposite and not single),
+        "elements_at_limit": int((at_lo | at_hi).sum()),
+        "elements": int(len(fr)),
+        "mean_action_fractions": [None if not np.isfinite(v) else float(v) for v in fr],
+    }
+
+
+def _policy_summary(exp: Experiment5, data: RobotData, marked) -> list[dict]:
+    out = []
+    for g in exp.groups:
+        specs = exp.group_runs(g)
+        if specs[0].learner in FIXED_LEARNERS:
+            continue
+        robots = []
+        for spec in specs:
+            for i, res in enumerate(data.runs[spec.label].results):
+                robots.append({"eta": spec.eta, "lambda": spec.lam, "seed_index": i,
+                               "mean_payoff": res.get("mean_payoff"),
+                               **_robot_policy(res)})  # fmt: skip
+        n = len(robots)
+        els = sum(r["elements"] for r in robots)
+        mk = next(s for s in specs if (s.eta, s.lam) == tuple(marked))
+        r0 = data.runs[mk.label].results[0]
+        out.append(
+            {
+                "group": g,
+                "robots": n,
+                "single_element": sum(r["single"] for r in robots),
+                "opposite_ends": sum(r["opposite_ends"] for r in robots),
+                "q_like": sum(r["q_like"] for r in robots),
+                "elements_at_limit_fraction": (
+                    sum(r["elements_at_limit"] for r in robots) / els if els else None
+                ),
+                "mean_dominant_share": float(np.mean([r["dominant_share"] for r in robots])),
+                "payoff_single": _mean([r["mean_payoff"] for r in robots if r["single"]]),
+                "payoff_q_like": _mean([r["mean_payoff"] for r in robots if r["q_like"]]),
+                "marked": {
+                    "eta": mk.eta,
+                    "lambda": mk.lam,
+                    "window_selection": r0["window_selection"],
+                    "mean_actions": r0["mean_actions"],
+                    "mean_action_fractions": r0["mean_action_fractions"],
+                    "option_elements": r0["option_elements"],
+                    "element_component": r0["element_component"],
+                },
+                "per_robot": robots,
+            }
+        )
+    return out
+
+
+def _mean(xs) -> float | None:
+    a = np.array([np.nan if x is None else x for x in xs], dtype=np.float64)
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if a.size else None
+
+
+def _comparisons(exp: Experiment5, groups: list[dict]) -> list[dict]:
+    by = {g["group"]: g for g in groups}
+    out = []
+    for g, ref in exp.compare:
+        row = {"group": g, "reference": ref}
+        if g not in by or ref not in by:
+            row["verdict"] = "not run"
+            row["missing"] = [x for x in (g, ref) if x not in by]
+            out.append(row)
+            continue
+        a, b = by[g], by[ref]
+        sa, sb = a["successful"]["mean"], b["successful"]["mean"]
+        pa = {(c["eta"], c["lambda"]): c["mean_payoff"] for c in a["cells"]}
+        pb = {(c["eta"], c["lambda"]): c["mean_payoff"] for c in b["cells"]}
+        both = [k for k in pa if pa[k] is not None and pb.get(k) is not None]
+        row.update(
+            {
+                "successful": sa,
+                "reference_successful": sb,
+                "mean_payoff": _mean(pa.values()),
+                "reference_mean_payoff": _mean(pb.values()),
+                "best_payoff": max((v for v in pa.values() if v is not None), default=None),
+                "reference_best_payoff": max(
+                    (v for v in pb.values() if v is not None), default=None
+                ),
+                "cells_at_least_as_good": sum(pa[k] >= pb[k] for k in both),
+                "cells_compared": len(both),
+                "verdict": "beats" if sa > sb else "matches" if sa == sb else "worse",
+            }
+        )
+        out.append(row)
+    return out
+
+
+def summary(exp: Experiment5, data: RobotData) -> dict:
+    """The numbers of the report, as a JSON-able dict: chapter 4's grid summary of the
+    runnable groups, plus ``unavailable``, ``levels``, ``marked``, ``policy``,
+    ``comparisons`` and ``thesis_best``."""
+    view = _available_view(exp)
+    summ = rep4.summary(view, data)
+    best = dict(exp.thesis_best)
+    for g in summ["groups"]:
+        vals = [c["mean_payoff"] for c in g["cells"] if c["mean_payoff"] is not None]
+        g["best_payoff"] = max(vals) if vals else None
+        g["thesis_best_payoff"] = best.get(g["group"])
+    marked = _marked(exp, summ["groups"])
+    summ["marked"] = {"eta": marked[0], "lambda": marked[1]}
+    summ["chapter"] = 5
+    summ["levels"] = list(exp.levels) if exp.levels else None
+    summ["unavailable"] = _unavailable_groups(exp)
+    summ["policy"] = _policy_summary(view, data, marked)
+    summ["comparisons"] = _comparisons(exp, summ["groups"])
+    summ["scale"]["selection_block"] = next(
+        (c[0].get("selection_block") for c in
+         (rd.configs for rd in data.runs.values()) if "selection_block" in c[0]), None
+    )  # fmt: skip
+    return summ
+
+
+# --------------------------------------------------------------------------------------------
+# figures and files
+
+
+def _contours(exp, data, summ, out: Path) -> list[Path]:
+    written = []
+    marked = (summ["marked"]["eta"], summ["marked"]["lambda"])
+    lo = exp.levels[0]
+    for g in summ["groups"]:
+        z = np.full((len(ETAS), len(LAMBDAS)), np.nan)
+        for c in g["cells"]:
+            v = c["mean_payoff"]
+            z[ETAS.index(c["eta"]), LAMBDAS.index(c["lambda"])] = np.nan if v is None else v
+        if not np.isfinite(z).any():
+            continue
+        fig = contour_grid(
+            z, ETAS, LAMBDAS,
+            title=f"{exp.id} {g['group']}: final payoff\n({rep4._scale_note(data)})",
+            levels=list(exp.levels), label=f"mean payoff (blank below {lo:g})",
+        )  # fmt: skip
+        fig.axes[0].plot(*marked, marker="+", markersize=16, color="red", mew=2)
+        name = g["group"].replace(" ", "_")
+        written.append(save_figure(fig, out / f"{exp.id}_{name}.png"))
+    return written
+
+
+def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 4.2))
+    ax1, ax2 = fig.subplots(1, 2)
+    mk = pol["marked"]
+    spec = next(s for s in exp.group_runs(pol["group"])
+                if (s.eta, s.lam) == (mk["eta"], mk["lambda"]))  # fmt: skip
+    res = data.runs[spec.label].results[0]
+    sel = np.asarray(res["selection_blocks"], dtype=np.float64)
+    sb = int(res["selection_block"])
+    x = np.minimum(np.arange(1, len(sel) + 1) * sb, int(res["trials_done"]))
+    for o in range(sel.shape[1]):
+        ax1.plot(x, sel[:, o], label=f"option {o} (elements {res['option_elements'][o]})")
+    ax1.set_ylim(0, 1.02)
+    ax1.set_xlabel("trials")
+    ax1.set_ylabel("fraction of steps selected")
+    ax1.set_title(f"selection, eta {mk['eta']:g}, lambda {mk['lambda']:g}", fontsize=9)
+    ax1.legend(fontsize=7)
+    comps = ("steering", "speed")
+    for r in pol["per_robot"]:
+        fr = r["mean_action_fractions"]
+        for e, v in enumerate(fr):
+            if v is None:
+                continue
+            ax2.plot(e + 0.25 * (r["lambda"] - 0.5), v, "o", ms=3,
+                     color="C3" if r["single"] else "C0" if r["q_like"] else "0.5")  # fmt: skip
+    ax2.set_xticks(range(len(res["element_component"])))
+    ax2.set_xticklabels([f"{e}\n{comps[c]}" for e, c in enumerate(res["element_component"])])
+    ax2.set_ylim(-0.03, 1.03)
+    ax2.set_ylabel("mean action (fraction of range)")
+    ax2.set_title("final mean action per element, all cells (red: single element, "
+                  "blue: Q-like)", fontsize=9)  # fmt: skip
+    fig.suptitle(f"{exp.id} {pol['group']}: policy analysis ({rep4._scale_note(data)})",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return save_figure(fig, out / f"{exp.id}_{pol['group'].replace(' ', '_')}_policy.png")
+
+
+def write_report(exp: Experiment5, data: RobotData, out: Path) -> list[Path]:
+    """Write PNG figures, CSV data and the JSON summary into ``out``; return the paths."""
+    out = Path(out)
+    summ = summary(exp, data)
+    view = _available_view(exp)
+    written: list[Path] = []
+    if exp.levels:
+        written += _contours(exp, data, summ, out)
+        marked = [
+            s
+            for s in view.runs
+            if (s.eta, s.lam) == (summ["marked"]["eta"], summ["marked"]["lambda"])
+        ]
+        if marked:
+            fig = rep4._training_curves(
+                data, marked,
+                f"{exp.id}: eta {summ['marked']['eta']:g}, lambda {summ['marked']['lambda']:g}"
+                f"\n({rep4._scale_note(data)})", by_updates=False,
+            )  # fmt: skip
+            written.append(save_figure(fig, out / f"{exp.id}_curves.png"))
+            written.append(rep4._curves_csv(data, marked, out / f"{exp.id}_curves.csv"))
+    for pol in summ["policy"]:
+        written.append(_policy_figure(view, data, pol, out))
+    rows = []
+    for g in summ["groups"]:
+        for c in g["cells"]:
+            for i in range(data.n_runs):
+                rows.append([g["group"], c["eta"], c["lambda"], i, data.seeds[i],
+                             c["payoff_per_seed"][i], c["successful_per_seed"][i],
+                             c["updates_per_seed"][i], c["mean_steps_per_seed"][i]])  # fmt: skip
+    written.append(write_csv(out / f"{exp.id}.csv",
+                             ["group", "eta", "lambda", "run", "seed", "mean_payoff",
+                              "successful", "updates", "mean_steps"], rows))  # fmt: skip
+    prow = []
+    for pol in summ["policy"]:
+        for r in pol["per_robot"]:
+            prow.append([pol["group"], r["eta"], r["lambda"], r["seed_index"], r["mean_payoff"],
+                         r["dominant_share"], r["options_used"], r["single"], r["q_like"],
+                         " ".join("-" if v is None else f"{v:.3f}"
+                                  for v in r["mean_action_fractions"])])  # fmt: skip
+    if prow:
+        written.append(write_csv(out / f"{exp.id}_policy.csv",
+                                 ["group", "eta", "lambda", "run", "mean_payoff",
+                                  "dominant_share", "options_used", "single", "q_like",
+                                  "mean_action_fractions"], prow))  # fmt: skip
+    written.append(write_json(out / f"{exp.id}.json", summ))
+    return written
+
+
+# --------------------------------------------------------------------------------------------
+# text
+
+
+def _f(v, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def format_table(summ: dict) -> str:
+    """The summary as text: chapter 4's grid table (ours beside the thesis), then the best
+    cells, the groups not run, the policy analysis and the remedies' verdicts."""
+    lines = [rep4.format_table(summ), ""]
+    if summ.get("levels"):
+        lines.append("contour levels: " + ", ".join(f"{v:g}" for v in summ["levels"][:-1])
+                     + f"; + at eta {summ['marked']['eta']:g}, lambda "
+                     f"{summ['marked']['lambda']:g}")  # fmt: skip
+    for g in summ["groups"]:
+        if g.get("thesis_best_payoff") is not None:
+            lines.append(f"best cell {g['group']}: {_f(g['best_payoff'], '.3f')} "
+                         f"(thesis about {g['thesis_best_payoff']:.2f})")  # fmt: skip
+    for u in summ["unavailable"]:
+        lines.append(f"not run: {u['group']}: {u['reason']}")
+    if summ["policy"]:
+        lines += [
+            "",
+            "policy analysis (success window; single: one option >= "
+            f"{SINGLE:g} of steps; Q-like: elements at opposite ends, several used):",
+        ]
+        head = (f"  {'group':<24}{'single':>8}{'Q-like':>8}{'at limit':>10}{'dominant':>10}"
+                f"{'payoff single':>15}{'payoff Q-like':>15}")  # fmt: skip
+        lines.append(head)
+        for p in summ["policy"]:
+            lines.append(
+                f"  {p['group']:<24}{p['single_element']:>5}/{p['robots']:<2}"
+                f"{p['q_like']:>5}/{p['robots']:<2}"
+                f"{_f(p['elements_at_limit_fraction'], '.0%'):>10}"
+                f"{p['mean_dominant_share']:>10.2f}{_f(p['payoff_single'], '.3f'):>15}"
+                f"{_f(p['payoff_q_like'], '.3f'):>15}"
+            )
+            mk = p["marked"]
+            acts = ", ".join(_f(v, ".2f") for v in mk["mean_action_fractions"])
+            shares = ", ".join(f"{v:.2f}" for v in mk["window_selection"])
+            lines.append(f"    + cell: selection {shares}; element mean actions (fraction of "
+                         f"range) {acts}")  # fmt: skip
+    if summ["comparisons"]:
+        lines += ["", "remedy against reference (successful of 36; mean / best final payoff; "
+                  "cells at least as good):"]  # fmt: skip
+        for c in summ["comparisons"]:
+            if c["verdict"] == "not run":
+                lines.append(f"  {c['group']} vs {c['reference']}: not run "
+                             f"({', '.join(c['missing'])})")  # fmt: skip
+                continue
+            lines.append(
+                f"  {c['group']} vs {c['reference']}: {c['verdict']} "
+                f"({_f(c['successful'], '.1f')} vs {_f(c['reference_successful'], '.1f')}; "
+                f"{_f(c['mean_payoff'], '.3f')} vs {_f(c['reference_mean_payoff'], '.3f')}; "
+                f"{_f(c['best_payoff'], '.3f')} vs {_f(c['reference_best_payoff'], '.3f')}; "
+                f"{c['cells_at_least_as_good']}/{c['cells_compared']})"
+            )
+    return "\n".join(lines)
