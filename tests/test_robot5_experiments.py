@@ -202,6 +202,8 @@ def fake_run(config: dict) -> dict:
         turn = np.radians(15)
         d = action_bounds("vector")[1][1]
         means = np.array([-turn, turn, turn, d, 0.5 * d, 0.0][: len(comp)])
+        if config["learner"] in ("ahc", "vector-ahc"):  # one element (pair), one option
+            comp, opts, sel, means = comp[::3], [[0, 1] if vector else [0]], sel[:, :1], means[::3]
         res.selected = sel
         res.start_actions = np.tile(means, (n, 1))
         res.start_sigmas = np.full((n, len(comp)), 0.1)
@@ -284,6 +286,9 @@ def test_table_report_beside_the_thesis(tmp_path):
     }  # fmt: skip
     assert g["vector-ahc"]["successful_per_seed"] == [0, 0]
     assert summ["scale"]["robots_per_cell"] == 2 and summ["levels"] is None
+    pol = {p["group"]: p for p in summ["policy"]}
+    assert pol["vector-ahc"]["single_element"] is None  # one option: nothing selected
+    assert pol["grouped-q-ahc"]["robots"] == 72
     text = rep.format_table(summ)
     assert "grouped-q-ahc" in text and "16" in text
     files = rep.write_report(exp, data, tmp_path / "out")

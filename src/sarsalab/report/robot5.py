@@ -158,6 +158,7 @@ def _policy_summary(exp: Experiment5, data: RobotData, marked) -> list[dict]:
                                "mean_payoff": res.get("mean_payoff"),
                                **_robot_policy(res)})  # fmt: skip
         n = len(robots)
+        multi = len(data.runs[specs[0].label].results[0]["window_selection"]) > 1
         els = sum(r["elements"] for r in robots)
         mk = next(s for s in specs if (s.eta, s.lam) == tuple(marked))
         r0 = data.runs[mk.label].results[0]
@@ -165,9 +166,10 @@ def _policy_summary(exp: Experiment5, data: RobotData, marked) -> list[dict]:
             {
                 "group": g,
                 "robots": n,
-                "single_element": sum(r["single"] for r in robots),
+                # one option (AHC): nothing is selected, so no single / Q-like counts
+                "single_element": sum(r["single"] for r in robots) if multi else None,
                 "opposite_ends": sum(r["opposite_ends"] for r in robots),
-                "q_like": sum(r["q_like"] for r in robots),
+                "q_like": sum(r["q_like"] for r in robots) if multi else None,
                 "elements_at_limit_fraction": (
                     sum(r["elements_at_limit"] for r in robots) / els if els else None
                 ),
@@ -404,8 +406,8 @@ def format_table(summ: dict) -> str:
         lines.append(head)
         for p in summ["policy"]:
             lines.append(
-                f"  {p['group']:<24}{p['single_element']:>5}/{p['robots']:<2}"
-                f"{p['q_like']:>5}/{p['robots']:<2}"
+                f"  {p['group']:<24}{_f(p['single_element'], 'd'):>5}/{p['robots']:<2}"
+                f"{_f(p['q_like'], 'd'):>5}/{p['robots']:<2}"
                 f"{_f(p['elements_at_limit_fraction'], '.0%'):>10}"
                 f"{p['mean_dominant_share']:>10.2f}{_f(p['payoff_single'], '.3f'):>15}"
                 f"{_f(p['payoff_q_like'], '.3f'):>15}"
