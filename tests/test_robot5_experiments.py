@@ -109,17 +109,21 @@ def test_chapter4_hashes_unchanged():
     )
 
 
-def test_unavailable_groups_are_left_out_and_named():
+def test_fixed_three_action_reference_runs_on_the_steering_task():
+    """fig5.4's Modified Q: chapter 4's learner in a steering world has the 3 forward moves."""
     fig = ex.get_experiment("fig5.4")
-    assert ex.unavailable(fig.run("modified-q3 eta=2 lambda=0.25")) is not None
+    assert ex.unavailable(fig.run("modified-q3 eta=2 lambda=0.25")) is None
     assert ex.unavailable(fig.run("q-ahc eta=2 lambda=0.25")) is None
     cfgs = ex.experiment_configs(fig, runs=1, trials=3000)
-    assert len(cfgs) == 72
-    full = ex.experiment_configs(fig, runs=1, trials=3000, include_unavailable=True)
-    c = full["modified-q3 eta=2 lambda=0.25"][0]
+    assert len(cfgs) == 108
+    c = cfgs["modified-q3 eta=2 lambda=0.25"][0]
     assert c["kind"] == "robot-fixed" and c["actions"] == [0, 1, 2]
-    with pytest.raises(ConfigError, match="train_robot"):
-        ex.run_config(c)
+    tiny = {**c, "n_trials": 20, "window": 10}
+    out = ex.run_config(tiny)["result"]
+    assert out["weights"].shape == (3 * (26 * 3 + 3 + 3 + 1),)  # three 26-3-1 networks
+    assert out["trials_done"] == 20
+    with pytest.raises(ConfigError, match="actions 0-2"):
+        ex.run_config({**tiny, "actions": [0, 1, 2, 3]})
     with pytest.raises(ConfigError, match="kind"):
         ex.run_config({"kind": "racetrack"})
 
@@ -231,8 +235,8 @@ def test_sweep_report_numbers_follow_from_the_store(tmp_path):
         summ = rep.summary(exp, data)
         files = rep.write_report(exp, data, tmp_path / "out")
     groups = {g["group"]: g for g in summ["groups"]}
-    assert set(groups) == set(exp.groups) - {"modified-q3"}
-    assert [u["group"] for u in summ["unavailable"]] == ["modified-q3"]
+    assert set(groups) == set(exp.groups)
+    assert summ["unavailable"] == []
     # successful = payoff > 0.98, counted from the synthetic payoffs of the stored configs
     cfgs = ex.experiment_configs(exp, **scale)
     for g in groups:
@@ -254,7 +258,9 @@ def test_sweep_report_numbers_follow_from_the_store(tmp_path):
     assert (c["successful"], c["reference_successful"], c["verdict"]) == (33, 32, "beats")
     assert comps[("combined-q-ahc spread", "modified-q")]["verdict"] == "worse"
     assert c["cells_compared"] == 36 and c["cells_at_least_as_good"] == 36
-    assert comps[("q-ahc spread", "modified-q3")]["verdict"] == "not run"
+    c3 = comps[("q-ahc spread", "modified-q3")]  # the steering reference now runs too
+    diff = c3["successful"] - c3["reference_successful"]
+    assert c3["verdict"] == ("beats" if diff > 0 else "matches" if diff == 0 else "worse")
     # policy: lambda >= 0.5 selects one element; otherwise elements at opposite ends
     pol = {p["group"]: p for p in summ["policy"]}
     high = sum(lam >= 0.5 for lam in ex.LAMBDAS) * len(ex.ETAS)

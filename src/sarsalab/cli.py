@@ -21,9 +21,9 @@ EXIT_BAD_INPUT = 2
 def _chapters() -> dict:
     """Group id -> the experiments module of that chapter (each has the same shape:
     EXPERIMENTS, get_experiment, resolve_scale, experiment_configs, run_config)."""
-    from sarsalab.experiments import racetrack, robot
+    from sarsalab.experiments import racetrack, robot, robot5
 
-    return {"chapter2": racetrack, "chapter4": robot}
+    return {"chapter2": racetrack, "chapter4": robot, "chapter5": robot5}
 
 
 def _groups() -> dict[str, tuple[str, ...]]:
@@ -54,7 +54,7 @@ def _scale(group: str, args) -> dict:
         for opt, val in (("--trials", args.trials), ("--crash", args.crash)):
             if val is not None:
                 raise ConfigError(
-                    f"{opt} applies to the robot experiments (chapter 4); the race-track "
+                    f"{opt} applies to the robot experiments (chapters 4-5); the race-track "
                     "experiments take --epochs"
                 )
         runs, epochs = mod.resolve_scale(args.scale, args.runs, args.epochs)
@@ -203,6 +203,10 @@ def _report_module(group: str):
         from sarsalab.report import racetrack
 
         return racetrack
+    if group == "chapter5":
+        from sarsalab.report import robot5
+
+        return robot5
     from sarsalab.report import robot
 
     return robot

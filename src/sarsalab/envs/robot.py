@@ -842,7 +842,11 @@ class RobotWorld:
 
     @property
     def n_actions(self) -> int:
-        """The discrete actions: 6, or 7 with the jump action (whatever the task)."""
+        """The discrete actions a Q-learner chooses from: the six moves (7 with the jump);
+        on the steering task the three forward moves 0-2 (turn +15, 0, -15 degrees, then
+        move d), fig. 5.4's fixed-action reference."""
+        if self.task == "steering":
+            return 3
         return N_MOVES + 1 if self.jump else N_MOVES
 
     @property

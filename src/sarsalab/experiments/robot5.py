@@ -18,10 +18,8 @@ A run is one of:
     runs and are not trained again.
 ``kind "robot-fixed"``
     Modified Q with the three steering actions at speed d (fig. 5.4's Q-learner, the
-    reference of the steering task).  Chapter 4's learner always has six actions (three of
-    them at speed 0), so this needs an option of ``train_robot`` that does not exist yet:
-    :func:`unavailable` says so, such groups are left out of the sweep and the report
-    lists them as not run.
+    reference of the steering task): chapter 4's on-line learner in a steering
+    ``RobotWorld``, whose ``n_actions`` are the three forward moves 0-2.
 
 Groups whose learner option is missing (the restart remedy, while ACParams has no
 ``restart`` field) are treated the same way.
@@ -364,11 +362,6 @@ def _ac_fields() -> set[str]:
 
 def unavailable(spec: RunSpec5) -> str | None:
     """Why ``spec`` cannot be run with the learners as they are (None: it can)."""
-    if spec.learner == FIXED3:
-        return (
-            "Modified Q with 3 steering actions at speed d needs an option of chapter 4's "
-            "learner (train_robot always has the 6 actions, 3 of them at speed 0)"
-        )
     if spec.learner in FIXED_LEARNERS:
         return None
     missing = sorted({k for k, _ in spec.options} - _ac_fields())
@@ -551,6 +544,22 @@ def _run_ac(config: dict) -> dict:
     return {"status": result["status"], "result": result}
 
 
+def _run_fixed3(config: dict) -> dict:
+    """Chapter 4's on-line Modified Q on the steering task: a steering RobotWorld offers a
+    Q-learner the three forward moves 0-2 (RobotWorld.n_actions), i.e. the actions
+    ``config["actions"]``."""
+    from sarsalab.envs.robot import RobotWorld
+    from sarsalab.learners.connectionist import MLPParams, train_robot
+
+    world = RobotWorld(**config["world"])
+    if list(config["actions"]) != list(range(world.n_actions)):
+        raise ConfigError(f"a steering Q-learner has the actions 0-2, not {config['actions']}")
+    params = MLPParams(**config["params"])
+    res = train_robot(world, params, n_trials=config["n_trials"], seed=config["seed"])
+    result = compact_result(res, block=config["block"], window=config["window"])
+    return {"status": result["status"], "result": result}
+
+
 def run_config(config: dict) -> dict:
     """Carry out one run (a top-level function, so worker processes can be given it)."""
     kind = config.get("kind")
@@ -559,9 +568,5 @@ def run_config(config: dict) -> dict:
     if kind == "robot-ac":
         return _run_ac(config)
     if kind == "robot-fixed":
-        raise ConfigError(
-            "a 'robot-fixed' run (Modified Q with actions "
-            f"{config.get('actions')} only) needs an action-subset option of "
-            "sarsalab.learners.connectionist.train_robot, which does not exist yet"
-        )
+        return _run_fixed3(config)
     raise ConfigError(f"not a chapter-5 run configuration (kind {kind!r})")
