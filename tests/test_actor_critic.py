@@ -7,7 +7,9 @@
   critic's TD(lambda) against chapter 3's reference;
 * a one-state continuous bandit: the Gaussian actor moves its mean to the optimum and
   shrinks sigma; the network counts of section 5.3; bad options refused naming the field;
-  reproducibility; a short steering run learns; the vector task runs; evaluation.
+  reproducibility; a short steering run learns; the vector task runs; evaluation;
+* the restart remedy against the reference on a sequence with restarts, and an element
+  never selected that is restarted and then selected.
 """
 
 from __future__ import annotations
@@ -137,6 +139,55 @@ def test_remedy_options_match_reference(option):
         np.testing.assert_allclose(means[:3], [1 / 6, 1 / 2, 5 / 6], atol=0.05)
 
 
+@pytest.mark.parametrize("learner", ["q-ahc", "combined-q-ahc", "separate-q-ahc"])
+def test_restart_matches_reference(learner):
+    """The restart remedy over a sequence of five trials with N = 3 steps: elements are
+    restarted at trial starts (fresh networks from the RESTART stream, the bonus), the
+    bonus moves the greedy option and so the idle counts; compiled = reference."""
+    params = ACParams(learner=learner, eta=0.7, lam=0.6, restart=True, restart_after=3,
+                      bonus=0.3, bonus_decay=0.8)  # fmt: skip
+    w0 = initial_weights(params, 2)
+    seq = _sequence(params, 3, lengths=(6, 1, 9, 5, 4))
+    info, info_r = {}, {}
+    W, D, U = sequence_updates(params, w0, *seq, restart_seed=4, info=info)
+    Wr, Dr, Ur = ac_reference(params, params.architecture(), params.layout(), w0, *seq,
+                              restart_seed=4, info=info_r)  # fmt: skip
+    np.testing.assert_allclose(W, Wr, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(D, Dr, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(U, Ur, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(info["restarts"], info_r["restarts"])
+    np.testing.assert_allclose(info["bonus"], info_r["bonus"], rtol=0, atol=1e-15)
+    assert info["restarts"][1:].sum() >= 2  # restarts happen after the first trial
+    assert info["restarts"][0].sum() == 0 and info["bonus"].max() > 0
+    # without restart the same sequence gives other weights
+    plain = sequence_updates(ACParams(learner=learner, eta=0.7, lam=0.6), w0, *seq)[0]
+    assert np.abs(plain[-1] - W[-1]).max() > 1e-3
+
+
+def test_restart_revives_an_unselected_element():
+    """Q-AHC on the steering task with element 2's Q network starting at about 0 (output
+    bias -10): it is never selected until, idle for 300 steps, it is restarted with a
+    bonus of 1 (above any Q), and is then selected in the trials that follow.  A run
+    whose elements are never restarted is the plain run exactly."""
+    params = ACParams(learner="q-ahc", restart=True, restart_after=300, bonus=1.0,
+                      bonus_decay=0.99)  # fmt: skip
+    nb = params.layout().n_weights // 9
+    w = initial_weights(params, 3)
+    w[2 * nb + nb - 1] = -10.0
+    r = train_ac(STEERING, params, n_trials=300, seed=3, weights=w)
+    first = int(np.flatnonzero(r.restarts[:, 2])[0])
+    assert first > 0
+    assert r.selected[:first, 2].sum() == 0
+    assert r.selected[first : first + 3, 2].min() > 0
+    assert r.restarts.shape == (300, 3) and r.restarts[:, :2].sum() > 0
+    base = train_ac(STEERING, ACParams(learner="q-ahc"), n_trials=200, seed=3)
+    never = ACParams(learner="q-ahc", restart=True, restart_after=10**9)
+    same = train_ac(STEERING, never, n_trials=200, seed=3)
+    np.testing.assert_array_equal(same.payoff, base.payoff)
+    np.testing.assert_array_equal(same.weights, base.weights)
+    assert not same.restarts.any()
+
+
 def test_q_ahc_trace_bookkeeping_by_hand():
     """Two steps of Q-AHC (3 elements): option 0 then option 1.  Step 0 changes only the
     networks of option 0 (Q_0, mu_0, sigma_0); at step 1 they move by eps_1 gamma lambda
@@ -230,6 +281,10 @@ def test_network_counts():
         ({"elements": 0}, "elements"),
         ({"boosted": "yes"}, "boosted"),
         ({"learner": "ahc", "spread": True}, "spread"),
+        ({"learner": "vector-ahc", "restart": True}, "restart"),
+        ({"restart_after": 0}, "restart_after"),
+        ({"bonus": -0.1}, "bonus"),
+        ({"bonus_decay": 1.5}, "bonus_decay"),
         ({"t_trials": -1}, "t_trials"),
     ],
 )

@@ -18,13 +18,59 @@ Timing as the compiled learner (uncorrected): the values, actions and gradients 
 A sequence: ``X[t]`` states, ``O[t, s]`` the option of system ``s`` (index within the
 system), ``NZ[t, c]`` the standard normal drawn for component ``c``, ``R[t]`` the payoff,
 ``TERM[t]`` whether the trial ended there (the last row must).
+
+The restart remedy (``params.restart``; the rule in
+:mod:`sarsalab.learners.actor_critic`) is written out again in :func:`_selector` and
+:func:`_restart`, its draws from :class:`sarsalab._rng.PyStream` on the same RESTART
+stream state.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from sarsalab import _rng
 from sarsalab.reference_mlp import ref_forward, ref_gradient
+
+RESTART_STREAM = 8  # actor_critic.RESTART
+
+
+def _selector(arch, out, state, decay):
+    """The restart remedy at one selection: per system, the greedy option of ``Q +``
+    the option's largest element bonus sets its elements' idle counts to 0, every other
+    element of the system counts one more idle step; then the system's bonuses decay."""
+    idle, bonus = state["idle"], state["bonus"]
+    for s in range(arch.n_sys):
+        lo, k = int(arch.sys_lo[s]), int(arch.sys_n[s])
+        if k == 1:
+            continue
+        options = [[int(el) for el in arch.opt_elem[lo + i] if el >= 0] for i in range(k)]
+        values = [out[lo + i] + max([0.0] + [bonus[el] for el in options[i]]) for i in range(k)]
+        greedy = int(np.argmax(values))  # the first largest
+        members = sorted({el for o in options for el in o})
+        for el in members:
+            idle[el] += 1
+            bonus[el] *= decay
+        for el in options[greedy]:
+            idle[el] = 0
+
+
+def _restart(params, arch, nb, w, state, counts):
+    """Fresh networks for every element idle for ``restart_after`` steps or more."""
+    rng = state["rng"]
+    for el in range(arch.n_el):
+        if state["idle"][el] < params.restart_after:
+            continue
+        nets = [int(arch.el_mu[el])] + ([int(arch.el_sig[el])] if arch.el_sig[el] >= 0 else [])
+        for i, j in enumerate(nets):
+            for q in range(nb):
+                w[j * nb + q] = params.init_scale * (2.0 * rng.uniform() - 1.0)
+            if i == 0:
+                m = 0.05 + 0.9 * rng.uniform()
+                w[j * nb + nb - 1] = np.log(m / (1.0 - m))
+        state["idle"][el] = 0
+        state["bonus"][el] = params.bonus
+        counts[el] += 1
 
 
 def _bound(z: float, lo: float, hi: float, mode: str) -> float:
@@ -71,24 +117,43 @@ def _evaluate(params, arch, layout, w, x, opts, noise):
     return chosen, u, out, grad
 
 
-def ac_reference(params, arch, layout, w0, X, O, NZ, R, TERM):
+def ac_reference(params, arch, layout, w0, X, O, NZ, R, TERM, *, restart_seed=0, info=None):
     """Step the on-line AHC / Q-AHC update over a sequence.  Returns ``(W, D, U)``: the
-    weights after each row's update, each system's TD error, the bounded actions."""
+    weights after each row's update, each system's TD error, the bounded actions; with
+    the restart remedy ``info`` receives ``restarts`` and ``bonus`` as
+    :func:`sarsalab.learners.actor_critic.sequence_updates` gives them."""
     w = np.array(w0, dtype=np.float64)
     n = len(X)
     nb = layout.hidden_block + layout.output_block
     W = np.zeros((n, len(w)))
     D = np.zeros((n, arch.n_sys))
     U = np.zeros((n, arch.n_comp))
+    restarts = np.zeros((n, arch.n_el), dtype=np.int32)
+    bonus = np.zeros((n, arch.n_el))
+    restart = bool(getattr(params, "restart", False))
+    state = {
+        "idle": [0] * arch.n_el,
+        "bonus": [0.0] * arch.n_el,
+        "rng": _rng.PyStream(_rng.make_stream(int(restart_seed), RESTART_STREAM)),
+    }
+
+    def evaluate(t):
+        res = _evaluate(params, arch, layout, w, X[t], O[t], NZ[t])
+        if restart:
+            _selector(arch, res[2], state, params.bonus_decay)
+        return res
+
     e = np.zeros_like(w)
     cur = None
     for t in range(n):
         if cur is None:
             e[:] = 0.0
-            cur = _evaluate(params, arch, layout, w, X[t], O[t], NZ[t])
+            if restart:
+                _restart(params, arch, nb, w, state, restarts[t])
+            cur = evaluate(t)
         chosen, u, out, grad = cur
         U[t] = u
-        nxt = None if TERM[t] else _evaluate(params, arch, layout, w, X[t + 1], O[t + 1], NZ[t + 1])
+        nxt = None if TERM[t] else evaluate(t + 1)
         eps = np.zeros(arch.n_sys)
         for s in range(arch.n_sys):
             boot = 0.0 if nxt is None else params.gamma * nxt[2][nxt[0][s]]
@@ -98,5 +163,9 @@ def ac_reference(params, arch, layout, w0, X, O, NZ, R, TERM):
         w = w + params.eta * per_weight * e
         W[t] = w
         D[t] = eps
+        bonus[t] = state["bonus"]
         cur = nxt
+    if info is not None:
+        info["restarts"] = restarts
+        info["bonus"] = bonus
     return W, D, U

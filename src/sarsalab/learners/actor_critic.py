@@ -57,7 +57,33 @@ Turn = ``-15 deg + 30 deg u_0``; speed = ``d`` (steering) or ``d u_1`` (vector).
 Remedies of section 5.5.1 (named options): ``spread`` starts the K elements of a component
 at means ``(i + 1/2) / K`` of the range (output bias = logit of it); ``partition`` gives
 element ``i`` of ``K`` the part ``[i/K, (i+1)/K]`` of the range for its mean, sample and
-sigma (sigma then a fraction of the part).  (Restarting is not implemented.)
+sigma (sigma then a fraction of the part).
+
+``restart`` (action function restarting; proposed in 5.5.1, never run by the thesis), with
+``restart_after`` N (default 5000 agent steps, about 150 trials), ``bonus`` b (0.1) and
+``bonus_decay`` beta (0.995 per step), for the learners with a Q selector (q-ahc and the
+three vector Q-AHCs).  Each element ``e`` has an idle count and a bonus ``b_e`` (both 0 at
+the start of a run, kept across trials):
+
+* at every selection (every step, each system with more than one option) the selector's
+  value of option ``o`` is ``Q(x, o) + max_e b_e`` over the elements ``o`` uses; Boltzmann
+  (or the given option) draws from these values.  The bonus acts on the selection only:
+  the TD errors (eqs. 5.1, 5.6) and the Q networks' gradients use ``Q(x, o)`` alone;
+* the *greedy* option is the first largest of these values; every element of the
+  system's options has its idle count increased by 1 except those of the greedy option,
+  whose counts are set to 0 (the thesis's "not selected as the greedy action for N
+  successive time steps"); then every ``b_e`` of the system is multiplied by beta
+  (so the first selection after a restart sees the whole b);
+* at the start of each trial (traces zero, no gradient pending), every element whose idle
+  count is at least N is restarted: its mean network gets fresh weights uniform in
+  ``+-init_scale`` and an output bias of ``logit(m)`` with ``m = 0.05 + 0.9 U`` (a new
+  random mean, a fraction of the element's range or part), its sigma network fresh
+  weights (the initial sigma, about a quarter of the range); its idle count is set to 0
+  and ``b_e = b``.  Its Q network is kept (the bonus stands in for its undefined value,
+  as the thesis suggests).  Draws in element order (mean network's weights, ``U``, sigma
+  network's weights) from the RESTART stream (id 8) of the run's seed, so a run whose
+  elements are never restarted is that of ``restart=False`` exactly.  ``restarts[i, e]``
+  counts element ``e``'s restarts at the start of trial ``i``.  Evaluation uses no bonus.
 
 Policy analysis: ``selected[i, o]`` counts the steps of trial ``i`` on which option ``o``
 was selected; ``start_actions[i, e]`` / ``start_sigmas[i, e]`` are element ``e``'s mean
@@ -130,6 +156,8 @@ LEARNERS = STEERING_LEARNERS + VECTOR_LEARNERS
 #: start_actions are averaged over this many last trials for mean_actions
 RECENT = 100
 _MAX_NETS = 62  # the active / live masks are int64 bit sets
+#: the random stream of the restart remedy's fresh networks (ids as sarsalab.envs.robot's)
+RESTART = 8
 
 
 @dataclass(frozen=True)
@@ -139,7 +167,8 @@ class ACParams:
     ``elements``: K (q-ahc, grouped; per component for separate; the angle elements of
     combined, whose speed elements are ``speed_elements``).  Defaults as chapter 4's best
     Q-learner where the thesis says nothing else (eta 2, lambda 0.25, the temperature
-    schedule, initial weights +-0.1).
+    schedule, initial weights +-0.1).  ``restart``, ``restart_after`` (agent steps),
+    ``bonus`` and ``bonus_decay`` (per step): the restart remedy (module docstring).
     """
 
     learner: str = "q-ahc"
@@ -159,6 +188,10 @@ class ACParams:
     t_trials: int = 20000
     spread: bool = False
     partition: bool = False
+    restart: bool = False
+    restart_after: int = 5000
+    bonus: float = 0.1
+    bonus_decay: float = 0.995
 
     def __post_init__(self) -> None:
         check_choice("learner", self.learner, LEARNERS)
@@ -175,7 +208,10 @@ class ACParams:
         check_range("t_start (initial temperature)", self.t_start, 0.0, None)
         check_range("t_end (final temperature)", self.t_end, 0.0, None)
         check_int("t_trials", self.t_trials, 0)
-        for name in ("boosted", "spread", "partition"):
+        check_int("restart_after", self.restart_after, 1)
+        check_range("bonus", self.bonus, 0.0, None)
+        check_range("bonus_decay", self.bonus_decay, 0.0, 1.0)
+        for name in ("boosted", "spread", "partition", "restart"):
             v = getattr(self, name)
             if not isinstance(v, (bool, np.bool_)):
                 raise ConfigError(f"{name} must be true or false, got {v!r}")
@@ -184,6 +220,11 @@ class ACParams:
             raise ConfigError(
                 f"spread and partition act on several elements per component; learner "
                 f"{self.learner!r} has one"
+            )
+        if self.learner in ("ahc", "srv", "vector-ahc") and self.restart:
+            raise ConfigError(
+                f"restart acts on the elements a Q selector chooses between; learner "
+                f"{self.learner!r} has none"
             )
         if self.learner == "srv" and self.sigma_max == self.sigma_min:
             pass  # a constant sigma is allowed (f(V) is then flat)
@@ -355,6 +396,7 @@ class ACTrainResult(RobotTrainResult):
     start_sigmas: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     mean_actions: np.ndarray = field(default_factory=lambda: np.zeros(0))
     architecture: dict = field(default_factory=dict)
+    restarts: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int32))
 
 
 # --------------------------------------------------------------------------------------------
@@ -362,9 +404,43 @@ class ACTrainResult(RobotTrainResult):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _bonus_values(out, lo, k, opt_elem, n_comp, bonus_el, idle, decay, qs):
+    """The restart remedy's selector values ``qs[i] = Q_i + max bonus of option i's
+    elements``, the idle counts from the greedy option (first largest value) and the
+    bonuses' decay, for the system of options ``lo .. lo + k - 1`` (see :func:`_act`)."""
+    best = 0
+    for i in range(k):
+        b = 0.0
+        for c in range(n_comp):
+            el = opt_elem[lo + i, c]
+            if el >= 0 and bonus_el[el] > b:
+                b = bonus_el[el]
+        qs[i] = out[lo + i] + b
+        if qs[i] > qs[best]:
+            best = i
+    for i in range(k):  # every element of the system once (combined: options share them)
+        for c in range(n_comp):
+            el = opt_elem[lo + i, c]
+            if el < 0:
+                continue
+            first = True
+            for i2 in range(i):
+                if opt_elem[lo + i2, c] == el:
+                    first = False
+            if first:
+                idle[el] += 1
+                bonus_el[el] *= decay
+    for c in range(n_comp):
+        el = opt_elem[lo + best, c]
+        if el >= 0:
+            idle[el] = 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _act(
     w, x, hid, out, g, opt, u, qs, p, temp, rng, use_given, given_opt, given_noise, noise,
-    n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin, smax, mode,
+    n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin, smax, mode, rs_on,
+    bonus_el, idle, decay,
 ):  # fmt: skip
     """Select every system's option and every component's action at ``x`` (into ``opt``
     and the bounded fractions ``u``), leaving the networks' outputs in ``out`` and the
@@ -373,7 +449,13 @@ def _act(
     come from ``given_opt``, ``given_noise``; ``noise`` False: the action is the mean.
     ``tabs`` is ``(sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)`` (a
     tuple: CPython passes a call of more than 30 arguments as ``*args``, which numba
-    cannot inline)."""
+    cannot inline).
+
+    ``rs_on`` (the restart remedy, module docstring): the selector's values are ``Q +``
+    the option's bonus (the largest ``bonus_el`` of its elements); each element's ``idle``
+    count is set to 0 if it is in the greedy option (first largest value) and else
+    increased by 1; then every bonus of the system's elements is multiplied by ``decay``.
+    The TD error (``out``) never sees a bonus."""
     sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi = tabs
     active = 0
     for s in range(n_sys):
@@ -381,13 +463,16 @@ def _act(
         k = sys_n[s]
         for i in range(k):
             forward_one(w, x, n_in, n_hid, n_net, False, hid, out, lo + i)
+        if rs_on and k > 1:
+            _bonus_values(out, lo, k, opt_elem, n_comp, bonus_el, idle, decay, qs)
+        else:
+            for i in range(k):
+                qs[i] = out[lo + i]
         if k == 1:
             o = lo
         elif use_given:
             o = lo + given_opt[s]
         else:
-            for i in range(k):
-                qs[i] = out[lo + i]
             o = lo + _select(temp, qs, rng, p, k)
         opt[s] = o
         gradient(w, x, n_in, n_hid, n_net, False, hid, out, o, eta, g)
@@ -421,6 +506,35 @@ def _act(
                      eta * c_sig * span * (smax - smin), g)  # fmt: skip
             active |= 1 << sg
     return active
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fresh_net(w, lo, nb, scale, rng):
+    for j in range(lo, lo + nb):
+        w[j] = scale * (2.0 * _rng.uniform(rng) - 1.0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _restart_elements(
+    w, nb, n_el, el_mu, el_sig, idle, bonus_el, restart_after, bonus, scale, rng, count_row,
+):  # fmt: skip
+    """The restart remedy at the start of a trial (module docstring): every element idle
+    for ``restart_after`` steps or more gets fresh networks from ``rng`` (mean network:
+    ``nb`` uniforms in +-scale, then its output bias the logit of ``0.05 + 0.9 U``;
+    sigma network: ``nb`` uniforms), idle count 0, bonus ``bonus``; counted in
+    ``count_row``."""
+    for el in range(n_el):
+        if idle[el] < restart_after:
+            continue
+        lo = el_mu[el] * nb
+        _fresh_net(w, lo, nb, scale, rng)
+        m = 0.05 + 0.9 * _rng.uniform(rng)
+        w[lo + nb - 1] = math.log(m / (1.0 - m))
+        if el_sig[el] >= 0:
+            _fresh_net(w, el_sig[el] * nb, nb, scale, rng)
+        idle[el] = 0
+        bonus_el[el] = bonus
+        count_row[el] += 1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -481,16 +595,19 @@ def _element_means(
 _TRAIN_KERNELS: dict = {}
 
 
-def _train_kernel(n_hid: int, arch: Architecture, mode: int, boosted: bool, steering: bool):
+def _train_kernel(
+    n_hid: int, arch: Architecture, mode: int, boosted: bool, steering: bool, restart: bool
+):
     key = (N_INPUTS, n_hid, arch.n_nets, arch.n_sys, arch.n_comp, arch.n_el, mode,
-           bool(boosted), bool(steering))  # fmt: skip
+           bool(boosted), bool(steering), bool(restart))  # fmt: skip
     if key not in _TRAIN_KERNELS:
         _TRAIN_KERNELS[key] = _make_train_kernel(*key)
     return _TRAIN_KERNELS[key]
 
 
-def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, STEERING):  # noqa: N803
-    """The training loop with the sizes, bound, boost and task as compile-time constants
+def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, STEERING, RESTART):  # noqa: N803, E501
+    """The training loop with the sizes, bound, boost, task and restart remedy as
+    compile-time constants
     (fixed-trip loops, as connectionist's kernels), no reference counting, no
     allocation: all scratch comes in as arguments."""
 
@@ -501,7 +618,8 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
         lam, gamma, eta, smin, smax, t_start, t_end, t_trials, trial0, trial1, max_steps,
         w, e, g_t, g_n, x_t, x_n, hid_t, hid_n, out_t, out_n, opt_t, opt_n, u_t, u_n, qs, p,
         d, gi, gz, payoff_out, steps_out, outcome_out, updates_out, rooms_out, sel_out,
-        mu0_out, sig0_out, updates,
+        mu0_out, sig0_out, updates, restart_after, bonus, decay, init_scale, rs_rng, idle,
+        bonus_el, restarts_out,
     ):  # fmt: skip
         n_in = N_IN
         n_hid = N_HID
@@ -525,6 +643,9 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
             for j in range(n_w):
                 e[j] = 0.0
             live = 0
+            if RESTART:
+                _restart_elements(w, nb, n_el, el_mu, el_sig, idle, bonus_el, restart_after,
+                                  bonus, init_scale, rs_rng, restarts_out[trial])  # fmt: skip
             steps = max_steps
             outcome = TIMEOUT
             r = 0.0
@@ -535,7 +656,7 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
                            act_hi, mu0_out[trial], sig0_out[trial])  # fmt: skip
             act_t = _act(w, x_t, hid_t, out_t, g_t, opt_t, u_t, qs, p, temp, agent, False, gi,
                          gz, True, n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin,
-                         smax, mode)  # fmt: skip
+                         smax, mode, RESTART, bonus_el, idle, decay)  # fmt: skip
             for t in range(max_steps):
                 for s in range(n_sys):
                     sel_out[trial, opt_t[s]] += 1
@@ -555,7 +676,8 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
                     observe(wp, meta, segs, circs, pose, raw, x_n)
                     act_n = _act(w, x_n, hid_n, out_n, g_n, opt_n, u_n, qs, p, temp, agent,
                                  False, gi, gz, True, n_in, n_hid, n_net, n_sys, n_comp, tabs,
-                                 eta, boosted, smin, smax, mode)  # fmt: skip
+                                 eta, boosted, smin, smax, mode, RESTART, bonus_el, idle,
+                                 decay)  # fmt: skip
                 ok, live = _td_update(w, e, g_t, out_t, out_n, opt_t, opt_n, d, r, gamma, lam,
                                       finished, n_sys, n_net, nb, net_sys, act_t, live)  # fmt: skip
                 updates += 1
@@ -588,9 +710,11 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
 def _sequence(
     n_in, n_hid, n_net, n_sys, n_comp, sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig,
     el_lo, el_hi, net_sys, lam, gamma, eta, boosted, smin, smax, mode, w, X, O, NZ, R, TERM,
-    W_out, D_out, U_out,
+    W_out, D_out, U_out, rs_on, restart_after, bonus, decay, init_scale, rs_rng, idle,
+    bonus_el, restarts_out, bonus_out,
 ):  # fmt: skip
     n_w = w.shape[0]
+    n_el = el_mu.shape[0]
     nb = n_hid * (n_in + 1) + n_hid + 1
     e = np.zeros(n_w)
     g_t = np.zeros(n_w)
@@ -615,9 +739,12 @@ def _sequence(
         if start:
             e[:] = 0.0
             live = 0
+            if rs_on:
+                _restart_elements(w, nb, n_el, el_mu, el_sig, idle, bonus_el, restart_after,
+                                  bonus, init_scale, rs_rng, restarts_out[t])  # fmt: skip
             act_t = _act(w, X[t], hid_t, out_t, g_t, opt_t, u_t, qs, p, 1.0, dummy, True, O[t],
                          NZ[t], True, n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted,
-                         smin, smax, mode)  # fmt: skip
+                         smin, smax, mode, rs_on, bonus_el, idle, decay)  # fmt: skip
             start = False
         for c in range(n_comp):
             U_out[t, c] = u_t[c]
@@ -626,12 +753,15 @@ def _sequence(
         if not finished:
             act_n = _act(w, X[t + 1], hid_n, out_n, g_n, opt_n, u_n, qs, p, 1.0, dummy, True,
                          O[t + 1], NZ[t + 1], True, n_in, n_hid, n_net, n_sys, n_comp, tabs,
-                         eta, boosted, smin, smax, mode)  # fmt: skip
+                         eta, boosted, smin, smax, mode, rs_on, bonus_el, idle,
+                         decay)  # fmt: skip
         _ok, live = _td_update(w, e, g_t, out_t, out_n, opt_t, opt_n, d, R[t], gamma, lam,
                                finished, n_sys, n_net, nb, net_sys, act_t, live)  # fmt: skip
         W_out[t] = w
         for s in range(n_sys):
             D_out[t, s] = d[s]
+        for el in range(n_el):
+            bonus_out[t, el] = bonus_el[el]
         if finished:
             start = True
         else:
@@ -657,12 +787,21 @@ def sequence_updates(
     R: np.ndarray,
     TERM: np.ndarray,
     n_comp: int | None = None,
+    *,
+    restart_seed: int = 0,
+    info: dict | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The compiled on-line update over a given sequence (format of
     :mod:`sarsalab.reference_ac`): ``options[t, s]`` the option system ``s`` takes at row
     ``t`` (index within the system; ignored for one-option systems), ``normals[t, c]`` the
     standard normal of component ``c``.  Returns ``(W, D, U)``: the weights after each
-    row's update, each system's TD error, the bounded actions (fractions)."""
+    row's update, each system's TD error, the bounded actions (fractions).
+
+    With ``params.restart`` the remedy runs as in training (the greedy option of the
+    selector values counts, the given option is the one taken), its draws from the
+    RESTART stream of ``restart_seed``; ``info`` (a dict) then receives ``restarts``
+    (rows x elements: the restarts made at the start of the trial beginning at that row)
+    and ``bonus`` (each element's bonus after that row)."""
     arch = params.architecture(n_comp)
     lay = params.layout()
     w = lay.check_weights(w0).copy()
@@ -679,8 +818,16 @@ def sequence_updates(
     W = np.empty((n, len(w)))
     D = np.empty((n, arch.n_sys))
     U = np.empty((n, arch.n_comp))
+    restarts = np.zeros((n, arch.n_el), dtype=np.int32)
+    bonus = np.zeros((n, arch.n_el))
     _sequence(N_INPUTS, params.hidden, arch.n_nets, arch.n_sys, arch.n_comp, *arch.args(),
-              *_kernel_consts(params, arch), w, X, O, NZ, R, TERM, W, D, U)  # fmt: skip
+              *_kernel_consts(params, arch), w, X, O, NZ, R, TERM, W, D, U, params.restart,
+              params.restart_after, params.bonus, params.bonus_decay, params.init_scale,
+              _rng.make_stream(_seed(restart_seed), RESTART), np.zeros(arch.n_el, np.int64),
+              np.zeros(arch.n_el), restarts, bonus)  # fmt: skip
+    if info is not None:
+        info["restarts"] = restarts
+        info["bonus"] = bonus
     return W, D, U
 
 
@@ -710,8 +857,8 @@ def _bandit(
                        el_lo, el_hi, el_comp, comp_sys, sys_lo, smin, smax, mode, act_lo,
                        act_hi, mu_out[i], sig_out[i])  # fmt: skip
         act = _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, True, n_in,
-                   n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin, smax,
-                   mode)  # fmt: skip
+                   n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin, smax, mode, False,
+                   gz, gi, 1.0)  # fmt: skip
         r = 1.0
         for c in range(n_comp):
             dz = (u[c] - a_star[c]) / width
@@ -782,8 +929,9 @@ def train_ac(
     Streams from ``seed`` as :func:`sarsalab.learners.connectionist.train_robot`: ROOMS
     (so every learner sees the same rooms), AGENT (options and the Gaussian draws), INIT
     (initial weights unless ``weights`` is given).  Returns a RobotTrainResult with the
-    extra attributes ``selected``, ``start_actions``, ``start_sigmas``, ``mean_actions``
-    and ``architecture`` (module docstring)."""
+    extra attributes ``selected``, ``start_actions``, ``start_sigmas``, ``mean_actions``,
+    ``architecture`` and ``restarts`` (module docstring; RESTART stream for the restart
+    remedy)."""
     _check_world(world, params)
     n_trials = check_int("n_trials", n_trials, 0)
     seed = _seed(seed)
@@ -820,12 +968,15 @@ def train_ac(
     selected = np.zeros((n_trials, arch.n_opt), dtype=np.int32)
     mu0 = np.zeros((n_trials, arch.n_el))
     sig0 = np.zeros((n_trials, arch.n_el))
+    restarts = np.zeros((n_trials, arch.n_el), dtype=np.int32)
+    rs_state = (np.zeros(arch.n_el, dtype=np.int64), np.zeros(arch.n_el))  # idle, bonus
+    rs_rng = _rng.make_stream(seed, RESTART)
     pose = np.zeros(3)
     raw = np.zeros(env.N_RAW)
     chunk = max(n_trials, 1) if progress is None else 2000
     status, done, total = OK, 0, 0
     kernel = _train_kernel(params.hidden, arch, BOUNDS.index(params.bound), params.boosted,
-                           world.task == "steering")  # fmt: skip
+                           world.task == "steering", params.restart)  # fmt: skip
 
     def run(first: int, stop: int, total: int):
         return kernel(
@@ -833,7 +984,8 @@ def train_ac(
             arch.el_comp, act_lo, act_hi, params.lam, params.gamma, params.eta,
             params.sigma_min, params.sigma_max, params.t_start, params.t_end,
             params.t_trials, first, stop, max_steps, w, *scratch, payoff, steps, outcome,
-            updates, room_log, selected, mu0, sig0, total,
+            updates, room_log, selected, mu0, sig0, total, params.restart_after, params.bonus,
+            params.bonus_decay, params.init_scale, rs_rng, *rs_state, restarts,
         )  # fmt: skip
 
     run(0, 0, 0)  # compiles or loads the kernel: `seconds` is the run alone
@@ -862,6 +1014,7 @@ def train_ac(
         start_sigmas=sig0[:n],
         mean_actions=mu0[max(0, n - RECENT) : n].mean(0) if n else np.full(arch.n_el, np.nan),
         architecture=arch.to_dict(),
+        restarts=restarts[:n],
     )
 
 
@@ -922,7 +1075,8 @@ def _episodes(
                     path[t, i] = pose[i]
             observe(wp, meta, segs, circs, pose, raw, x)
             _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, noise, n_in,
-                 n_hid, n_net, n_sys, n_comp, tabs, 0.0, True, smin, smax, mode)  # fmt: skip
+                 n_hid, n_net, n_sys, n_comp, tabs, 0.0, True, smin, smax, mode, False, gz,
+                 gi, 1.0)  # fmt: skip
             turn = act_lo[0] + (act_hi[0] - act_lo[0]) * u[0]
             if steering:
                 speed = wp[W_D]
