@@ -294,3 +294,80 @@ def test_contour_grid_nan_and_validation():
         contour_grid(np.zeros((1, 3)), [1.0], [0.0, 0.5, 1.0], title="one eta")
     with pytest.raises(ValueError):
         contour_grid(np.full((2, 2), np.nan), [1.0, 2.0], [0.0, 1.0], title="all nan")
+
+
+# ---------------------------------------------------------------- greedy paths as drawn
+
+
+def _check_moves_agree_with_states(track, ev, d):
+    """Every recorded move ends where the next state stands, or in a crash (then a break)."""
+    pos = [tuple(p) for p in ev.path[:, :2].tolist()]
+    pts = [tuple(p) for p in d.points.tolist()]
+    assert len(ev.moves) == len(ev.path)
+    assert pts[0] == pos[0]
+    assert set(pos) <= set(pts)
+    for c in d.crashes:
+        x, y = pts[c]
+        assert not (0 <= x < track.grid.shape[1] and 0 <= y < track.grid.shape[0]) or (
+            track.codes[y, x] == 0
+        )
+    # a break follows every crash but the last point's, and nothing else
+    assert d.breaks == [c + 1 for c in d.crashes if c + 1 < len(pts)]
+    for b in d.breaks:
+        x, y = pts[b]
+        assert track.codes[y, x] == 2  # back on the start line
+
+
+def test_greedy_trajectory_is_drawn_up_to_the_finish_line(small):
+    from sarsalab.envs.racetrack import FINISH
+    from sarsalab.learners.tabular import evaluate_greedy
+    from sarsalab.report.racetrack import drawn_path, trajectory_figure
+    from sarsalab.solvers import value_iteration
+
+    vi = value_iteration(small)
+    ev = evaluate_greedy(small, vi.q, n_trials=21, seed=3)
+    assert ev.capped == 0 and len(ev.path) == np.median(ev.steps)
+    d = drawn_path(small, ev.path, ev.moves)
+    _check_moves_agree_with_states(small, ev, d)
+    assert d.finished
+    x, y = d.points[-1]
+    assert small.codes[y, x] == FINISH  # the final move is drawn, to the finish cell
+    assert small.codes[ev.path[-1, 1], ev.path[-1, 0]] != FINISH  # the last state is not
+    # the picture's last polyline ends on that finish cell (rows from the top there)
+    fig = trajectory_figure(small, ev.path, "vi", moves=ev.moves)
+    ax = fig.axes[0]
+    last = ax.lines[-1]
+    col, row = last.get_xdata()[-1], last.get_ydata()[-1]
+    assert small.grid[row, col] == FINISH
+    assert (col, row) == (x, small.grid.shape[0] - 1 - y)
+    offsets = [tuple(c.get_offsets()[0]) for c in ax.collections]
+    assert (col, row) in offsets  # the end marker sits on it
+    # without the moves (an old store): the states only, as before
+    old = drawn_path(small, ev.path)
+    np.testing.assert_array_equal(old.points, ev.path[:, :2])
+    assert not old.finished
+
+
+def test_greedy_trajectory_marks_crashes_and_does_not_join_restarts(tiny):
+    from sarsalab.learners.tabular import evaluate_greedy
+    from sarsalab.report.racetrack import drawn_path, trajectory_figure
+
+    q = np.zeros((tiny.n_states, 9))
+    q[:, 5] = 1.0  # always accelerate up (a = (0, +1)): the car leaves the grid at the top
+    ev = evaluate_greedy(tiny, q, n_trials=3, max_steps=12, seed=0)
+    assert ev.capped == 3
+    d = drawn_path(tiny, ev.path, ev.moves)
+    _check_moves_agree_with_states(tiny, ev, d)
+    assert d.crashes and not d.finished
+    assert all(d.points[c, 1] >= tiny.grid.shape[0] for c in d.crashes)  # above the grid
+    fig = trajectory_figure(tiny, ev.path, "crash", moves=ev.moves)
+    ax = fig.axes[0]
+    assert len(ax.lines) == len(d.breaks) + 1
+    stars = [c for c in ax.collections if c.get_gid() == "crash"]
+    assert len(stars) == 1 and len(stars[0].get_offsets()) == len(d.crashes)
+    assert "crash (restart)" in _legend_texts(ax)
+
+
+def test_track_trajectory_rejects_bad_crash_indices():
+    with pytest.raises(ValueError):
+        track_trajectory(GRID, TRAJ, title="bad", crashes=[len(TRAJ)])

@@ -54,6 +54,7 @@ def run_demo(
         track,
         ev.path,
         f"greedy trajectory (the median of 200 greedy trials) after {n_trials} trials",
+        moves=ev.moves,
     )
     files.append(save_figure(fig, out / "trajectory.png"))
     summ = {

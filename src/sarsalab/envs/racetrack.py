@@ -94,22 +94,30 @@ def _round_half_away(num, den):
 
 
 @njit(cache=True, error_model="numpy")
-def _path_outcome(codes, px, py, vx, vy):
+def _path_end(codes, px, py, vx, vy):
     """Walk the digital straight line from (px, py) by (vx, vy) on ``codes`` (rows from the
-    bottom: codes[y, x]).  Return TERMINAL, RESTART, or 0 for a clean move."""
+    bottom: codes[y, x]).  Return ``(outcome, x, y)``: TERMINAL and the first finish cell,
+    RESTART and the first cell off the track (possibly outside the grid), or 0 and
+    ``(px + vx, py + vy)`` for a clean move."""
     height, width = codes.shape
     m = max(abs(vx), abs(vy))
     for k in range(1, m + 1):
         x = px + _round_half_away(vx * k, m)
         y = py + _round_half_away(vy * k, m)
         if x < 0 or y < 0 or x >= width or y >= height:
-            return RESTART
+            return RESTART, x, y
         c = codes[y, x]
         if c == FINISH:
-            return TERMINAL
+            return TERMINAL, x, y
         if c == OFF:
-            return RESTART
-    return 0
+            return RESTART, x, y
+    return 0, px + vx, py + vy
+
+
+@njit(cache=True, error_model="numpy")
+def _path_outcome(codes, px, py, vx, vy):
+    """TERMINAL, RESTART, or 0 for a clean move: the outcome of :func:`_path_end`."""
+    return _path_end(codes, px, py, vx, vy)[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -384,6 +392,15 @@ class Track:
         """``"finish"``, ``"restart"`` or ``"move"`` for the path test of one move."""
         out = _path_outcome(self.codes, px, py, vx, vy)
         return {TERMINAL: "finish", RESTART: "restart", 0: "move"}[int(out)]
+
+    def move_end(self, px: int, py: int, vx: int, vy: int) -> tuple[str, int, int]:
+        """Where one move with the new velocity ``(vx, vy)`` ends: ``(kind, x, y)`` with
+        kind ``"finish"`` and the first finish cell on the path, ``"restart"`` and the
+        first cell off the track (the crash; it may lie outside the grid), or ``"move"``
+        and ``(px + vx, py + vy)``.  Coordinates as in :meth:`decode` (``y`` from the
+        bottom)."""
+        out, x, y = _path_end(self.codes, px, py, vx, vy)
+        return {TERMINAL: "finish", RESTART: "restart", 0: "move"}[int(out)], int(x), int(y)
 
     def __repr__(self) -> str:
         h, w = self.grid.shape

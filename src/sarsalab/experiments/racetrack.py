@@ -238,5 +238,6 @@ def run_config(config: dict) -> dict:
             "greedy_steps": ev.steps.astype(np.int32),
             "greedy_capped": int(ev.capped),
             "greedy_path": ev.path.astype(np.int16),
+            "greedy_moves": ev.moves.astype(np.int8),
         },
     }

@@ -378,22 +378,28 @@ def train(
 
 @njit(cache=True, error_model="numpy")
 def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent, steps_out,
-                path_out, record):  # fmt: skip
+                path_out, moves_out, record):  # fmt: skip
     """Greedy trials (ties at random); the states of trial ``record`` go to ``path_out``
-    (-1 marks the end).  Returns the number of trials that hit ``max_steps``."""
+    (-1 marks the end) and the accelerations applied to them (after the slip) to
+    ``moves_out``.  Returns the number of trials that hit ``max_steps``."""
     n_a = q.shape[1]
     q_t = np.empty(n_a)
     p_t = np.empty(n_a)
+    peek = np.empty(2, dtype=np.uint64)
     capped = 0
     for trial in range(n_trials):
         s = reset_kernel(start_states, world)
         steps = max_steps
         for t in range(max_steps):
-            if trial == record and t < path_out.shape[0]:
-                path_out[t] = s
             for i in range(n_a):
                 q_t[i] = q[s, i]
             a = select(GREEDY, q_t, 1.0, agent, p_t, N_ACTIONS)
+            if trial == record and t < path_out.shape[0]:
+                path_out[t] = s
+                # the slip step_kernel is about to draw, read from a copy of the stream
+                peek[0] = world[0]
+                peek[1] = world[1]
+                moves_out[t] = NO_ACCEL if _rng.uniform(peek) < slip else a
             s2, outcome = step_kernel(table, start_states, slip, s, a, world)
             if outcome == FINISHED:
                 steps = t + 1
@@ -414,6 +420,9 @@ class GreedyEvaluation:
     steps: np.ndarray
     capped: int
     path: np.ndarray  # (n, 4) rows (p_x, p_y, v_x, v_y): the states of a median-length trial
+    #: (n,) the acceleration applied in each state of ``path`` (after the slip): with the
+    #: track, it gives where each move ended, including the last one (the finish or a crash)
+    moves: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def mean_steps(self) -> float:
@@ -448,14 +457,15 @@ def evaluate_greedy(
     check_int("max_steps", max_steps, 1)
     steps = np.zeros(n_trials, dtype=np.int64)
     path = np.full(min(max_steps, 100_000) + 1, -1, dtype=np.int64)
+    moves = np.full(path.shape[0], -1, dtype=np.int64)
     median_trial = -1
     for _ in range(2):  # pass 1 finds the median trial, pass 2 replays it to record its path
         world = _rng.make_stream(_seed(seed), 2)
         agent = _rng.make_stream(seed, 3)
         capped = _run_greedy(tr.table, tr.start_states, tr.slip, q, n_trials, max_steps,
-                             world, agent, steps, path, median_trial)  # fmt: skip
+                             world, agent, steps, path, moves, median_trial)  # fmt: skip
         median_trial = int(np.argsort(steps, kind="stable")[n_trials // 2])
     end = int(np.argmax(path < 0)) if (path < 0).any() else len(path)
     states = path[:end]
     coords = tr.decode_all()[states] if len(states) else np.zeros((0, 4), dtype=np.int64)
-    return GreedyEvaluation(steps, int(capped), coords)
+    return GreedyEvaluation(steps, int(capped), coords, moves[:end].copy())

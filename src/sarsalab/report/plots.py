@@ -253,6 +253,7 @@ def track_trajectory(
     title: str,
     cell_codes: Mapping[str, int] | None = None,
     breaks: Sequence[int] | None = None,
+    crashes: Sequence[int] | None = None,
 ) -> Figure:
     """Draw the race track and a car's path over it.
 
@@ -269,6 +270,7 @@ def track_trajectory(
         breaks: indices ``i`` (``1 <= i < n``) where the segment from position ``i - 1`` to
             ``i`` is not drawn, e.g. a restart on the start line after leaving the track; the
             path is then drawn as separate polylines.
+        crashes: indices of positions where the car left the track, marked (orange star).
 
     Returns:
         The figure.  ``fig.axes[0].images[0]`` shows ``grid`` itself (cell ``(c, r)`` centred at
@@ -319,6 +321,9 @@ def track_trajectory(
         for code, kind in legend_codes
         if kind in ("start", "finish") and np.any(grid == code)
     ]
+    crash_at = sorted({int(c) for c in crashes}) if crashes else []
+    if any(not 0 <= c < len(points) for c in crash_at):
+        raise ValueError(f"crashes must lie in 0..{len(points) - 1}, got {crash_at}")
     if len(points):
         ax.scatter(*points[0], s=60, marker="s", color="#2ca02c", edgecolor="black", zorder=3)
         ax.scatter(*points[-1], s=70, marker="X", color="black", zorder=3)
@@ -327,6 +332,21 @@ def track_trajectory(
             Line2D([], [], linestyle="", marker="s", color="#2ca02c", label="start"),
             Line2D([], [], linestyle="", marker="X", color="black", label="end"),
         ]
+    if crash_at:
+        ax.scatter(
+            points[crash_at, 0],
+            points[crash_at, 1],
+            s=110,
+            marker="*",
+            color="#ff7f0e",
+            edgecolor="black",
+            linewidth=0.5,
+            zorder=4,
+            gid="crash",
+        )
+        handles.append(
+            Line2D([], [], linestyle="", marker="*", color="#ff7f0e", label="crash (restart)")
+        )
     ax.set_xlim(-0.5, ncols - 0.5)
     ax.set_ylim(nrows - 0.5, -0.5)
     if len(points):  # a path may leave the grid (a crash): keep all of it in view

@@ -7,13 +7,13 @@ precisely that sweep, never a mixture of scales.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
-from sarsalab.envs.racetrack import Track, load_track
+from sarsalab.envs.racetrack import ACTIONS, Track, load_track
 from sarsalab.experiments.racetrack import (
     TRIALS_PER_EPOCH,
     Experiment,
@@ -49,6 +49,8 @@ class CurveData:
     paths: list[np.ndarray]
     diverged: int
     truncated: int  # trials stopped at max_steps, over all runs
+    #: per run, the accelerations applied along ``paths`` (None: not in the store)
+    moves: list[np.ndarray | None] = field(default_factory=list)
 
     @property
     def epochs(self) -> np.ndarray:
@@ -88,6 +90,7 @@ def collect(
                 [np.asarray(r.result["greedy_path"]) for r in ok],
                 len(rows) - len(ok),
                 sum(int(r.result["truncated"]) for r in ok),
+                [r.result.get("greedy_moves") for r in ok],
             )
         )
     if missing:
@@ -153,11 +156,62 @@ def _breaks(path: np.ndarray) -> list[int]:
     ]
 
 
-def trajectory_figure(track: Track, path: np.ndarray, title: str):
+@dataclass
+class DrawnPath:
+    """A recorded trial as drawn: positions ``(x, y)`` with ``y`` from the bottom, one
+    per state plus the end of every move that did not land on a state (a crash or the
+    finish); ``breaks`` and ``crashes`` index ``points``."""
+
+    points: np.ndarray  # (m, 2)
+    breaks: list[int]  # the segment into points[i] is not drawn (a restart's jump)
+    crashes: list[int]  # points[i] is where the car left the track
+    finished: bool  # the last point is the finish cell the last move reached
+
+
+def drawn_path(track: Track, path: np.ndarray, moves: np.ndarray | None = None) -> DrawnPath:
+    """Turn the states ``(p_x, p_y, v_x, v_y)`` of a trial and the accelerations applied to
+    them (``moves``, action numbers after the slip) into the path to draw.
+
+    Each move is followed to where it ended (:meth:`Track.move_end`): the next state's
+    position, the first off-track cell (a crash, marked; the car then restarts on the start
+    line, not joined) or the first finish cell, so a finished trial is drawn up to the
+    finish line.  Without ``moves`` (stores written before they were recorded) only the
+    states are drawn, restarts not joined.
+    """
+    path = np.asarray(path).reshape(-1, 4)
+    if moves is None or len(moves) != len(path):
+        return DrawnPath(path[:, :2].copy(), _breaks(path), [], False)
+    vmax = track.max_speed
+    points: list[tuple[int, int]] = []
+    breaks: list[int] = []
+    crashes: list[int] = []
+    finished = False
+    for i, (px, py, vx, vy) in enumerate(np.asarray(path, dtype=np.int64).tolist()):
+        if not points:
+            points.append((px, py))
+        elif points[-1] != (px, py):  # after a crash: the car stands on the start line
+            breaks.append(len(points))
+            points.append((px, py))
+        ax, ay = (int(c) for c in ACTIONS[int(moves[i])])
+        nvx = min(max(vx + ax, -vmax), vmax)
+        nvy = min(max(vy + ay, -vmax), vmax)
+        kind, x, y = track.move_end(px, py, nvx, nvy)
+        if (x, y) != points[-1]:
+            points.append((x, y))
+        if kind == "restart":
+            crashes.append(len(points) - 1)
+        elif kind == "finish":
+            finished = i == len(path) - 1
+    return DrawnPath(np.array(points, dtype=np.int64).reshape(-1, 2), breaks, crashes, finished)
+
+
+def trajectory_figure(track: Track, path: np.ndarray, title: str, moves: np.ndarray | None = None):
     """A car's states ``(p_x, p_y, v_x, v_y)`` drawn on its track (p_y counts from the
-    bottom, the picture's rows from the top); restarts are not joined to the path."""
-    xy = np.stack([path[:, 0], track.grid.shape[0] - 1 - path[:, 1]], axis=1)
-    return track_trajectory(track.grid, xy, title=title, breaks=_breaks(path))
+    bottom, the picture's rows from the top), each move to where it ended (see
+    :func:`drawn_path`): up to the finish line, crashes marked, restarts not joined."""
+    d = drawn_path(track, path, moves)
+    xy = np.stack([d.points[:, 0], track.grid.shape[0] - 1 - d.points[:, 1]], axis=1)
+    return track_trajectory(track.grid, xy, title=title, breaks=d.breaks, crashes=d.crashes)
 
 
 def write_report(exp: Experiment, data: list[CurveData], out: Path) -> list[Path]:
@@ -197,6 +251,7 @@ def write_report(exp: Experiment, data: list[CurveData], out: Path) -> list[Path
                 tr,
                 d.paths[i],
                 f"{exp.id}: greedy trajectory after training, {d.label} (median run)",
+                moves=d.moves[i] if i < len(d.moves) else None,
             )
             written.append(save_figure(fig, out / f"{exp.id}_trajectory_{d.rule}.png"))
     rows = []
