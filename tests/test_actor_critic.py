@@ -21,7 +21,7 @@ import pytest
 
 from sarsalab.approx.gaussian import bounded, ll_gradient, log_likelihood
 from sarsalab.approx.mlp import Layout, action_values, output_gradient
-from sarsalab.envs.robot import RobotWorld
+from sarsalab.envs.robot import W_D, W_GOAL_R, RobotWorld
 from sarsalab.learners.actor_critic import (
     LEARNERS,
     ACParams,
@@ -345,3 +345,39 @@ def test_evaluate_and_trajectories(steering_run):
     tr = trajectories_ac(STEERING, steering_run.weights, params, starts=2, seed=1)
     assert len(tr["paths"]) == 2 and tr["paths"][0].shape[1] == 3
     assert len(tr["paths"][0]) == tr["steps"][0] + 1
+
+
+@pytest.mark.parametrize("speed", [0.5, 1.0])
+def test_catcher_evaluation(steering_run, speed):
+    """The catcher task (section 4.4.4) with a chapter-5 controller: the target moves S d
+    a step (or crashes and stays), gets new goals on arrival, and a catch ends the trial
+    with the catcher within the goal radius of the target."""
+    params = ACParams(learner="q-ahc")
+    kw = {"max_steps": 500, "seed": 1, "target_speed": speed}
+    ev = evaluate_ac(STEERING, steering_run.weights, params, n_rooms=40, **kw)
+    assert ev["caught"] == ev["goal"] and ev["goal"] + ev["crash"] + ev["timeout"] == 40
+    assert ev["goal"] > 0
+    np.testing.assert_array_equal(
+        ev["payoffs"],
+        evaluate_ac(STEERING, steering_run.weights, params, n_rooms=40, **kw)["payoffs"],
+    )
+    plain = evaluate_ac(STEERING, steering_run.weights, params, n_rooms=40, max_steps=500)
+    assert "caught" not in plain and not np.array_equal(plain["lengths"], ev["lengths"])
+    tr = trajectories_ac(STEERING, steering_run.weights, params, starts=8, **kw)
+    assert max(len(g) for g in tr["target_goals"]) > 1  # a target reached a goal
+    wp = STEERING.params_array()
+    d, gr = wp[W_D], wp[W_GOAL_R]
+    for path, target, goals, out in zip(
+        tr["paths"], tr["targets"], tr["target_goals"], tr["outcomes"], strict=True
+    ):
+        assert target.shape == path.shape
+        step = np.hypot(*np.diff(target[:, :2], axis=0).T)
+        assert step.max() <= speed * d + 1e-9
+        np.testing.assert_allclose(goals[0], tr["goal"])
+        if out == "goal":
+            assert np.hypot(*(path[-1, :2] - target[-1, :2])) <= gr + 1e-9
+    # the vector task: the target's speed is S times the controller's speed component
+    vp = ACParams(learner="grouped-q-ahc")
+    tv = trajectories_ac(VECTOR, initial_weights(vp, 0), vp, **(kw | {"max_steps": 50}))
+    step = np.hypot(*np.diff(tv["targets"][0][:, :2], axis=0).T)
+    assert 0 < step.max() <= speed * d + 1e-9

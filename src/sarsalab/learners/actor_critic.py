@@ -131,9 +131,11 @@ from sarsalab.envs.robot import (
     RUNNING,
     TIMEOUT,
     W_D,
+    W_GOAL_R,
     RobotWorld,
     final_payoff,
     generate_room,
+    new_goal,
     observe,
 )
 from sarsalab.learners.connectionist import (
@@ -142,10 +144,12 @@ from sarsalab.learners.connectionist import (
     OK,
     RobotTrainResult,
     _first_room,
+    _place_target,
     _polygons,
     _seed,
     _select,
     _start_pose,
+    _target_arrays,
     _temperature,
 )
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
@@ -1049,10 +1053,16 @@ def _episodes(
     wp, meta, segs, circs, bounds, pose, raw, n_in, n_hid, n_net, n_sys, n_comp, sys_lo,
     sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi, smin, smax, mode, act_lo,
     act_hi, steering, w, temp, noise, max_steps, n_rooms, rooms, agent, events, new_rooms,
-    record, path, payoff_out, steps_out, outcome_out,
+    record, path, payoff_out, steps_out, outcome_out, catcher, wp_t, meta_t, pose_t, path_t,
+    goals,
 ):  # fmt: skip
     """``n_rooms`` trials without learning (a new room each, or with ``new_rooms`` False
-    one trial from the given pose); with ``record`` the poses go to ``path``."""
+    one trial from the given pose); with ``record`` the poses go to ``path`` (and the
+    target's to ``path_t``, its goals to ``goals``).  ``catcher``: the catcher task of
+    :mod:`sarsalab.learners.connectionist` (the target ``pose_t`` in the room copy
+    ``meta_t``, moving ``wp_t[W_D] / wp[W_D]`` times as far as the controller's action
+    says; same order of draws: the catcher's selection and normals, the target's, the
+    catcher's move, the target's move and new goal)."""
     x = np.zeros(n_in)
     hid = np.zeros(n_net * n_hid)
     out = np.zeros(n_net)
@@ -1064,15 +1074,25 @@ def _episodes(
     gi = np.zeros(n_sys, dtype=np.int64)
     gz = np.zeros(n_comp)
     tabs = (sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)
+    gr = wp[W_GOAL_R]
+    ratio = wp_t[W_D] / wp[W_D] if wp[W_D] > 0.0 else 1.0
     for k in range(n_rooms):
         if new_rooms:
             generate_room(wp, rooms, meta, segs, circs, bounds, pose)
+            if catcher:
+                _place_target(wp, rooms, meta, meta_t, bounds, pose_t)
         outcome = TIMEOUT
         steps = max_steps
         for t in range(max_steps):
+            if catcher:
+                meta[M_GOAL_X] = pose_t[0]
+                meta[M_GOAL_Y] = pose_t[1]
             if record:
                 for i in range(3):
                     path[t, i] = pose[i]
+                    path_t[t, i] = pose_t[i]
+                goals[t, 0] = meta_t[M_GOAL_X]
+                goals[t, 1] = meta_t[M_GOAL_Y]
             observe(wp, meta, segs, circs, pose, raw, x)
             _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, noise, n_in,
                  n_hid, n_net, n_sys, n_comp, tabs, 0.0, True, smin, smax, mode, False, gz,
@@ -1082,7 +1102,35 @@ def _episodes(
                 speed = wp[W_D]
             else:
                 speed = act_lo[1] + (act_hi[1] - act_lo[1]) * u[1]
+            turn_t = 0.0
+            speed_t = 0.0
+            if catcher:
+                observe(wp_t, meta_t, segs, circs, pose_t, raw, x)
+                _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, noise,
+                     n_in, n_hid, n_net, n_sys, n_comp, tabs, 0.0, True, smin, smax, mode,
+                     False, gz, gi, 1.0)  # fmt: skip
+                turn_t = act_lo[0] + (act_hi[0] - act_lo[0]) * u[0]
+                if steering:
+                    speed_t = wp_t[W_D]
+                else:
+                    speed_t = ratio * (act_lo[1] + (act_hi[1] - act_lo[1]) * u[1])
             o = env.move_real(wp, meta, segs, circs, bounds, pose, turn, speed, events)
+            if o == RUNNING and catcher:
+                sx = pose_t[0]
+                sy = pose_t[1]
+                ot = env.move_real(wp_t, meta_t, segs, circs, bounds, pose_t, turn_t, speed_t,
+                                   events)  # fmt: skip
+                if ot == GOAL:
+                    new_goal(wp_t, events, meta_t, bounds)
+                elif ot == CRASH:
+                    pose_t[0] = sx
+                    pose_t[1] = sy
+                meta[M_GOAL_X] = pose_t[0]
+                meta[M_GOAL_Y] = pose_t[1]
+                vx = pose[0] - pose_t[0]
+                vy = pose[1] - pose_t[1]
+                if vx * vx + vy * vy <= gr * gr:
+                    o = GOAL
             if o != RUNNING:
                 outcome = o
                 steps = t + 1
@@ -1090,6 +1138,9 @@ def _episodes(
         if record:
             for i in range(3):
                 path[steps, i] = pose[i]
+                path_t[steps, i] = pose_t[i]
+            goals[steps, 0] = meta_t[M_GOAL_X]
+            goals[steps, 1] = meta_t[M_GOAL_Y]
         payoff_out[k] = final_payoff(wp, meta, pose, outcome)
         steps_out[k] = steps
         outcome_out[k] = outcome
@@ -1119,25 +1170,35 @@ def evaluate_ac(
     temperature: float = 0.0,
     stochastic: bool = False,
     seed: int = 0,
+    target_speed: float | None = None,
 ) -> dict:
     """Run a trained controller (no learning) on ``n_rooms`` new rooms (streams
-    EVAL_ROOMS, EVAL_AGENT of ``seed``).  Options greedy at ``temperature`` 0 (ties at
-    random), else Boltzmann; actions the bounded means, or sampled with ``stochastic``.
-    Returns the dict of :func:`sarsalab.learners.connectionist.evaluate_robot` (without
-    the catcher)."""
+    EVAL_ROOMS, EVAL_AGENT, EVAL_EVENTS of ``seed``).  Options greedy at ``temperature``
+    0 (ties at random), else Boltzmann; actions the bounded means, or sampled with
+    ``stochastic``.  ``target_speed`` S: the catcher task of
+    :func:`sarsalab.learners.connectionist.evaluate_robot` (a target robot driven by the
+    same controller towards its own goals, a new one from the events stream on each
+    arrival, its moves S times the controller's: S d on the steering task, S d u on the
+    vector task; the catcher's goal is the target's position; time-out ``max_steps``,
+    the caller's: the CLI's 500 of table 4.9).  Returns the dict of
+    :func:`sarsalab.learners.connectionist.evaluate_robot` (with ``caught`` for the
+    catcher)."""
     arch, w, args = _eval_args(world, weights, params, temperature, max_steps)
     n_rooms = check_int("n_rooms", n_rooms, 1)
     seed = _seed(seed)
     wp = world.params_array()
     meta, segs, circs, bounds = world.new_room()
+    wp_t, meta_t, pose_t = _target_arrays(world, wp, target_speed)
+    dummy = np.zeros((1, 3))
     payoff = np.zeros(n_rooms)
     steps = np.zeros(n_rooms, dtype=np.int32)
     outcome = np.zeros(n_rooms, dtype=np.uint8)
     _episodes(wp, meta, segs, circs, bounds, np.zeros(3), np.zeros(env.N_RAW), *args,
               bool(stochastic), int(max_steps), n_rooms, _rng.make_stream(seed, env.EVAL_ROOMS),
               _rng.make_stream(seed, env.EVAL_AGENT), _rng.make_stream(seed, env.EVAL_EVENTS),
-              True, False, np.zeros((1, 3)), payoff, steps, outcome)  # fmt: skip
-    return {
+              True, False, dummy, payoff, steps, outcome, target_speed is not None, wp_t,
+              meta_t, pose_t, dummy, np.zeros((1, 2)))  # fmt: skip
+    res = {
         "payoff": float(payoff.mean()),
         "goal": int((outcome == GOAL).sum()),
         "crash": int((outcome == CRASH).sum()),
@@ -1149,6 +1210,9 @@ def evaluate_ac(
         "lengths": steps,
         "outcomes": outcome,
     }
+    if target_speed is not None:
+        res["caught"] = res["goal"]
+    return res
 
 
 def trajectories_ac(
@@ -1162,44 +1226,56 @@ def trajectories_ac(
     max_steps: int = 200,
     temperature: float = 0.0,
     stochastic: bool = False,
+    target_speed: float | None = None,
 ) -> dict:
     """Paths of a trained controller from ``starts`` start poses in one room, as
-    :func:`sarsalab.learners.connectionist.trajectories` (without the catcher)."""
+    :func:`sarsalab.learners.connectionist.trajectories`; ``target_speed`` the catcher
+    task (:func:`evaluate_ac`), adding ``targets`` and ``target_goals``."""
     arch, w, args = _eval_args(world, weights, params, temperature, max_steps)
     starts = check_int("starts", starts, 1, 10_000)
     seed = _seed(seed)
     wp = world.params_array()
+    wp_t, meta_t, pose_t = _target_arrays(world, wp, target_speed)
+    catcher = target_speed is not None
     rng = _rng.make_stream(seed, env.EVAL_ROOMS)
     agent = _rng.make_stream(seed, env.EVAL_AGENT)
     events = _rng.make_stream(seed, env.EVAL_EVENTS)
     pose = np.zeros(3)
-    dummy_meta, dummy_pose = np.zeros(env.META_LEN), np.zeros(3)
     if room is None:
         meta, segs, circs, bounds = world.new_room()
-        _first_room(wp, rng, meta, segs, circs, bounds, pose, False, dummy_meta, dummy_pose)
+        _first_room(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
     else:
         meta, segs, circs, bounds = (np.array(a, dtype=np.float64) for a in room)
-        _start_pose(wp, rng, meta, segs, circs, bounds, pose, False, dummy_meta, dummy_pose)
+        _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
     goal = (float(meta[M_GOAL_X]), float(meta[M_GOAL_Y]))
     room_arrays = tuple(a.copy() for a in (meta, segs, circs, bounds))
     listed = int(meta[env.M_NSTARTS]) if wp[env.W_KIND] == env.FIXED else 0
-    paths, outcomes, lengths = [], [], []
+    paths, targets, target_goals, outcomes, lengths = [], [], [], [], []
     pay, st, oc = np.zeros(1), np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.uint8)
     for k in range(starts):
         if k > 0:
-            _start_pose(wp, rng, meta, segs, circs, bounds, pose, False, dummy_meta, dummy_pose)
+            meta[M_GOAL_X], meta[M_GOAL_Y] = goal
+            _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
         if listed:
             i = env.M_STARTS + 3 * (k % listed)
             pose[:] = meta[i : i + 3]
         path = np.zeros((max_steps + 1, 3))
+        path_t = np.zeros((max_steps + 1, 3))
+        goal_t = np.zeros((max_steps + 1, 2))
         _episodes(wp, meta, segs, circs, bounds, pose, np.zeros(env.N_RAW), *args,
                   bool(stochastic), int(max_steps), 1, rng, agent, events, False, True, path,
-                  pay, st, oc)  # fmt: skip
+                  pay, st, oc, catcher, wp_t, meta_t, pose_t, path_t, goal_t)  # fmt: skip
         n = int(st[0])
         paths.append(path[: n + 1].copy())
+        targets.append(path_t[: n + 1].copy())
+        gl = goal_t[: n + 1]
+        keep = np.ones(len(gl), dtype=bool)
+        keep[1:] = (gl[1:] != gl[:-1]).any(axis=1)
+        target_goals.append(gl[keep].copy())
         outcomes.append(env.OUTCOME_NAMES[int(oc[0])])
         lengths.append(n)
-    return {
+    meta[M_GOAL_X], meta[M_GOAL_Y] = goal
+    res = {
         "paths": paths,
         "outcomes": outcomes,
         "steps": lengths,
@@ -1210,3 +1286,7 @@ def trajectories_ac(
         "circles": circs[: int(meta[env.M_NCIRCS])].copy(),
         "room": room_arrays,
     }
+    if catcher:
+        res["targets"] = targets
+        res["target_goals"] = target_goals
+    return res
