@@ -8,6 +8,8 @@
 * a one-state continuous bandit: the Gaussian actor moves its mean to the optimum and
   shrinks sigma; the network counts of section 5.3; bad options refused naming the field;
   reproducibility; a short steering run learns; the vector task runs; evaluation;
+* each vector learner learns the vector task (a few thousand trials);
+* the catcher task with a chapter-5 controller;
 * the restart remedy against the reference on a sequence with restarts, and an element
   never selected that is restarted and then selected.
 """
@@ -334,6 +336,21 @@ def test_vector_task_runs():
     np.testing.assert_array_equal(r.selected[:, :3].sum(1), r.steps)
     np.testing.assert_array_equal(r.selected[:, 3:].sum(1), r.steps)
     assert np.all((r.start_actions[:, 3:] >= 0) & (r.start_actions[:, 3:] <= 0.9))
+
+
+@pytest.mark.parametrize(
+    "learner, n_trials",
+    [("vector-ahc", 5000), ("separate-q-ahc", 5000), ("grouped-q-ahc", 5000),
+     ("combined-q-ahc", 8000)],
+)  # fmt: skip
+def test_vector_learners_learn(learner, n_trials):
+    """Each vector learner learns the vector task at the default cell (eta 2, lambda
+    0.25).  Seeds 0-4 over 10,000 trials: first-1,000 payoff 0.18-0.22, last-1,000
+    0.94-0.98 for all four; at these lengths the last 1,000 trials were at least 0.77
+    (combined, the slowest starter: 0.85 by trial 8,000) on every seed."""
+    r = train_ac(VECTOR, ACParams(learner=learner), n_trials=n_trials, seed=0)
+    assert r.status == "ok"
+    assert r.payoff[-1000:].mean() > r.payoff[:1000].mean() + 0.4
 
 
 def test_evaluate_and_trajectories(steering_run):
