@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from conftest import SHORT_TEXT, TINY_TEXT
-from sarsalab.learners.tabular import train
+from sarsalab.learners.tabular import evaluate_greedy, train
 from sarsalab.reference import RULE_NAMES, py_modified_q_steps, py_train
 from sarsalab.solvers import policy_evaluation, value_iteration
 from sarsalab.validation import ConfigError
@@ -341,3 +341,31 @@ def test_docstring_examples_run():
 
     result = doctest.testmod(tabular)
     assert result.attempted >= 2 and result.failed == 0
+
+
+def test_greedy_evaluation_counts_cars_standing_still_at_rest(tiny):
+    """A policy whose greedy action at rest is "no acceleration" never leaves the start
+    line (a slip also means no acceleration): every trial is capped and counted as stuck."""
+    q = np.zeros((tiny.n_states, 9))
+    q[:, 4] = 1.0
+    ev = evaluate_greedy(tiny, q, n_trials=7, max_steps=30, seed=1)
+    assert ev.capped == 7 and ev.stuck_at_rest == 7
+    assert ev.finished == 0 and ev.finished_fraction == 0.0
+    assert np.isnan(ev.finished_mean_steps)
+    # a tie between staying and moving is not "stuck": the random tie-break moves the car
+    q[:, 7] = 1.0  # a = (+1, 0): towards the finish
+    ev = evaluate_greedy(tiny, q, n_trials=7, max_steps=30, seed=1)
+    assert ev.stuck_at_rest == 0 and ev.finished == 7
+    assert ev.finished_mean_steps == ev.mean_steps
+
+
+def test_demo_greedy_trials_finish_and_say_how_ties_are_broken(tmp_path):
+    from sarsalab.demo import format_demo, run_demo
+
+    s = run_demo(tmp_path, seed=0, robot_trials=0)
+    assert s["trials"] == 10_000
+    assert s["greedy_finished"] == s["greedy_trials"] == 200
+    assert s["greedy_finished_mean_steps"] < 1.5 * s["optimal_expected_steps"]
+    text = format_demo(s)
+    assert "ties broken uniformly at random" in text
+    assert "200 of 200 (100.0 %)" in text and "above the floor" in text

@@ -1,8 +1,11 @@
 """The main job of the README: Modified Q-Learning on the small race track, then the best
 robot controller of chapter 4.
 
-Race track: trains one run for a few hundred trials, prints a short summary, and writes the
-learning curve (PNG and CSV) and a picture of a greedy trajectory.  Robot: trains the
+Race track: trains one run for 10,000 trials (the thesis's 500 epochs of 20; a fraction
+of a second), prints a short summary, and writes the learning curve (PNG and CSV) and a
+picture of a greedy trajectory.  Shorter training leaves greedy policies that stand still:
+after 500 trials (seed 0) 38 of 200 greedy trials stop at rest in a state whose greedy
+action is "no acceleration" and never finish; after 10,000 none do.  Robot: trains the
 thesis's best controller (on-line Modified Q, eta = 2.0, lambda = 0.25, 30,000 rooms),
 evaluates it greedily on 1,000 new rooms (table 4.6's test) and draws its trajectories from
 several starts in a new room.  Everything goes into the output folder.
@@ -15,7 +18,7 @@ from pathlib import Path
 
 from sarsalab.envs.racetrack import load_track
 from sarsalab.io import save_figure, write_csv, write_json
-from sarsalab.learners.tabular import evaluate_greedy, train
+from sarsalab.learners.tabular import GREEDY_TIES, evaluate_greedy, train
 from sarsalab.report.plots import Curve, learning_curves
 from sarsalab.report.racetrack import trajectory_figure
 from sarsalab.solvers import optimal_expected_steps
@@ -23,7 +26,7 @@ from sarsalab.solvers import optimal_expected_steps
 
 def run_demo(
     out: str | Path = "sarsalab-demo",
-    n_trials: int = 500,
+    n_trials: int = 10_000,
     seed: int = 0,
     robot_trials: int = 30_000,
     robot_rooms: int = 1_000,
@@ -41,6 +44,7 @@ def run_demo(
         [Curve("modified, lambda = 0.75", ep.mean(1), ep.std(1))],
         title=f"Modified Q, small track, seed {seed} (band: ±1 sd within each epoch)",
         floor=best,
+        logx=n_ep > 50,
     )
     files = [save_figure(fig, out / "learning_curve.png")]
     files.append(
@@ -65,8 +69,15 @@ def run_demo(
         "seed": seed,
         "first_trial_steps": int(res.steps[0]),
         "last_epoch_mean_steps": float(ep[-1].mean()),
+        "greedy_trials": len(ev.steps),
+        "greedy_ties": GREEDY_TIES,
+        "greedy_finished": ev.finished,
+        "greedy_finished_fraction": ev.finished_fraction,
+        "greedy_finished_mean_steps": ev.finished_mean_steps,
         "greedy_median_steps": ev.median_steps,
         "greedy_capped_trials": ev.capped,
+        "greedy_stuck_at_rest": ev.stuck_at_rest,
+        "greedy_max_steps": ev.max_steps,
         "greedy_path_steps": int(len(ev.path)),
         "optimal_expected_steps": best,
         "seconds": time.perf_counter() - t0,
@@ -139,17 +150,39 @@ def trajectories_for_demo(world, weights, params, seed: int):
     return trajectories(world, weights, params, seed=seed, starts=4, max_steps=world.max_steps)
 
 
+def _format_greedy(s: dict) -> list[str]:
+    n, done = s["greedy_trials"], s["greedy_finished"]
+    best = s["optimal_expected_steps"]
+    lines = [
+        f"  greedy policy ({s['greedy_ties']}), {n} trials:",
+        f"    finished:                  {done:>8} of {n} ({100 * done / n:.1f} %)",
+    ]
+    if done:
+        mean = s["greedy_finished_mean_steps"]
+        lines.append(
+            f"    their mean:                {mean:>8.1f} steps = optimal + {mean - best:.1f} "
+            f"({100 * (mean / best - 1):.0f} % above the floor)"
+        )
+    if done < n:
+        lines.append(
+            f"    not finished in {s['greedy_max_steps']} steps:  {n - done:>5} "
+            f"({s['greedy_stuck_at_rest']} standing still at rest: 'no acceleration' is the "
+            "greedy action there)"
+        )
+    return lines
+
+
 def format_demo(s: dict) -> str:
     return "\n".join(
         [
-            f"Modified Q-Learning, lambda = {s['lambda']}, {s['trials']} trials on the "
+            f"Modified Q-Learning, lambda = {s['lambda']}, {s['trials']:,} trials on the "
             f"{s['track']} track (seed {s['seed']}), {s['seconds']:.1f} s",
             f"  first trial:                 {s['first_trial_steps']:>8} steps",
             f"  last epoch (20 trials) mean: {s['last_epoch_mean_steps']:>8.1f} steps",
-            f"  greedy policy, 200 trials:   {s['greedy_median_steps']:>8.1f} steps (median; "
-            f"{s['greedy_capped_trials']} trials did not finish within 1000 steps)",
-            f"  optimal (value iteration):   {s['optimal_expected_steps']:>8.2f} steps",
+            f"  optimal (value iteration):   {s['optimal_expected_steps']:>8.2f} steps "
+            "(the floor: expected steps from the start line)",
         ]
+        + _format_greedy(s)
         + (_format_robot(s["robot"]) if "robot" in s else [])
         + ["  wrote: " + ", ".join(s["files"])]
     )

@@ -378,10 +378,12 @@ def train(
 
 @njit(cache=True, error_model="numpy")
 def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent, steps_out,
-                path_out, moves_out, record):  # fmt: skip
-    """Greedy trials (ties at random); the states of trial ``record`` go to ``path_out``
-    (-1 marks the end) and the accelerations applied to them (after the slip) to
-    ``moves_out``.  Returns the number of trials that hit ``max_steps``."""
+                path_out, moves_out, record, last_out):  # fmt: skip
+    """Greedy trials, ties among maximal actions broken uniformly at random from the
+    ``agent`` stream; the states of trial ``record`` go to ``path_out`` (-1 marks the end)
+    and the accelerations applied to them (after the slip) to ``moves_out``; each trial's
+    last state goes to ``last_out`` (-1 if it finished).  Returns the number of trials that
+    hit ``max_steps``."""
     n_a = q.shape[1]
     q_t = np.empty(n_a)
     p_t = np.empty(n_a)
@@ -405,6 +407,7 @@ def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent,
                 steps = t + 1
                 break
             s = s2
+        last_out[trial] = s if steps == max_steps else -1
         if trial == record and steps < path_out.shape[0]:
             path_out[steps] = -1
         if steps == max_steps:
@@ -413,16 +416,29 @@ def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent,
     return capped
 
 
+#: how every greedy evaluation chooses among equal action values (printed by reports)
+GREEDY_TIES = "ties broken uniformly at random"
+
+
 @dataclass
 class GreedyEvaluation:
-    """Greedy-policy trials after training (slip on, random starts, no learning)."""
+    """Greedy-policy trials after training (slip on, random starts, no learning).
 
-    steps: np.ndarray
-    capped: int
+    The greedy action is one of maximal value; ties (e.g. among actions never tried in
+    training, which keep their initial value) are broken uniformly at random from an
+    evaluation-only stream (:data:`GREEDY_TIES`).
+    """
+
+    steps: np.ndarray  # (n_trials,) trial lengths; a capped trial counts max_steps
+    capped: int  # trials stopped at max_steps
     path: np.ndarray  # (n, 4) rows (p_x, p_y, v_x, v_y): the states of a median-length trial
     #: (n,) the acceleration applied in each state of ``path`` (after the slip): with the
     #: track, it gives where each move ended, including the last one (the finish or a crash)
     moves: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: capped trials that ended at rest in a state whose only greedy action is "no
+    #: acceleration": the car stays there for good (a slip also means no acceleration)
+    stuck_at_rest: int = 0
+    max_steps: int = 1_000
 
     @property
     def mean_steps(self) -> float:
@@ -431,6 +447,21 @@ class GreedyEvaluation:
     @property
     def median_steps(self) -> float:
         return float(np.median(self.steps))
+
+    @property
+    def finished(self) -> int:
+        """Trials that reached the finish line within ``max_steps``."""
+        return int(len(self.steps) - self.capped)
+
+    @property
+    def finished_fraction(self) -> float:
+        return self.finished / len(self.steps)
+
+    @property
+    def finished_mean_steps(self) -> float:
+        """Mean length of the trials that finished (NaN if none did)."""
+        done = self.steps[self.steps < self.max_steps] if self.capped else self.steps
+        return float(done.mean()) if len(done) else float("nan")
 
 
 def evaluate_greedy(
@@ -444,10 +475,12 @@ def evaluate_greedy(
     """Run ``n_trials`` trials with the greedy policy of ``q`` (no learning, slip on) and
     record the path of a typical one: the trial of median length.
 
-    The world stream is seeded from ``seed`` and an evaluation-only stream id, so the
-    evaluation never reuses a training run's draws.  A greedy policy can loop forever
-    (e.g. standing still in a state whose values were never corrected), so trials stop at
-    ``max_steps``; ``capped`` counts them.
+    The greedy action is one of maximal ``q``; ties are broken uniformly at random, from
+    an agent stream of its own.  The world and agent streams are seeded from ``seed`` and
+    evaluation-only stream ids, so the evaluation never reuses a training run's draws.  A
+    greedy policy can loop forever (e.g. standing still at rest, where "no acceleration"
+    keeps the car in the same state and a slip changes nothing), so trials stop at
+    ``max_steps``; ``capped`` counts them and ``stuck_at_rest`` those of that kind.
     """
     tr = load_track(track)
     q = np.ascontiguousarray(q, dtype=np.float64)
@@ -458,14 +491,23 @@ def evaluate_greedy(
     steps = np.zeros(n_trials, dtype=np.int64)
     path = np.full(min(max_steps, 100_000) + 1, -1, dtype=np.int64)
     moves = np.full(path.shape[0], -1, dtype=np.int64)
+    last = np.full(n_trials, -1, dtype=np.int64)
     median_trial = -1
     for _ in range(2):  # pass 1 finds the median trial, pass 2 replays it to record its path
         world = _rng.make_stream(_seed(seed), 2)
         agent = _rng.make_stream(seed, 3)
         capped = _run_greedy(tr.table, tr.start_states, tr.slip, q, n_trials, max_steps,
-                             world, agent, steps, path, moves, median_trial)  # fmt: skip
+                             world, agent, steps, path, moves, median_trial, last)  # fmt: skip
         median_trial = int(np.argsort(steps, kind="stable")[n_trials // 2])
     end = int(np.argmax(path < 0)) if (path < 0).any() else len(path)
     states = path[:end]
     coords = tr.decode_all()[states] if len(states) else np.zeros((0, 4), dtype=np.int64)
-    return GreedyEvaluation(steps, int(capped), coords, moves[:end].copy())
+    stuck = 0
+    dec = tr.decode_all()
+    for s in last[last >= 0]:
+        row = q[s]
+        at_rest = dec[s, 2] == 0 and dec[s, 3] == 0
+        stuck += bool(at_rest and row[NO_ACCEL] > np.delete(row, NO_ACCEL).max())
+    return GreedyEvaluation(
+        steps, int(capped), coords, moves[:end].copy(), stuck_at_rest=stuck, max_steps=max_steps
+    )

@@ -298,7 +298,7 @@ def format_table(summ: dict) -> str:
     lines.append(
         "columns: mean ± sd over runs of the mean steps per trial in that epoch "
         "(20 trials); greedy = median over runs of the median length of 100 greedy "
-        "trials after training (capped at 1000 steps)"
+        "trials after training (capped at 1000 steps; greedy ties broken uniformly at random)"
     )
     for t, r in summ["ranking_by_mean_steps_over_all_epochs"].items():
         lines.append(
