@@ -137,9 +137,11 @@ def test_chapter5_learner_trains_saves_evaluates_and_shows(tmp_path, capsys):
     pic = tmp_path / "qahc.png"
     assert main(["show", str(ctrl), "--starts", "2", "--out", str(pic)]) == 0
     assert pic.read_bytes()[:4] == b"\x89PNG"
-    # the catcher is chapter 4's
-    assert main(["evaluate", str(ctrl), "--target-speed", "0.5"]) == 2
-    assert "--target-speed (the catcher) takes a chapter-4 Q controller" in capsys.readouterr().err
+    assert "wrote:" in capsys.readouterr().out
+    # the catcher task works for chapter-5 controllers too (time-out 500)
+    assert main(["evaluate", str(ctrl), "--rooms", "10", "--target-speed", "0.5", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["world"]["max_steps"] == 500 and ev["caught"] + ev["crash"] + ev["timeout"] == 10
 
 
 @pytest.mark.parametrize(

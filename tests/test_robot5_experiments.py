@@ -277,7 +277,7 @@ def test_sweep_report_numbers_follow_from_the_store(tmp_path):
     stored = json.loads((tmp_path / "out" / "rem5.spread.json").read_text())
     assert stored["groups"][0]["successful"] == summ["groups"][0]["successful"]
     text = rep.format_table(summ)
-    assert "not run: modified-q3" in text and "beats" in text and "policy analysis" in text
+    assert "not run" not in text and "beats" in text and "policy analysis" in text
 
 
 def test_table_report_beside_the_thesis(tmp_path):

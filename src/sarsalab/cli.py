@@ -490,14 +490,11 @@ def _controller_and_world(args):
     """The saved controller, its parameters, the functions that evaluate and draw it, and
     the world to put it in (evaluate, show)."""
     from sarsalab.learners.controller import load_controller
-    from sarsalab.validation import ConfigError
 
     ctrl = load_controller(args.file)
     params, evaluate, trajectories = _learner_of(ctrl.params)
     extra = {}
     if args.target_speed is not None:
-        if ctrl.params.get("learner", "q") != "q":
-            raise ConfigError("--target-speed (the catcher) takes a chapter-4 Q controller")
         extra["target_speed"] = args.target_speed
         if args.max_steps is None:
             args.max_steps = 500  # table 4.9's time-out

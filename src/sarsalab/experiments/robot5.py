@@ -121,6 +121,12 @@ AC_DEFAULTS = {
     **EXPLORATION,
     "spread": False,
     "partition": False,
+    # the restart remedy (5.5.1; learners/actor_critic.py documents the rule): off, and the
+    # learner's values when on
+    "restart": False,
+    "restart_after": 5000,
+    "bonus": 0.1,
+    "bonus_decay": 0.995,
 }
 
 
