@@ -661,7 +661,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the README's main job: Modified Q on the small track")
     p.add_argument("--out", default="sarsalab-demo", help="output folder (default ./sarsalab-demo)")
-    p.add_argument("--trials", type=int, default=500, help="training trials (default 500)")
+    p.add_argument(
+        "--trials", type=int, default=10_000, help="race-track training trials (default 10000)"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(fn=cmd_demo)
