@@ -54,7 +54,10 @@ def main(argv: list[str]) -> int:
         return 0
     if cmd == "demo":
         return subprocess.call([str(PY), "-m", "sarsalab", "demo", *rest])
-    return subprocess.call([str(PY), "-m", "pytest", *rest], cwd=ROOT)
+    # The whole suite runs on every core (pytest-xdist): most of a cold run is numba
+    # compiling kernels, which two processes do twice as fast.  Arguments given to
+    # `dev.py test` replace this default.
+    return subprocess.call([str(PY), "-m", "pytest", *(rest or ["-n", "auto"])], cwd=ROOT)
 
 
 if __name__ == "__main__":
