@@ -185,7 +185,13 @@ def _worker_main(
         except (EOFError, OSError):
             return
         except Exception as exc:  # the result cannot be pickled: report that instead
-            conn.send((key, False, _exception_payload(exc), reply[3]))
+            # (say so in words: Python 3.13 raises AttributeError, not PicklingError, for
+            # a local function in the result)
+            why = RuntimeError(
+                f"the run's result cannot be pickled to send it to the parent: "
+                f"{type(exc).__name__}: {exc}"
+            )
+            conn.send((key, False, _exception_payload(why), reply[3]))
 
 
 def _timed_call(run_fn: RunFn, config: dict[str, Any]) -> tuple[Any, float]:
