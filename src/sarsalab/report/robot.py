@@ -147,6 +147,38 @@ def run_command(
     return " ".join(parts)
 
 
+def read_runs(
+    eid: str, specs, configs: dict, store: ResultStore, *, runs: int, trials: int,
+    base_seed: int, crash: str,
+) -> dict[str, RunData]:  # fmt: skip
+    """The stored runs of every spec whose label ``configs`` holds (chapters 4 and 5), or
+    MissingRuns naming the command that makes the missing ones."""
+    out: dict[str, RunData] = {}
+    missing = total = 0
+    for spec in specs:
+        if spec.label not in configs:
+            continue
+        cs = configs[spec.label]
+        rows = [store.get(config_key(c)) for c in cs]
+        total += len(rows)
+        missing += sum(r is None for r in rows)
+        if any(r is None for r in rows):
+            continue
+        out[spec.label] = RunData(
+            spec, cs, [dict(r.result) for r in rows], [r.status for r in rows]
+        )
+    if missing:
+        cmd = run_command(
+            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash
+        )
+        raise MissingRuns(
+            f"the store {store.path} lacks {missing} of the {total} run(s) of {eid} at "
+            f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
+            f"crash test {crash}, base seed {base_seed}); run `{cmd}` first"
+        )
+    return out
+
+
 def collect(
     exp: Experiment,
     store: ResultStore,
@@ -159,27 +191,10 @@ def collect(
     """Read every run of the experiment from the store (MissingRuns if any is absent) and
     compute its evaluations and trajectories from the stored weights."""
     configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
-    out: dict[str, RunData] = {}
-    missing = total = 0
-    for spec in exp.runs:
-        cs = configs[spec.label]
-        rows = [store.get(config_key(c)) for c in cs]
-        total += len(rows)
-        missing += sum(r is None for r in rows)
-        if any(r is None for r in rows):
-            continue
-        out[spec.label] = RunData(
-            spec, cs, [dict(r.result) for r in rows], [r.status for r in rows]
-        )
-    if missing:
-        cmd = run_command(
-            exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash
-        )
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} of the {total} run(s) of {exp.id} at "
-            f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
-            f"crash test {crash}, base seed {base_seed}); run `{cmd}` first"
-        )
+    out = read_runs(
+        exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
+        crash=crash,
+    )  # fmt: skip
     seeds = [c["seed"] for c in configs[exp.runs[0].label]]
     data = RobotData(exp, out, runs, trials, base_seed, crash, seeds)
     if exp.evaluation is not None:

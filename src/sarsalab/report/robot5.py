@@ -33,11 +33,11 @@ from sarsalab.experiments.robot5 import (
     experiment_configs,
     unavailable,
 )
-from sarsalab.experiments.store import ResultStore, config_key
+from sarsalab.experiments.store import ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report import robot as rep4
 from sarsalab.report.plots import contour_grid
-from sarsalab.report.robot import MissingRuns, RobotData, RunData, run_command
+from sarsalab.report.robot import MissingRuns, RobotData
 
 __all__ = [
     "LIMIT",
@@ -81,29 +81,10 @@ def collect(
     """Read every runnable run of the experiment from the store (MissingRuns naming the
     ``sarsalab run`` command if any is absent)."""
     configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
-    out: dict[str, RunData] = {}
-    missing = total = 0
-    for spec in exp.runs:
-        if spec.label not in configs:
-            continue
-        cs = configs[spec.label]
-        rows = [store.get(config_key(c)) for c in cs]
-        total += len(rows)
-        missing += sum(r is None for r in rows)
-        if any(r is None for r in rows):
-            continue
-        out[spec.label] = RunData(
-            spec, cs, [dict(r.result) for r in rows], [r.status for r in rows]
-        )
-    if missing:
-        cmd = run_command(
-            exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash
-        )
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} of the {total} run(s) of {exp.id} at "
-            f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
-            f"crash test {crash}, base seed {base_seed}); run `{cmd}` first"
-        )
+    out = rep4.read_runs(
+        exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
+        crash=crash,
+    )  # fmt: skip
     first = next(iter(configs.values()))
     return RobotData(exp, out, runs, trials, base_seed, crash, [c["seed"] for c in first])
 
