@@ -409,12 +409,18 @@ def contour_grid(
     cs = ax.contourf(xx, yy, zt, **kwargs)
     fig.colorbar(cs, ax=ax, label=label)
     ax.plot(xx.ravel(), yy.ravel(), linestyle="", marker=".", markersize=2.0, color="black")
+    span = float(x[-1] - x[0])
     for j, eta in enumerate(x):
+        # a column close to its left neighbour (eta 0.1 and 0.5 on a 0.1-4 axis) puts its
+        # texts below the points, so that neighbouring texts do not run into each other
+        crowded = j > 0 and (x[j] - x[j - 1]) < 0.15 * span
         for i, lam in enumerate(y):
             v = z[j, i]
             # text just above its point, pushed inwards at the edges so it stays inside the axes
             ha = "left" if j == 0 else "right" if j == x.size - 1 else "center"
             va = "top" if i == y.size - 1 else "bottom"
+            if crowded and i > 0:
+                va = "top"
             dx = {"left": 2, "right": -2, "center": 0}[ha]
             dy = -2 if va == "top" else 2
             ax.annotate(
