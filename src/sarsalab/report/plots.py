@@ -423,6 +423,8 @@ def contour_grid(
                 va = "top"
             dx = {"left": 2, "right": -2, "center": 0}[ha]
             dy = -2 if va == "top" else 2
+            if crowded and i in (0, y.size - 1):
+                dy *= 6  # the first and last rows: one text-height further, clear of the left
             ax.annotate(
                 f"{v:.3g}" if math.isfinite(v) else "n/a",
                 (eta, lam),
