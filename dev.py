@@ -1,18 +1,28 @@
 #!/usr/bin/env python3
-"""One-command entry points for a fresh clone: ``python3 dev.py demo`` and ``python3 dev.py test``.
+"""One-command entry points for a fresh clone: ``python3 dev.py demo``, ``python3 dev.py test``
+and ``python3 dev.py wheel-check``.
 
-Each command first makes sure the project's virtual environment (``.venv``) exists and holds
-the package with its test extra, installing whatever is missing, then runs the job inside it.
-Nothing but Python 3.10+ is needed beforehand.
+``demo`` and ``test`` first make sure the project's virtual environment (``.venv``) exists and
+holds the package with its test extra, installing whatever is missing, then run the job inside
+it.  ``wheel-check`` does not use ``.venv`` (its editable install would hide files missing from
+the wheel): it builds the wheel, installs it into a fresh virtual environment in a temporary
+directory and runs short ``sarsalab`` jobs there, outside the checkout, that need every kind of
+package data.  Nothing but Python 3.10+ is needed beforehand.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
+import threading
+import time
 import venv
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -26,10 +36,14 @@ def _fingerprint() -> str:
     return hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
 
 
+def _check_python() -> None:
+    if sys.version_info < (3, 10):  # noqa: UP036 - dev.py runs on whatever python3 is
+        sys.exit(f"sarsalab needs Python >= 3.10, this is {sys.version.split()[0]}")
+
+
 def ensure_env() -> None:
     """Create .venv and install the project (editable, with the test extra) when needed."""
-    if sys.version_info < (3, 10):
-        sys.exit(f"sarsalab needs Python >= 3.10, this is {sys.version.split()[0]}")
+    _check_python()
     if not PY.exists():
         print("dev.py: creating virtual environment in .venv", flush=True)
         venv.EnvBuilder(with_pip=True).create(VENV)
@@ -37,19 +51,259 @@ def ensure_env() -> None:
         return
     print("dev.py: installing sarsalab and its dependencies into .venv", flush=True)
     subprocess.run(
-        [str(PY), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-         "-e", f"{ROOT}[test]"],
+        [
+            str(PY),
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "-e",
+            f"{ROOT}[test]",
+        ],
         check=True,
     )
     STAMP.write_text(_fingerprint())
 
 
+# ---------------------------------------------------------------------------------------------
+# wheel-check: the built wheel, installed on its own, must work (issue 7)
+
+# What setuptools reads besides src/.  The wheel is built from a copy of these and of src/
+# without build/, *.egg-info or caches: a stale build/lib or egg-info SOURCES.txt in the
+# checkout can put files into the wheel that its configuration no longer ships.
+_BUILD_FILES = ("pyproject.toml", "setup.py", "setup.cfg", "MANIFEST.in", "README.md")
+_LICENSE_GLOBS = ("LICEN[CS]E*", "COPYING*", "NOTICE*", "AUTHORS*")
+_CLEAN_ENV_DROP = (
+    "PYTHONPATH",
+    "PYTHONHOME",
+    "PYTHONSTARTUP",
+    "PYTHONUSERBASE",
+    "PYTHONSAFEPATH",
+    "VIRTUAL_ENV",
+    "PIP_REQUIRE_VIRTUALENV",
+)
+_TIMEOUT = 600  # seconds for any one command; a hang fails the check instead of CI's clock
+
+# Run inside the fresh environment: where sarsalab comes from, and every built-in track and
+# room loaded through the installed package itself.
+_PROBE = """\
+import sys, sysconfig
+from pathlib import Path
+root = Path(sys.argv[1]).resolve()
+import sarsalab
+from sarsalab.envs.racetrack import BUILTIN_TRACKS, load_track
+from sarsalab.envs.robot_rooms import BUILTIN_ROOMS, load_room
+here = Path(sarsalab.__file__).resolve()
+site = Path(sysconfig.get_paths()["purelib"]).resolve()
+if site not in here.parents:
+    sys.exit(f"sarsalab was imported from {here}, not from the fresh venv's {site}")
+for p in sys.path:
+    q = Path(p or ".").resolve()
+    if q == root or root in q.parents:
+        sys.exit(f"the checkout is on sys.path: {q}")
+for kind, names, load in (("track", BUILTIN_TRACKS, load_track),
+                          ("room", BUILTIN_ROOMS, load_room)):
+    for name in names:
+        try:
+            load(name)
+        except Exception as e:
+            sys.exit(f"built-in {kind} {name!r} does not load: {type(e).__name__}: {e}")
+print(f"{here.parent} ({len(BUILTIN_TRACKS)} tracks, {len(BUILTIN_ROOMS)} rooms load)")
+"""
+
+# Two chains of short jobs, run side by side (most of their time is numba compiling kernels
+# in the fresh site-packages).  Each entry: command, file it must leave in the work dir.
+_CHAINS = (
+    (
+        ("list", None),
+        ("train --track small --trials 20", None),
+        ("train --track large --trials 20", None),
+        (
+            "run fig2.2 --scale quick --runs 1 --epochs 2 --workers 1 --no-progress --store s.db",
+            "s.db",
+        ),
+        (
+            "report fig2.2 --scale quick --runs 1 --epochs 2 --store s.db --out report",
+            "report/fig2.2/fig2.2.png",
+        ),
+    ),
+    (
+        ("train robot --trials 50 --save c.npz", "c.npz"),
+        ("evaluate c.npz --room-file u-trap --rooms 5", None),
+    ),
+)
+
+
+class CheckFailed(Exception):
+    pass
+
+
+_say_lock = threading.Lock()
+
+
+def _say(msg: str) -> None:
+    with _say_lock:
+        print(f"wheel-check: {msg}", flush=True)
+
+
+def _tail(text: str, n: int = 25) -> str:
+    lines = text.rstrip().splitlines()
+    return "\n".join(("    " + ln) for ln in lines[-n:])
+
+
+def _run(cmd: list[str], what: str, **kw) -> str:
+    """Run ``cmd``; its output, or CheckFailed naming ``what`` with the output's tail."""
+    try:
+        p = subprocess.run(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=_TIMEOUT, **kw
+        )
+    except subprocess.TimeoutExpired as e:
+        raise CheckFailed(f"{what}: no result after {_TIMEOUT} s") from e
+    if p.returncode != 0:
+        raise CheckFailed(
+            f"{what} exited with status {p.returncode}; its output ends:\n{_tail(p.stdout)}"
+        )
+    return p.stdout
+
+
+def _copy_source(dest: Path) -> None:
+    dest.mkdir()
+    for name in _BUILD_FILES:
+        if (ROOT / name).is_file():
+            shutil.copy2(ROOT / name, dest / name)
+    for pattern in _LICENSE_GLOBS:
+        for f in ROOT.glob(pattern):
+            if f.is_file():
+                shutil.copy2(f, dest / f.name)
+    shutil.copytree(
+        ROOT / "src",
+        dest / "src",
+        ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", "*.py[co]", "*.nb[ic]"),
+    )
+
+
+def _check_wheel_contents(wheel: Path, source: Path) -> int:
+    """Every package-data file and module under src/sarsalab must be in the wheel."""
+    pkg = source / "src" / "sarsalab"
+    data = sorted(p for p in (pkg / "data").rglob("*") if p.is_file())
+    if not data:
+        raise CheckFailed(f"no package data found under {pkg / 'data'}")
+    modules = sorted(pkg.rglob("*.py"))
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+    missing = [p.relative_to(source / "src").as_posix() for p in data + modules]
+    missing = [m for m in missing if m not in names]
+    if missing:
+        shown = "\n".join(f"    {m}" for m in missing[:20])
+        more = f"\n    ... and {len(missing) - 20} more" if len(missing) > 20 else ""
+        raise CheckFailed(
+            f"{wheel.name} lacks {len(missing)} file(s) of src/sarsalab that a user needs "
+            f"(see [tool.setuptools.package-data] and packages in pyproject.toml):\n"
+            f"{shown}{more}"
+        )
+    return len(data)
+
+
+def _clean_env(venv_dir: Path, vbin: Path) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in _CLEAN_ENV_DROP}
+    env["PATH"] = str(vbin) + os.pathsep + env.get("PATH", "")
+    env["VIRTUAL_ENV"] = str(venv_dir)
+    env["PYTHONNOUSERSITE"] = "1"
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def _run_chain(chain, exe: Path, work: Path, env: dict[str, str]) -> None:
+    for args, leaves in chain:
+        shown = f"sarsalab {args}"
+        t = time.monotonic()
+        _run([str(exe), *args.split()], shown, cwd=work, env=env)
+        if leaves and not (work / leaves).exists():
+            raise CheckFailed(f"{shown} succeeded but left no {leaves}")
+        _say(f"  ok {time.monotonic() - t:5.1f} s  {shown}")
+
+
+def _wheel_check(tmp: Path) -> str:
+    if ROOT in tmp.resolve().parents:
+        raise CheckFailed(
+            f"the temporary directory {tmp} is inside the checkout; "
+            "set TMPDIR to a directory outside it"
+        )
+    source, wheels, venv_dir, work = (tmp / d for d in ("source", "wheel", "venv", "work"))
+    vbin = venv_dir / ("Scripts" if os.name == "nt" else "bin")
+    vpy = vbin / ("python.exe" if os.name == "nt" else "python")
+    exe = vbin / ("sarsalab.exe" if os.name == "nt" else "sarsalab")
+    pip = [str(vpy), "-m", "pip", "--disable-pip-version-check"]
+
+    _say(f"fresh venv in {venv_dir}; wheel built from a clean copy of src/")
+    try:
+        venv.EnvBuilder(with_pip=True).create(venv_dir)
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise CheckFailed(
+            f"could not create a virtual environment with pip ({e}); on Debian or Ubuntu "
+            "install python3-venv"
+        ) from e
+    _copy_source(source)
+    _run(
+        [*pip, "wheel", "--no-deps", "--quiet", "--wheel-dir", str(wheels), str(source)],
+        "building the wheel (pip wheel)",
+    )
+    built = sorted(wheels.glob("sarsalab-*.whl"))
+    if len(built) != 1:
+        raise CheckFailed(f"expected one sarsalab wheel in {wheels}, found {len(built)}")
+    wheel = built[0]
+    n_data = _check_wheel_contents(wheel, source)
+    _say(f"{wheel.name}: all {n_data} package-data files and every module are in it")
+
+    _run([*pip, "install", "--quiet", str(wheel)], f"installing {wheel.name} (pip install)")
+    work.mkdir()
+    env = _clean_env(venv_dir, vbin)
+    out = _run([str(vpy), "-c", _PROBE, str(ROOT)], "the import probe", cwd=work, env=env)
+    _say(f"installed; imported from {out.strip()}")
+
+    _say(f"short jobs in {work}:")
+    with ThreadPoolExecutor(max_workers=len(_CHAINS)) as pool:
+        futures = [pool.submit(_run_chain, c, exe, work, env) for c in _CHAINS]
+        for f in futures:
+            f.result()  # re-raises the first chain's CheckFailed
+    return wheel.name
+
+
+def wheel_check() -> int:
+    """Build the wheel, install it into a fresh venv, run short jobs outside the checkout."""
+    _check_python()
+    t0 = time.monotonic()
+    tmp = Path(tempfile.mkdtemp(prefix="sarsalab-wheel-check-"))
+    try:
+        name = _wheel_check(tmp)
+    except CheckFailed as e:
+        print(
+            f"wheel-check: FAILED after {time.monotonic() - t0:.0f} s: {e}",
+            file=sys.stderr,
+            flush=True,
+        )
+        return 1
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    _say(
+        f"PASSED in {time.monotonic() - t0:.0f} s: {name}, installed on its own, works "
+        "outside the checkout"
+    )
+    return 0
+
+
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in {"demo", "test", "setup"}:
-        print("usage: python3 dev.py demo|test|setup [extra args]", file=sys.stderr)
+    if not argv or argv[0] not in {"demo", "test", "setup", "wheel-check"}:
+        print("usage: python3 dev.py demo|test|setup|wheel-check [extra args]", file=sys.stderr)
         return 2
-    ensure_env()
     cmd, rest = argv[0], argv[1:]
+    if cmd == "wheel-check":
+        if rest:
+            print("usage: python3 dev.py wheel-check (no arguments)", file=sys.stderr)
+            return 2
+        return wheel_check()
+    ensure_env()
     if cmd == "setup":
         return 0
     if cmd == "demo":
