@@ -37,6 +37,15 @@ Schema (``PRAGMA user_version = SCHEMA_VERSION``; WAL journal mode)
 ``tags(key TEXT, experiment TEXT, UNIQUE (key, experiment))``
     Which experiments use which runs. A run shared by two experiments is stored once and
     tagged twice.
+``sweeps(experiment TEXT, options TEXT, created TEXT, UNIQUE (experiment, options))``
+    Which option sets each experiment was run with (:meth:`ResultStore.add_sweep`):
+    ``options`` is the canonical JSON of the caller's options (for ``sarsalab run``, the
+    scale and the base seed, e.g. ``{"epochs":50,"runs":5,"seed":0}``), so that ``sarsalab
+    report`` without options can find the sets of runs a store holds. A record says a sweep
+    was run, not that it finished: whether its runs are all stored is for the reader to
+    check. The table is optional and needs no schema bump: stores written before it (also
+    schema 1) lack it and open and work as before, and get it from their first
+    ``add_sweep``; older sarsalab versions ignore it, so they still read newer stores.
 """
 
 from __future__ import annotations
@@ -103,6 +112,17 @@ CREATE TABLE IF NOT EXISTS tags (
     UNIQUE (key, experiment)
 );
 CREATE INDEX IF NOT EXISTS tags_by_experiment ON tags (experiment, key);
+"""
+
+# Apart from _SCHEMA, which runs only when a store is created: a store made before this table
+# existed gets it from its first add_sweep (CREATE ... IF NOT EXISTS in that transaction).
+_SWEEPS_TABLE = """
+CREATE TABLE IF NOT EXISTS sweeps (
+    experiment TEXT NOT NULL,
+    options    TEXT NOT NULL,
+    created    TEXT NOT NULL,
+    UNIQUE (experiment, options)
+)
 """
 
 
@@ -352,7 +372,7 @@ class ResultStore:
         conn.execute("BEGIN IMMEDIATE")
         try:
             if self._verify(*self._inspect()):
-                for statement in _SCHEMA.split(";"):
+                for statement in [*_SCHEMA.split(";"), _SWEEPS_TABLE]:
                     if statement.strip():
                         conn.execute(statement)
                 conn.executemany(
@@ -485,7 +505,59 @@ class ResultStore:
             raise
         return added
 
+    def add_sweep(self, experiments: str | Iterable[str], options: Mapping[str, Any]) -> int:
+        """Record, in one transaction, that each of ``experiments`` was run with ``options``
+        (a JSON-able dict; key order does not matter). Returns the number of new records;
+        recording the same pair again is a no-op.
+
+        Raises:
+            TypeError: an option value cannot be written as JSON (the message names it).
+        """
+        names = [experiments] if isinstance(experiments, str) else list(experiments)
+        if not isinstance(options, Mapping):
+            raise TypeError(f"options must be a dict, got {type(options).__name__}")
+        options_json = _canonical_json(_normalise_json(options, "options"))
+        conn = self._connection
+        added = 0
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            conn.execute(_SWEEPS_TABLE)
+            now = _utc_now()
+            for name in dict.fromkeys(names):
+                added += conn.execute(
+                    "INSERT OR IGNORE INTO sweeps (experiment, options, created) VALUES (?, ?, ?)",
+                    (name, options_json, now),
+                ).rowcount
+            conn.execute("COMMIT")
+        except BaseException:
+            _rollback(conn)
+            raise
+        return added
+
     # -- reading ----------------------------------------------------------------------------
+
+    def sweeps(self, experiments: str | Iterable[str] | None = None) -> list[dict[str, Any]]:
+        """The distinct option sets recorded by :meth:`add_sweep` for any of ``experiments``
+        (all experiments if None), in the order first recorded; ``[]`` for a store written
+        before the ``sweeps`` table existed."""
+        conn = self._connection
+        exists = conn.execute(
+            "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'sweeps'"
+        ).fetchone()
+        if exists is None:
+            return []
+        if experiments is None:
+            rows = conn.execute("SELECT options FROM sweeps ORDER BY rowid").fetchall()
+        else:
+            names = [experiments] if isinstance(experiments, str) else list(experiments)
+            if not names:
+                return []
+            marks = ",".join("?" * len(names))
+            rows = conn.execute(
+                f"SELECT options FROM sweeps WHERE experiment IN ({marks}) ORDER BY rowid",
+                names,
+            ).fetchall()
+        return [json.loads(o) for o in dict.fromkeys(row[0] for row in rows)]
 
     def has(self, key: str) -> bool:
         """True if a run with this key is stored."""
