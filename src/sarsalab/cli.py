@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -46,7 +47,10 @@ def _resolve_ids(eid: str) -> tuple[str, tuple[str, ...]]:
 
 
 def _scale(group: str, args) -> dict:
-    """The scale options of a chapter, validated; options of another chapter are refused."""
+    """The scale options of a chapter, validated; options of another chapter are refused.
+
+    ``--scale`` not given (None) is paper; the base seed is not part of the dict (see
+    :func:`_base_seed`)."""
     from sarsalab.validation import ConfigError
 
     mod = _chapters()[group]
@@ -57,14 +61,14 @@ def _scale(group: str, args) -> dict:
                     f"{opt} applies to the robot experiments (chapters 4-5); the race-track "
                     "experiments take --epochs"
                 )
-        runs, epochs = mod.resolve_scale(args.scale, args.runs, args.epochs)
+        runs, epochs = mod.resolve_scale(args.scale or "paper", args.runs, args.epochs)
         return {"runs": runs, "epochs": epochs}
     if args.epochs is not None:
         raise ConfigError(
             "--epochs applies to the race-track experiments (chapter 2); the robot "
             "experiments take --trials"
         )
-    runs, trials = mod.resolve_scale(args.scale, args.runs, args.trials)
+    runs, trials = mod.resolve_scale(args.scale or "paper", args.runs, args.trials)
     return {"runs": runs, "trials": trials, "crash": args.crash or "forward"}
 
 
@@ -77,21 +81,38 @@ def _scale_text(scale: dict) -> str:
     )
 
 
+_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "seed")
+_DEFAULT_STORE = "sarsalab-results.db"
+_DEFAULT_OUT = "sarsalab-report"
+
+
+def _scale_given(args) -> bool:
+    """True if any option that selects a set of runs (``--scale``, ``--runs``, ``--epochs``,
+    ``--trials``, ``--crash``, ``--seed``) was given; their defaults are None for this."""
+    return any(getattr(args, opt, None) is not None for opt in _SCALE_OPTIONS)
+
+
+def _base_seed(args) -> int:
+    return 0 if args.seed is None else args.seed
+
+
 def _same_options(args) -> str:
     """The scale and store options the user gave, so that a printed next step selects
-    exactly the same runs."""
+    exactly the same runs.  If that leaves no scale option (none given, or only the
+    defaults), it says ``--scale paper``: a bare ``sarsalab report X`` picks the store's one
+    complete set of runs, so a printed next step must not depend on what else is stored."""
     parts = []
-    if args.scale != "paper":
+    if args.scale not in (None, "paper"):
         parts.append(f"--scale {args.scale}")
     for opt in ("runs", "epochs", "trials", "crash"):
         val = getattr(args, opt, None)
         if val is not None:
             parts.append(f"--{opt} {val}")
-    if args.seed != 0:
+    if args.seed:
         parts.append(f"--seed {args.seed}")
-    if str(args.store) != "sarsalab-results.db":
-        parts.append(f"--store {args.store}")
-    return "".join(" " + p for p in parts)
+    if not parts:
+        parts.append("--scale paper")
+    return "".join(" " + p for p in parts) + _store_option(args)
 
 
 def _dump(obj) -> None:
@@ -127,12 +148,12 @@ def cmd_list(args) -> int:
     return 0
 
 
-def _configs_for(group: str, ids, args, scale: dict) -> dict[str, list[dict]]:
+def _configs_for(group: str, ids, base_seed: int, scale: dict) -> dict[str, list[dict]]:
     """Experiment id -> the configurations of all its runs."""
     mod = _chapters()[group]
     per_exp = {}
     for i in ids:
-        cfgs = mod.experiment_configs(mod.get_experiment(i), base_seed=args.seed, **scale)
+        cfgs = mod.experiment_configs(mod.get_experiment(i), base_seed=base_seed, **scale)
         per_exp[i] = [c for cs in cfgs.values() for c in cs]
     return per_exp
 
@@ -158,7 +179,8 @@ def cmd_run(args) -> int:
     group, ids = _resolve_ids(args.experiment)
     mod = _chapters()[group]
     scale = _scale(group, args)
-    per_exp = _configs_for(group, ids, args, scale)
+    seed = _base_seed(args)
+    per_exp = _configs_for(group, ids, seed, scale)
     unique = {config_key(c): c for cs in per_exp.values() for c in cs}
     cost = _racetrack_cost if group == "chapter2" else mod.cost
     configs = sorted(unique.values(), key=cost, reverse=True)
@@ -175,6 +197,9 @@ def cmd_run(args) -> int:
         )
         for i, cs in per_exp.items():
             store.tag_many([config_key(c) for c in cs], i)
+        # what `report` without options looks for (see _select_set); written once the sweep
+        # is done, like the tags, and checked for completeness when it is read
+        store.add_sweep([args.experiment, *ids], {**scale, "seed": seed})
     out = {
         "experiment": args.experiment,
         **scale,
@@ -212,30 +237,191 @@ def _report_module(group: str):
     return robot
 
 
+def _no_options(scale: str | None = None, **given) -> argparse.Namespace:
+    return argparse.Namespace(**{**dict.fromkeys(_SCALE_OPTIONS), "scale": scale, **given})
+
+
+def _set_scale(group: str, opts) -> dict | None:
+    """The scale dict of a recorded option set (a scale dict plus ``seed``), or None if the
+    record is not one of this chapter's (other keys, or values the options refuse)."""
+    from sarsalab.validation import ConfigError
+
+    if not isinstance(opts, dict):
+        return None
+    names = set(_scale(group, _no_options())) | {"seed"}
+    seed = opts.get("seed")
+    if set(opts) != names or not isinstance(seed, int) or isinstance(seed, bool):
+        return None
+    given = {k: v for k, v in opts.items() if k != "seed"}
+    if given.get("crash", "forward") not in ("forward", "proximity"):  # --crash's choices
+        return None
+    try:
+        scale = _scale(group, _no_options("paper", **given))
+    except (ConfigError, TypeError):
+        return None
+    return scale if scale == given else None
+
+
+def _set_options(group: str, opts: dict) -> str:
+    """The options that select exactly the set ``opts`` (a scale dict plus ``seed``): the
+    named scale needing the fewest overrides (on a tie, the nearest in size), then the
+    overrides.  It always starts with ``--scale``, so it is never the bare form that picks a
+    set by itself."""
+    import math
+
+    mod = _chapters()[group]
+    length = "epochs" if group == "chapter2" else "trials"
+
+    def overrides(name: str) -> list[str]:
+        named = mod.SCALES[name]
+        return [f"--{k} {opts[k]}" for k in ("runs", length) if opts[k] != named[k]]
+
+    def distance(name: str) -> tuple[int, float]:
+        named = mod.SCALES[name]
+        return len(overrides(name)), sum(abs(math.log(opts[k] / named[k])) for k in named)
+
+    name = min(mod.SCALES, key=distance)
+    parts = [f"--scale {name}", *overrides(name)]
+    if opts.get("crash", "forward") != "forward":
+        parts.append(f"--crash {opts['crash']}")
+    if opts["seed"]:
+        parts.append(f"--seed {opts['seed']}")
+    return " ".join(parts)
+
+
+def _stored_sets(group: str, ids, store) -> tuple[list[dict], list[dict]]:
+    """``(complete, unfinished)`` sets of runs of the experiments ``ids`` in ``store``, each
+    a scale dict plus ``seed``, in a fixed order.
+
+    The candidates are the option sets ``sarsalab run`` recorded (``ResultStore.sweeps``)
+    for any of ``ids`` or their chapter group, and the named scales (paper, quick) at seed 0,
+    which also finds the sets of stores written before runs were recorded.  A candidate is
+    complete when every configuration ``experiment_configs`` gives for it, for every one of
+    ``ids``, is stored.  A named scale that was never recorded and whose runs all belong to
+    a larger complete set (say quick's 5 runs inside a recorded ``--runs 10 --epochs 50``)
+    is part of that set, not one of its own.  ``unfinished`` are the recorded candidates that
+    are not complete.
+    """
+    from sarsalab.experiments.store import config_key
+
+    mod = _chapters()[group]
+    cands: dict[str, tuple[dict, bool]] = {}
+    for opts in store.sweeps([group, *ids]):
+        if _set_scale(group, opts) is not None:
+            cands.setdefault(json.dumps(opts, sort_keys=True), (opts, True))
+    for name in mod.SCALES:
+        opts = {**_scale(group, _no_options(name)), "seed": 0}
+        cands.setdefault(json.dumps(opts, sort_keys=True), (opts, False))
+    complete, unfinished = [], []
+    for opts, recorded in cands.values():
+        scale = {k: v for k, v in opts.items() if k != "seed"}
+        per_exp = _configs_for(group, ids, opts["seed"], scale)
+        keys = frozenset(config_key(c) for cs in per_exp.values() for c in cs)
+        if len(store.done_keys(keys)) == len(keys):
+            complete.append((opts, recorded, keys))
+        elif recorded:
+            unfinished.append(opts)
+    sets = [
+        opts
+        for opts, recorded, keys in complete
+        if recorded or not any(keys < other for _, _, other in complete)
+    ]
+
+    def order(o: dict):
+        return (o["seed"], o.get("crash", ""), o["runs"], o.get("epochs", o.get("trials")))
+
+    return sorted(sets, key=order), sorted(unfinished, key=order)
+
+
+def _store_option(args) -> str:
+    """`` --store PATH`` unless the store is the default one."""
+    if str(args.store) == _DEFAULT_STORE:
+        return ""
+    return f" --store {shlex.quote(str(args.store))}"
+
+
+def _select_set(group: str, ids, args, store) -> dict | None:
+    """The set of runs ``report`` without scale options reports: the store's only complete
+    set (see :func:`_stored_sets`), None if there is none (the caller reports paper at seed
+    0, as before, and its MissingRuns says what to run); several are refused with a
+    ConfigError listing a command that selects each."""
+    from sarsalab.validation import ConfigError
+
+    sets, _ = _stored_sets(group, ids, store)
+    if len(sets) <= 1:
+        return sets[0] if sets else None
+    tail = _store_option(args)
+    if str(args.out) != _DEFAULT_OUT:
+        tail += f" --out {shlex.quote(str(args.out))}"
+    cmds = [f"  sarsalab report {args.experiment} {_set_options(group, o)}{tail}" for o in sets]
+    raise ConfigError(
+        f"the store {args.store} holds {len(sets)} complete sets of {args.experiment} runs; "
+        "say which to report:\n" + "\n".join(cmds)
+    )
+
+
 def cmd_report(args) -> int:
+    """Report the runs selected by the scale options, as ``run`` made them.
+
+    With no scale option at all (``--scale``, ``--runs``, ``--epochs``, ``--trials``,
+    ``--crash``, ``--seed``), report the store's only complete set of runs of the experiment
+    and say which (a line before the tables; ``selected`` in each ``--json`` summary); with
+    several, exit 2 listing a command for each; with none, the paper scale at seed 0 as
+    before, whose error names the ``run`` to do.  See :func:`_stored_sets` for which sets
+    are found."""
     from sarsalab.experiments.store import ResultStore
+    from sarsalab.report.racetrack import MissingRuns
 
     group, ids = _resolve_ids(args.experiment)
     mod = _chapters()[group]
     rep = _report_module(group)
     scale = _scale(group, args)
+    seed = _base_seed(args)
     if not Path(args.store).exists():
         raise FileNotFoundError(
             f"no results store at {args.store}; run "
             f"`sarsalab run {args.experiment}{_same_options(args)}` first"
         )
     results = []
+    selected = None
     with ResultStore(args.store) as store:
+        if not _scale_given(args):
+            chosen = _select_set(group, ids, args, store)
+            if chosen is not None:
+                seed = chosen["seed"]
+                scale = {k: v for k, v in chosen.items() if k != "seed"}
+                selected = {"options": _set_options(group, chosen), **chosen}
         for i in ids:
             exp = mod.get_experiment(i)
-            data = rep.collect(exp, store, base_seed=args.seed, **scale)
+            try:
+                data = rep.collect(exp, store, base_seed=seed, **scale)
+            except MissingRuns as e:
+                unfinished = [] if _scale_given(args) else _stored_sets(group, ids, store)[1]
+                if not unfinished:
+                    raise
+                todo = "".join(
+                    f"\n  sarsalab run {args.experiment} {_set_options(group, o)}"
+                    f"{_store_option(args)}"
+                    for o in unfinished
+                )
+                raise MissingRuns(
+                    f"{e}\nthe store also holds unfinished sets of {args.experiment} runs; "
+                    f"finish one with:{todo}"
+                ) from None
             files = rep.write_report(exp, data, Path(args.out) / i)
             summ = rep.summary(exp, data)
             summ["files"] = [str(f) for f in files]
+            if selected is not None:
+                summ["selected"] = selected
             results.append(summ)
     if args.json:
         _dump(results if len(results) > 1 else results[0])
     else:
+        if selected is not None:
+            print(
+                f"report: the store {args.store} holds one complete set of {args.experiment} "
+                f"runs: {selected['options']}; reporting it"
+            )
         for summ in results:
             print(rep.format_table(summ))
             print("wrote: " + ", ".join(summ["files"]))
@@ -575,9 +761,11 @@ def cmd_show(args) -> int:
 
 
 def _add_scale(p: argparse.ArgumentParser) -> None:
+    # --scale and --seed default to None, not paper and 0, so that `report` can tell "no
+    # scale options" (report the store's one complete set) from options given (_scale_given)
     p.add_argument(
         "--scale",
-        default="paper",
+        default=None,
         help="paper (the thesis's scale) or quick (a short look); default paper",
     )
     p.add_argument("--runs", type=int, help="runs per curve (overrides the scale)")
@@ -595,10 +783,10 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
         choices=["forward", "proximity"],
         help="robot: the crash test (NOTES.md's two readings; default forward)",
     )
-    p.add_argument("--seed", type=int, default=0, help="base seed of the sweep (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
-        default="sarsalab-results.db",
+        default=_DEFAULT_STORE,
         help="SQLite results store (default ./sarsalab-results.db)",
     )
 
@@ -628,12 +816,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(fn=cmd_run)
 
-    p = sub.add_parser("report", help="figures (PNG), curves (CSV) and a table from the store")
+    p = sub.add_parser(
+        "report",
+        help="figures (PNG), curves (CSV) and a table from the store",
+        description="Figures, curves and a table of the runs that `sarsalab run` stored with "
+        "the same scale options.  With no scale option (--scale, --runs, --epochs, --trials, "
+        "--crash, --seed), it reports the store's only complete set of runs of the experiment "
+        "and says which; if the store holds several, it lists the options of each.",
+    )
     p.add_argument("experiment", help="experiment id (see `sarsalab list`)")
     _add_scale(p)
     p.add_argument(
         "--out",
-        default="sarsalab-report",
+        default=_DEFAULT_OUT,
         help="output folder (default ./sarsalab-report; one sub-folder per experiment)",
     )
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
