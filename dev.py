@@ -310,8 +310,10 @@ def main(argv: list[str]) -> int:
         return subprocess.call([str(PY), "-m", "sarsalab", "demo", *rest])
     # The whole suite runs on every core (pytest-xdist): most of a cold run is numba
     # compiling kernels, which two processes do twice as fast.  Arguments given to
-    # `dev.py test` replace this default.
-    return subprocess.call([str(PY), "-m", "pytest", *(rest or ["-n", "auto"])], cwd=ROOT)
+    # `dev.py test` replace this default.  `loadgroup` keeps the tests marked
+    # xdist_group("ray") on one process, so they share one local Ray instance at a time.
+    default = ["-n", "auto", "--dist", "loadgroup"]
+    return subprocess.call([str(PY), "-m", "pytest", *(rest or default)], cwd=ROOT)
 
 
 if __name__ == "__main__":

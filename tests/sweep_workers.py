@@ -7,6 +7,7 @@ subprocesses of the interruption tests can unpickle and import them.
 from __future__ import annotations
 
 import os
+import signal
 import time
 from typing import Any
 
@@ -68,6 +69,7 @@ def sometimes_diverges(config: dict[str, Any]) -> dict[str, Any]:
 
 def fails_on_seed(config: dict[str, Any]) -> dict[str, Any]:
     """Raise for config['bad_seed'] (a bug in a run function), else behave like seeded_sum."""
+    _log(config)
     if config["seed"] == config["bad_seed"]:
         raise ValueError(f"boom on seed {config['seed']}")
     if config.get("sleep"):
@@ -119,3 +121,33 @@ def raises_unpicklable(config: dict[str, Any]) -> dict[str, Any]:
 def returns_unpicklable(config: dict[str, Any]) -> dict[str, Any]:
     """Return a result that cannot be sent to the parent."""
     return {"f": lambda: config["seed"]}
+
+
+def dies_first_time(config: dict[str, Any]) -> dict[str, Any]:
+    """For config['bad_seed'], the first time only, SIGKILL this process (as the OOM killer
+    would); ``config['marker']`` is the file that says it happened. Otherwise as fails_on_seed.
+    """
+    _log(config)
+    if config["seed"] == config["bad_seed"]:
+        marker = config["marker"]
+        if not os.path.exists(marker):
+            with open(marker, "w") as f:
+                f.write(str(os.getpid()))
+            os.kill(os.getpid(), signal.SIGKILL)
+    return {"total": expected_total(config["seed"]), "pid": os.getpid()}
+
+
+def waits_to_be_killed(config: dict[str, Any]) -> dict[str, Any]:
+    """For config['bad_seed'], the first time only: write this process's pid to
+    ``config['pidfile']`` and sleep (the test kills the process from outside). A retry finds
+    the file and answers at once, as does every other seed."""
+    _log(config)
+    if config["seed"] == config["bad_seed"] and not os.path.exists(config["pidfile"]):
+        tmp = config["pidfile"] + ".tmp"
+        with open(tmp, "w") as f:
+            f.write(str(os.getpid()))
+        os.replace(tmp, config["pidfile"])
+        time.sleep(120)
+    if config.get("sleep"):
+        time.sleep(config["sleep"])
+    return {"total": expected_total(config["seed"]), "pid": os.getpid()}

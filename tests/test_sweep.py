@@ -423,10 +423,13 @@ SWEEP_SCRIPT = textwrap.dedent(
     from sarsalab.experiments.store import ResultStore
     from sarsalab.experiments.sweep import run_sweep
 
-    store_path, log_path = sys.argv[1], sys.argv[2]
+    store_path, log_path, executor = sys.argv[1], sys.argv[2], sys.argv[3]
     configs = [{"seed": s, "sleep": 0.3, "log": log_path} for s in range(12)]
     with ResultStore(store_path) as store:
-        run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+        run_sweep(
+            configs, sweep_workers.seeded_sum, store, workers=2, executor=executor,
+            progress=False,
+        )
     """
 )
 
@@ -435,23 +438,32 @@ def _configs(log: Path) -> list[dict]:
     return [{"seed": s, "sleep": 0.3, "log": str(log)} for s in range(12)]
 
 
+# The interruption tests run on both executors; Ray's share one pytest-xdist worker.
+def _on_ray(target: str):
+    return pytest.param("ray", target, marks=pytest.mark.xdist_group("ray"), id="ray-" + target)
+
+
 @pytest.fixture
-def sweep_proc(tmp_path: Path):
-    """Start the sweep subprocess in its own session; kill whatever is left of it afterwards."""
+def sweep_proc(tmp_path: Path, request):
+    """Start the sweep subprocess in its own session; kill whatever is left of it afterwards.
+
+    Parametrised indirectly with the executor (default local); yields it too.
+    """
+    executor = getattr(request, "param", "local")
     db, log = tmp_path / "results.db", tmp_path / "log.txt"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC_DIR), str(TESTS_DIR)]))
     # Seeds 0-3 take 0.3 s, later ones 30 s more: the runs in flight when we interrupt (after
     # >= 3 are stored) are long, so waiting for them rather than stopping workers would show.
     env[sweep_workers.SLOW_FROM_ENV] = "4"
     proc = subprocess.Popen(
-        [sys.executable, "-c", SWEEP_SCRIPT, str(db), str(log)],
+        [sys.executable, "-c", SWEEP_SCRIPT, str(db), str(log), executor],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,
     )
     try:
-        yield proc, db, log
+        yield proc, db, log, executor
     finally:
         # The session's process group outlives its leader while any member is alive.
         try:
@@ -469,7 +481,7 @@ def _stored_keys(db: Path) -> set[str]:
         return set()
 
 
-def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int, timeout: float = 20.0) -> None:
+def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int, timeout: float = 40.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if db.exists() and len(_stored_keys(db)) >= n:
@@ -481,8 +493,28 @@ def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int, timeout: float = 20
     pytest.fail(f"store did not reach {n} runs within {timeout}s")
 
 
+LINGER = {"local": 3.0, "ray": 10.0}
+"""Seconds the processes of an interrupted sweep may take to be gone (Ray's local instance
+has more processes to stop)."""
+
+RAY_AGENTS = ("ray::DashboardAgent", "ray::RuntimeEnvAgent")
+"""Idle helpers of a Ray node. After a SIGKILL of the driver that started the local instance,
+they see their raylet gone and exit by themselves about a minute later (Ray's own
+fate-sharing; measured with Ray 2.61), longer than a test should wait. They run no sweep work,
+so they are not counted; the fixture's killpg ends them."""
+
+
+def _is_ray_agent(pid: str) -> bool:
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[0].decode()
+    except OSError:
+        return False
+    return cmdline in RAY_AGENTS
+
+
 def _session_processes(sid: int) -> list[int]:
-    """Live (non-zombie) processes of session ``sid``, read from /proc."""
+    """Live (non-zombie) processes of session ``sid``, read from /proc, Ray's idle agents
+    excepted (see :data:`RAY_AGENTS`)."""
     pids = []
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -493,7 +525,7 @@ def _session_processes(sid: int) -> list[int]:
             continue
         fields = stat.rsplit(")", 1)[1].split()
         state, session = fields[0], int(fields[3])
-        if session == sid and state != "Z":
+        if session == sid and state != "Z" and not _is_ray_agent(entry):
             pids.append(int(entry))
     return pids
 
@@ -506,11 +538,19 @@ def _wait_no_session_processes(sid: int, timeout: float = 3.0) -> list[int]:
 
 
 def _resume_and_check(db: Path, log: Path, stored_before: set[str]) -> None:
+    """Resume on the local pool, whichever executor was interrupted (resuming on Ray is
+    tested in test_sweep_ray.py, on a Ray instance the tests share)."""
     configs = _configs(log)
     assert 3 <= len(stored_before) <= 4, "seeds 0-3 are the only quick runs"
     logged_before = _logged_seeds(log)
     with ResultStore(db) as store:
-        summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+        summary = run_sweep(
+            configs,
+            sweep_workers.seeded_sum,
+            store,
+            workers=2,
+            progress=False,
+        )
         assert summary.already_done == len(stored_before)
         assert summary.ran == 12 - len(stored_before)
         assert store.count() == 12
@@ -526,10 +566,15 @@ def _resume_and_check(db: Path, log: Path, stored_before: set[str]) -> None:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc and killpg")
-@pytest.mark.parametrize("target", ["group", "parent"])
+@pytest.mark.parametrize(
+    "sweep_proc, target",
+    [("local", "group"), ("local", "parent"), _on_ray("parent")],
+    indirect=["sweep_proc"],
+)
 def test_resume_after_sigkill(sweep_proc, target):
-    """SIGKILL of the whole process group, or of the parent alone (workers must not linger)."""
-    proc, db, log = sweep_proc
+    """SIGKILL of the whole process group, or of the parent alone (workers must not linger;
+    on Ray: nor the local Ray instance the parent started)."""
+    proc, db, log, executor = sweep_proc
     _wait_for_runs(proc, db, 3)
     if target == "parent":
         os.kill(proc.pid, signal.SIGKILL)
@@ -537,15 +582,19 @@ def test_resume_after_sigkill(sweep_proc, target):
         os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
-    assert _wait_no_session_processes(proc.pid) == []
+    assert _wait_no_session_processes(proc.pid, timeout=LINGER[executor]) == []
     _resume_and_check(db, log, _stored_keys(db))
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc and killpg")
-@pytest.mark.parametrize("target", ["parent", "group"])
+@pytest.mark.parametrize(
+    "sweep_proc, target",
+    [("local", "parent"), ("local", "group"), _on_ray("group")],
+    indirect=["sweep_proc"],
+)
 def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
     """SIGINT to the parent alone, or to the whole group as a terminal's Ctrl-C does."""
-    proc, db, log = sweep_proc
+    proc, db, log, executor = sweep_proc
     _wait_for_runs(proc, db, 3)
     with ResultStore(db) as s:
         workers = {r.result["pid"] for r in s.runs()}  # the processes that made the runs
@@ -561,8 +610,8 @@ def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
     assert proc.returncode != 0
     assert b"KeyboardInterrupt" in err, err.decode()
     assert b"SweepError" not in err, err.decode()
-    assert took < 4.0  # workers are stopped, not waited for (their runs take 30 s)
-    assert _wait_no_session_processes(proc.pid) == []
+    assert took < 4.0 + LINGER[executor]  # workers stopped, not waited for (runs take 30 s)
+    assert _wait_no_session_processes(proc.pid, timeout=LINGER[executor]) == []
     _resume_and_check(db, log, _stored_keys(db))
 
 

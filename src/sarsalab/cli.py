@@ -174,8 +174,9 @@ def _racetrack_cost(config: dict) -> float:
 
 def cmd_run(args) -> int:
     from sarsalab.experiments.store import ResultStore, config_key
-    from sarsalab.experiments.sweep import run_sweep
+    from sarsalab.experiments.sweep import check_executor, run_sweep
 
+    check_executor(args.executor, args.address)  # before the store is opened or made
     group, ids = _resolve_ids(args.experiment)
     mod = _chapters()[group]
     scale = _scale(group, args)
@@ -191,6 +192,8 @@ def cmd_run(args) -> int:
             mod.run_config,
             store,
             workers=args.workers,
+            executor=args.executor,
+            address=args.address,
             experiment=args.experiment,
             progress=not args.no_progress,
             desc=args.experiment,
@@ -209,6 +212,7 @@ def cmd_run(args) -> int:
         "ran": summary.ran,
         "diverged": summary.diverged,
         "wall_seconds": time.perf_counter() - t0,
+        "executor": args.executor,
         "next": f"sarsalab report {args.experiment}{_same_options(args)}",
     }
     if args.json:
@@ -218,6 +222,7 @@ def cmd_run(args) -> int:
             f"{args.experiment}: {summary.total} distinct runs ({_scale_text(scale)}): "
             f"{summary.already_done} already in {args.store}, {summary.ran} run now "
             f"({summary.diverged} diverged) in {out['wall_seconds']:.1f} s"
+            + (" on Ray" if args.executor == "ray" else "")
         )
         print(f"next: {out['next']}")
     return 0
@@ -810,7 +815,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("experiment", help="experiment id (see `sarsalab list`)")
     _add_scale(p)
     p.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: every core)"
+        "--workers",
+        type=int,
+        default=None,
+        help="runs at once (default: every core; with --executor ray, every CPU of the cluster)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="local: a process pool on this machine (default); ray: one Ray task per run, "
+        "on the cluster at --address or on a local Ray instance (needs sarsalab[ray])",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --executor ray: the Ray cluster to use, e.g. 10.0.0.5:6379 or auto "
+        "(default: start a local Ray instance)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -986,13 +1007,22 @@ def main(argv: list[str] | None = None) -> int:
     from sarsalab.envs.racetrack import TrackError
     from sarsalab.envs.robot_rooms import RoomError
     from sarsalab.experiments.store import StoreError
+    from sarsalab.experiments.sweep import ExecutorUnavailable
     from sarsalab.report.racetrack import MissingRuns
     from sarsalab.validation import ConfigError
 
     args = build_parser().parse_args(argv)
     try:
         return args.fn(args)
-    except (ConfigError, TrackError, RoomError, StoreError, MissingRuns, FileNotFoundError) as e:
+    except (
+        ConfigError,
+        TrackError,
+        RoomError,
+        StoreError,
+        MissingRuns,
+        FileNotFoundError,
+        ExecutorUnavailable,
+    ) as e:
         print(f"sarsalab: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `sarsalab list --json | head`: stop quietly

@@ -701,7 +701,10 @@ def compact_result(res, *, block: int, window: int) -> dict:
     end), ``block_goal``/``block_crash``/``block_timeout`` (uint8 counts, uint16 if blocks
     are larger than 255).  Scalars over the last ``window`` trials done: ``mean_payoff``,
     ``mean_steps``, ``window_goal``/``window_crash``/``window_timeout``; ``successful`` is
-    mean_payoff > 0.98 (and the run did not diverge)."""
+    mean_payoff > 0.98 (and the run did not diverge).
+
+    No timing is kept here (the store's ``wall_time`` has it): a result is a pure function of
+    its configuration, the same byte for byte whichever executor ran it."""
     from sarsalab.envs.robot import CRASH, GOAL, TIMEOUT
 
     n = int(res.trials_done)
@@ -736,7 +739,6 @@ def compact_result(res, *, block: int, window: int) -> dict:
             "updates": int(updates[-1]) if n else 0,
             "successful": bool(ok and mean_payoff > SUCCESS),
             "status": "ok" if res.status == "ok" else "diverged",
-            "seconds": float(getattr(res, "seconds", 0.0)),
         }
     )
     return out

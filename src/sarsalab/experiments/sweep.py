@@ -9,6 +9,13 @@ Why it is safe to interrupt: a run is in the store completely or not at all, and
 never recomputed. After Ctrl-C, a SIGKILL of the parent or a crash, calling the same sweep again
 redoes only the runs that were in flight or never started, and can never store a run twice.
 
+Executors: ``executor="local"`` (the default) runs the configurations in worker processes of
+this machine, as below. ``executor="ray"`` runs each configuration as one Ray task, on the
+cluster at ``address`` or on a local Ray instance (see :func:`_run_ray` and docs/cluster.md).
+Either way the results come back to this process, which alone writes the store, so storing,
+resuming, the progress bar and the errors are the same; and since a run is a pure function of
+its configuration, so are the stored numbers.
+
 Why errors stop the sweep: a run function that raises is a bug, not a result. The sweep stores
 nothing for that configuration, cancels the remaining work and raises :class:`SweepError` naming
 the configuration, rather than recording a failure that later looks like data. (Numerical
@@ -48,26 +55,40 @@ How the worker processes are run (public standard-library API only, no
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import ctypes
 import json
+import logging
 import multiprocessing
 import multiprocessing.connection
 import os
 import pickle
 import signal
+import socket
 import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..validation import ConfigError
 from .progress import Progress
 from .store import STATUSES, ResultStore, config_key
 
-__all__ = ["SweepError", "SweepSummary", "run_sweep"]
+__all__ = [
+    "EXECUTORS",
+    "ExecutorUnavailable",
+    "SweepError",
+    "SweepSummary",
+    "check_executor",
+    "run_sweep",
+]
+
+EXECUTORS = ("local", "ray")
+"""Where a sweep's runs can execute: this machine's process pool, or Ray tasks."""
 
 RunFn = Callable[[dict[str, Any]], Mapping[str, Any]]
 Task = tuple[str, dict[str, Any]]  # (config key, config)
@@ -76,6 +97,8 @@ _TERMINATE_GRACE = 1.0  # seconds all workers get, together, after SIGTERM befor
 _STOP_GRACE = 5.0  # seconds idle workers get to exit after the stop message, at a normal end
 _KILL_WAIT = 2.0  # seconds, together, to reap the workers after SIGKILL
 _POLL = 1.0  # seconds between checks while waiting for answers
+_RAY_RETRIES = 3  # times Ray reruns a task whose worker process or node died
+_RAY_CONNECT_TIMEOUT = 5.0  # seconds to wait for a Ray head at --address to answer
 
 
 class SweepError(RuntimeError):
@@ -90,6 +113,10 @@ class SweepError(RuntimeError):
         super().__init__(message)
         self.config = dict(config)
         self.key = key
+
+
+class ExecutorUnavailable(RuntimeError):
+    """The executor asked for cannot be used here (Ray is not installed, or no cluster)."""
 
 
 @dataclass(frozen=True)
@@ -462,12 +489,199 @@ def _run_parallel(todo: list[Task], run_fn: RunFn, recorder: _Recorder, workers:
     pool.stop(graceful=True)
 
 
+# --------------------------------------------------------------------------- Ray executor
+
+_RAY_MISSING = "--executor ray needs Ray, which is not installed: pip install 'sarsalab[ray]'"
+
+
+def _import_ray() -> Any:
+    """The ``ray`` module, or :class:`ExecutorUnavailable` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise ExecutorUnavailable(_RAY_MISSING) from None
+    return ray
+
+
+def check_executor(executor: str, address: str | None = None) -> None:
+    """Refuse an unknown executor, an address without Ray, Ray when it is not installed, or
+    a ``host:port`` address where nothing answers.
+
+    Called by :func:`run_sweep` before any work, and by the CLI before it opens the store.
+    """
+    if executor not in EXECUTORS:
+        raise ConfigError(
+            f"executor: unknown executor {executor!r}; valid executors are: {', '.join(EXECUTORS)}"
+        )
+    if address is not None and executor != "ray":
+        raise ConfigError("address (--address) applies to the ray executor only (--executor ray)")
+    if executor == "ray":
+        _import_ray()
+        if address is not None:
+            _probe_ray_address(address)
+
+
+def _ray_run(run_fn: RunFn, key: str, config: dict[str, Any]) -> tuple[str, bool, Any, float]:
+    """The body of one Ray task: a worker's answer for one configuration (as in the pool).
+
+    The run function's exceptions are caught here and sent back as data, so that Ray never
+    retries a run that raised (a bug is reported, not repeated); Ray retries only when the
+    worker process or its node dies, which is what ``max_retries`` counts.
+    """
+    start = time.perf_counter()
+    try:
+        return key, True, run_fn(config), time.perf_counter() - start
+    except Exception as exc:
+        return key, False, _exception_payload(exc), time.perf_counter() - start
+
+
+def _local_ray_env() -> dict[str, Any]:
+    """The runtime environment of a Ray instance this process starts itself.
+
+    Its workers get this process's ``sys.path`` (as ``PYTHONPATH``), so a run function that
+    the local pool can import (one in a script's folder, or a test helper module) can be
+    imported by the Ray workers too. A cluster's nodes are other machines: there sarsalab and
+    the run function's module must be installed (docs/cluster.md).
+    """
+    paths = [p or os.getcwd() for p in sys.path]
+    return {"env_vars": {"PYTHONPATH": os.pathsep.join(dict.fromkeys(paths))}}
+
+
+def _probe_ray_address(address: str, timeout: float = _RAY_CONNECT_TIMEOUT) -> None:
+    """Refuse, within ``timeout`` seconds, a ``host:port`` where nothing listens.
+
+    ``ray.init`` retries an unreachable head for a long time without a word (more than ten
+    minutes, measured with Ray 2.61); a typo in ``--address`` should be a one-line error
+    instead. ``"auto"`` and ``ray://`` addresses are left to Ray, which answers those at once.
+    """
+    if address == "auto" or "://" in address:
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ConfigError(
+            f"address: expected host:port (e.g. 10.0.0.5:6379), 'auto' or ray://host:port, "
+            f"got {address!r}"
+        )
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise ExecutorUnavailable(
+            f"no Ray cluster answers at {address} ({exc}); start one with `ray start --head` "
+            "there, or leave out --address for a local Ray instance"
+        ) from None
+
+
+def _ray_slots(ray: Any, workers: int | None) -> int:
+    """How many tasks to keep submitted: ``workers`` if given, else 2 per CPU of the cluster
+    (the second keeps a run queued at every CPU, so no CPU waits for the driver)."""
+    if workers is not None:
+        return workers
+    cpus = int(ray.cluster_resources().get("CPU", 1))
+    return 2 * max(1, cpus)
+
+
+@contextlib.contextmanager
+def _ray_connection(address: str | None) -> Iterator[Any]:
+    """The ``ray`` module, connected for the length of the ``with`` block.
+
+    Connects to the cluster at ``address`` (``"auto"``: the one this machine belongs to, or
+    ``RAY_ADDRESS``), or, with no address, starts a new local Ray instance (even if a cluster
+    runs on this machine) and shuts it down at the end. If Ray is already initialised in this
+    process (a notebook, a test), that session is used as it is and left running.
+    """
+    ray = _import_ray()
+    if ray.is_initialized():
+        yield ray
+        return
+    kwargs: dict[str, Any] = {
+        "include_dashboard": False,
+        "configure_logging": False,
+        "logging_level": logging.WARNING,
+    }
+    if address is None:
+        # "local": always a new instance of our own, never a cluster that happens to be
+        # running on this machine (Ray's default would silently attach to it).
+        address = "local"
+        kwargs["runtime_env"] = _local_ray_env()
+    try:
+        ray.init(address=address, **kwargs)
+    except ConnectionError as exc:
+        raise ExecutorUnavailable(
+            f"cannot connect to the Ray cluster at {address}: {exc}"
+        ) from None
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+def _run_ray(
+    ray: Any, todo: list[Task], run_fn: RunFn, recorder: _Recorder, workers: int | None
+) -> None:
+    """Run every task as a Ray task (``ray`` connected) and record each result here.
+
+    - At most :func:`_ray_slots` tasks are submitted at once; the next is submitted when one
+      finishes, so a Ctrl-C abandons few runs and the driver's memory does not grow with the
+      sweep.
+    - A task whose worker process dies (killed, out of memory, a crash in compiled code) or
+      whose node is lost is rerun by Ray up to :data:`_RAY_RETRIES` times; only that run is
+      redone. A run that raises is not retried: it stops the sweep with a :class:`SweepError`
+      naming its configuration, as with the local pool.
+    - On any exception (including KeyboardInterrupt) every submitted task is cancelled.
+    """
+    remote = ray.remote(num_cpus=1, max_retries=_RAY_RETRIES, retry_exceptions=False)(_ray_run)
+    fn_ref = ray.put(run_fn)  # sent once, not once per task
+    pending: dict[Any, Task] = {}
+    queue = iter(todo)
+    slots = _ray_slots(ray, workers)
+
+    def submit(n: int) -> None:
+        for _ in range(n):
+            task = next(queue, None)
+            if task is None:
+                return
+            pending[remote.remote(fn_ref, task[0], task[1])] = task
+
+    submit(slots)
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=_POLL)
+            done = []
+            for ref in ready:
+                key, config = pending.pop(ref)
+                try:
+                    answer = ray.get(ref)
+                except ray.exceptions.RayError as exc:
+                    raise SweepError(
+                        f"Ray could not run config {_describe(config)} "
+                        f"(tried {_RAY_RETRIES + 1} times): {type(exc).__name__}: {exc}",
+                        config,
+                        key,
+                    ) from exc
+                got_key, ok, payload, wall_time = answer
+                assert got_key == key, (got_key, key)
+                if not ok:
+                    exc = _remote_exception(payload)
+                    failure = _failure(config, key, exc)
+                    raise failure from exc
+                done.append((key, config, payload, wall_time))
+            submit(len(done))  # the next runs start before these are stored
+            for key, config, out, wall_time in done:
+                recorder.record(key, config, out, wall_time)
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+
+
 def run_sweep(
     configs: Sequence[Mapping[str, Any]],
     run_fn: RunFn,
     store: ResultStore,
     *,
     workers: int | None = None,
+    executor: str = "local",
+    address: str | None = None,
     experiment: str | None = None,
     progress: bool = True,
     desc: str = "",
@@ -482,22 +696,32 @@ def run_sweep(
             module), and a script that calls run_sweep must do so under
             ``if __name__ == "__main__":``, because workers import the main module.
         store: where results go; written only by this (the calling) process.
-        workers: worker processes; None means ``os.cpu_count()``, 1 runs everything in this
-            process. Never more workers than runs to do.
+        workers: with the local executor, worker processes: None means ``os.cpu_count()``,
+            1 runs everything in this process; never more workers than runs to do. With Ray,
+            the runs submitted at once: None means two per CPU of the cluster.
+        executor: ``"local"`` (this machine's processes) or ``"ray"`` (one Ray task per run;
+            needs the ``ray`` extra). The stored results do not depend on it.
+        address: with ``executor="ray"``, the Ray cluster to connect to (``"auto"`` or
+            ``host:port``); None starts a local Ray instance for the sweep.
         experiment: tag added to every run of the sweep, including those already stored.
         progress: show a progress bar on stderr over the runs to do.
         desc: label for the progress bar.
 
     Raises:
-        SweepError: ``run_fn`` raised or returned something unusable; that run is not stored
-            and pending runs are cancelled. Runs finished before stay stored.
+        SweepError: ``run_fn`` raised or returned something unusable, or (Ray) a run's worker
+            died on every retry; that run is not stored and pending runs are cancelled. Runs
+            finished before stay stored.
+        ExecutorUnavailable: ``executor="ray"`` without Ray installed, or no cluster at
+            ``address``; raised before any run starts.
         KeyboardInterrupt: re-raised after cancelling pending runs and stopping all workers.
     """
     start = time.perf_counter()
+    ray_workers = workers  # Ray's default (None) is the cluster's size, not this machine's
     if workers is None:
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive int or None, got {workers!r}")
+    check_executor(executor, address)
 
     unique: dict[str, dict[str, Any]] = {}
     for config in configs:
@@ -507,9 +731,14 @@ def run_sweep(
         store.tag_many(done, experiment)
     todo = [(key, config) for key, config in unique.items() if key not in done]
 
-    with Progress(len(todo), desc=desc, enabled=progress and bool(todo)) as bar:
+    with contextlib.ExitStack() as stack:
+        # Ray connects (or fails to) before the progress bar starts.
+        ray = stack.enter_context(_ray_connection(address)) if executor == "ray" and todo else None
+        bar = stack.enter_context(Progress(len(todo), desc=desc, enabled=progress and bool(todo)))
         recorder = _Recorder(store, experiment, bar)
-        if todo:
+        if ray is not None:
+            _run_ray(ray, todo, run_fn, recorder, ray_workers)
+        elif todo:
             if workers == 1:
                 _run_serial(todo, run_fn, recorder)
             else:
