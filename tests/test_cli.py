@@ -91,7 +91,13 @@ def test_run_then_report_small_sweep(tmp_path, capsys, monkeypatch):
         assert (out / name).read_bytes()[:4] in (b"\x89PNG", b"labe", b"{\n  ")
     # a report at another scale is refused, not silently mixed
     assert main(["report", "fig2.1", "--runs", "3", "--epochs", "2"]) == 2
-    assert "lacks 2 run(s)" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "lacks 2 run(s)" in err
+    # ... and its hint is a command that works as printed: after it, the report succeeds
+    hint = err.split("run `", 1)[1].split("`", 1)[0].split()
+    assert hint == ["sarsalab", "run", "fig2.1", "--runs", "3", "--epochs", "2"]
+    assert main([*hint[1:], "--workers", "1", "--no-progress"]) == 0
+    assert main(["report", "fig2.1", "--runs", "3", "--epochs", "2"]) == 0
 
 
 def _count_runs(db: Path) -> tuple[int, int]:

@@ -120,7 +120,7 @@ def test_no_complete_set_names_the_unfinished_ones(store, capsys):
     delete_run(store, 60)
     assert main(["report", "fig2.1", "--store", str(store)]) == 2
     err = capsys.readouterr().err
-    assert "the store lacks 50 run(s) of fig2.1 at this scale (25 runs, 500 epochs)" in err
+    assert f"the store {store} lacks 50 run(s) of fig2.1 at this scale (25 runs per curve" in err
     (todo,) = listed_commands(err)
     assert todo == ["run", "fig2.1", *SET_B, "--store", str(store)]
     assert main([*todo, *FAST]) == 0  # the printed command finishes the set ...

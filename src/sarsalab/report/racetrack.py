@@ -15,6 +15,7 @@ import numpy as np
 
 from sarsalab.envs.racetrack import ACTIONS, Track, load_track
 from sarsalab.experiments.racetrack import (
+    SCALES,
     TRIALS_PER_EPOCH,
     Experiment,
     experiment_configs,
@@ -73,7 +74,7 @@ def collect(
     for spec in exp.curves:
         rows = [store.get(config_key(c)) for c in configs[spec.label]]
         missing += sum(r is None for r in rows)
-        if missing:
+        if any(r is None for r in rows):  # count every curve's missing runs, then refuse
             continue
         ok = [r for r in rows if r.status == "ok"]
         n = epochs * TRIALS_PER_EPOCH
@@ -94,12 +95,36 @@ def collect(
             )
         )
     if missing:
+        cmd = run_command(exp.id, store=store.path, runs=runs, epochs=epochs, base_seed=base_seed)
         raise MissingRuns(
-            f"the store lacks {missing} run(s) of {exp.id} at this scale ({runs} runs, "
-            f"{epochs} epochs); run `sarsalab run {exp.id}` with the same --scale/--runs/"
-            "--epochs/--seed first"
+            f"the store {store.path} lacks {missing} run(s) of {exp.id} at this scale ({runs} "
+            f"runs per curve, {epochs} epochs, base seed {base_seed}); run `{cmd}` first"
         )
     return out
+
+
+DEFAULT_STORE = "sarsalab-results.db"
+
+
+def run_command(
+    eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, epochs: int, base_seed: int = 0
+) -> str:
+    """The ``sarsalab run`` command that stores exactly these runs (a hint that works as
+    printed: the store and every option that differs from the paper scale)."""
+    parts = ["sarsalab", "run", eid]
+    quick = SCALES["quick"]
+    base = "quick" if epochs == quick["epochs"] else "paper"
+    if base != "paper":
+        parts += ["--scale", base]
+    if runs != SCALES[base]["runs"]:
+        parts += ["--runs", str(runs)]
+    if epochs != SCALES[base]["epochs"]:
+        parts += ["--epochs", str(epochs)]
+    if base_seed:
+        parts += ["--seed", str(base_seed)]
+    if str(store) != DEFAULT_STORE:
+        parts += ["--store", str(store)]
+    return " ".join(parts)
 
 
 def summary(exp: Experiment, data: list[CurveData]) -> dict:
