@@ -267,7 +267,26 @@ def _wheel_check(tmp: Path) -> str:
         futures = [pool.submit(_run_chain, c, exe, work, env) for c in _CHAINS]
         for f in futures:
             f.result()  # re-raises the first chain's CheckFailed
+    _check_without_ray(exe, work, env)
     return wheel.name
+
+
+def _check_without_ray(exe: Path, work: Path, env: dict[str, str]) -> None:
+    """The wheel is installed without extras, so Ray is absent: `--executor ray` must stop at
+    once with one line saying how to install it, before making a store."""
+    args = "run fig2.2 --scale quick --executor ray --store ray.db"
+    p = subprocess.run(
+        [str(exe), *args.split()], cwd=work, env=env, capture_output=True, text=True, timeout=60
+    )
+    lines = p.stderr.strip().splitlines()
+    if p.returncode != 2 or len(lines) != 1 or "pip install 'sarsalab[ray]'" not in lines[0]:
+        raise CheckFailed(
+            f"sarsalab {args} without Ray: expected exit 2 and one line naming "
+            f"pip install 'sarsalab[ray]', got exit {p.returncode} and:\n{_tail(p.stderr)}"
+        )
+    if (work / "ray.db").exists():
+        raise CheckFailed(f"sarsalab {args} without Ray made a store before refusing")
+    _say(f"  ok          sarsalab {args} without Ray: {lines[0]}")
 
 
 def wheel_check() -> int:

@@ -50,6 +50,7 @@ Schema (``PRAGMA user_version = SCHEMA_VERSION``; WAL journal mode)
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -247,6 +248,19 @@ def _rollback(conn: sqlite3.Connection) -> None:
             pass
 
 
+@contextlib.contextmanager
+def _write_transaction(conn: sqlite3.Connection) -> Iterator[sqlite3.Connection]:
+    """``BEGIN IMMEDIATE`` ... ``COMMIT``, rolled back on any exception (Ctrl-C included):
+    every write of the store is all or nothing, under SQLite's write lock from the start."""
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        yield conn
+        conn.execute("COMMIT")
+    except BaseException:
+        _rollback(conn)
+        raise
+
+
 def _chunks(items: list[str], size: int = _CHUNK) -> Iterator[list[str]]:
     for i in range(0, len(items), size):
         yield items[i : i + size]
@@ -369,8 +383,7 @@ class ResultStore:
             return
         # Empty database: create the schema under a write lock, re-checking inside it in case
         # another process created the store between our look and the lock.
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with _write_transaction(conn):
             if self._verify(*self._inspect()):
                 for statement in [*_SCHEMA.split(";"), _SWEEPS_TABLE]:
                     if statement.strip():
@@ -380,10 +393,6 @@ class ResultStore:
                     [("app", _APP), ("schema_version", str(SCHEMA_VERSION))],
                 )
                 conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-            conn.execute("COMMIT")
-        except BaseException:
-            _rollback(conn)
-            raise
 
     # -- lifecycle --------------------------------------------------------------------------
 
@@ -450,8 +459,7 @@ class ResultStore:
         scalars_json = _canonical_json(scalars)
 
         conn = self._connection
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with _write_transaction(conn):
             inserted = conn.execute(
                 "INSERT OR IGNORE INTO runs "
                 "(key, config, scalars, status, wall_time, experiment, created) "
@@ -467,10 +475,6 @@ class ResultStore:
                 conn.execute(
                     "INSERT OR IGNORE INTO tags (key, experiment) VALUES (?, ?)", (key, experiment)
                 )
-            conn.execute("COMMIT")
-        except BaseException:
-            _rollback(conn)
-            raise
         return bool(inserted)
 
     def tag(self, key: str, experiment: str) -> None:
@@ -490,8 +494,7 @@ class ResultStore:
         keys = list(dict.fromkeys(keys))
         conn = self._connection
         added = 0
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with _write_transaction(conn):
             for chunk in _chunks(keys):
                 marks = ",".join("?" * len(chunk))
                 added += conn.execute(
@@ -499,10 +502,6 @@ class ResultStore:
                     f"SELECT key, ? FROM runs WHERE key IN ({marks})",
                     (experiment, *chunk),
                 ).rowcount
-            conn.execute("COMMIT")
-        except BaseException:
-            _rollback(conn)
-            raise
         return added
 
     def add_sweep(self, experiments: str | Iterable[str], options: Mapping[str, Any]) -> int:
@@ -519,8 +518,7 @@ class ResultStore:
         options_json = _canonical_json(_normalise_json(options, "options"))
         conn = self._connection
         added = 0
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with _write_transaction(conn):
             conn.execute(_SWEEPS_TABLE)
             now = _utc_now()
             for name in dict.fromkeys(names):
@@ -528,10 +526,6 @@ class ResultStore:
                     "INSERT OR IGNORE INTO sweeps (experiment, options, created) VALUES (?, ?, ?)",
                     (name, options_json, now),
                 ).rowcount
-            conn.execute("COMMIT")
-        except BaseException:
-            _rollback(conn)
-            raise
         return added
 
     # -- reading ----------------------------------------------------------------------------
