@@ -72,29 +72,37 @@ def _logged(log: Path) -> Counter:
     return Counter(int(line) for line in log.read_text().split())
 
 
-def _experiment_configs(eid: str, scale: dict) -> tuple[list[dict], object]:
+def _experiment_configs(eid: str, scale: dict, prefix: str = "") -> tuple[list[dict], object]:
+    """The configurations of an experiment's runs (of its curves whose label starts with
+    ``prefix``) and the run function of its chapter."""
     group, (exp_id,) = cli._resolve_ids(eid)
     mod = cli._chapters()[group]
     cfgs = mod.experiment_configs(mod.get_experiment(exp_id), base_seed=3, **scale)
-    return [c for cs in cfgs.values() for c in cs], mod.run_config
+    configs = [c for label, cs in cfgs.items() if label.startswith(prefix) for c in cs]
+    assert configs
+    return configs, mod.run_config
 
 
 # One experiment of each chapter, small enough for the suite: the race track (chapter 2),
-# on-line robot MLPs (chapter 4) and the real-valued actors (chapter 5).
+# on-line robot MLPs (chapter 4) and chapter 5's Q-AHC (its 36 cells of fig. 5.4; the other
+# two learners of that figure would add ~30 s of compiling on a cold cache).
 QUICK = [
-    ("fig2.2", {"runs": 1, "epochs": 3}),
-    ("table4.2", {"runs": 1, "trials": 300, "crash": "forward"}),
-    ("fig5.4", {"runs": 1, "trials": 300, "crash": "forward"}),
+    ("fig2.2", {"runs": 1, "epochs": 3}, ""),
+    ("table4.2", {"runs": 1, "trials": 300, "crash": "forward"}, ""),
+    ("fig5.4", {"runs": 1, "trials": 300, "crash": "forward"}, "q-ahc "),
 ]
 
 
-@pytest.mark.parametrize("eid, scale", QUICK, ids=[q[0] for q in QUICK])
-def test_both_executors_store_identical_results(ray_session, tmp_path, eid, scale):
-    configs, run_fn = _experiment_configs(eid, scale)
-    for executor in ("local", "ray"):
+@pytest.mark.parametrize("eid, scale, prefix", QUICK, ids=[q[0] for q in QUICK])
+def test_both_executors_store_identical_results(ray_session, tmp_path, eid, scale, prefix):
+    configs, run_fn = _experiment_configs(eid, scale, prefix)
+    # The local side runs in this process (workers=1; the pool's workers are the same code,
+    # tested in test_sweep.py): its kernels compile once, here, into numba's cache, and
+    # Ray's workers load them from there instead of compiling them again.
+    for executor, workers in (("local", 1), ("ray", 2)):
         with ResultStore(tmp_path / f"{executor}.db") as store:
             summary = run_sweep(
-                configs, run_fn, store, workers=2, executor=executor, progress=False
+                configs, run_fn, store, workers=workers, executor=executor, progress=False
             )
         assert summary.ran == summary.total == len({config_key(c) for c in configs})
     local, on_ray = store_contents(tmp_path / "local.db"), store_contents(tmp_path / "ray.db")
