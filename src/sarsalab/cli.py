@@ -818,7 +818,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=None,
-        help="runs at once (default: every core; with --executor ray, every CPU of the cluster)",
+        help="runs at once (default: every core); with --executor ray, runs submitted at "
+        "once (default: two per CPU of the cluster)",
     )
     p.add_argument(
         "--executor",
