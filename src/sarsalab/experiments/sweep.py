@@ -652,9 +652,16 @@ def _run_ray(
                 try:
                     answer = ray.get(ref)
                 except ray.exceptions.RayError as exc:
+                    # Only dead workers and lost nodes are retried; say so only for those.
+                    lost = tuple(
+                        getattr(ray.exceptions, name)
+                        for name in ("WorkerCrashedError", "NodeDiedError")
+                        if hasattr(ray.exceptions, name)  # not every Ray release has both
+                    )
+                    tries = f" (tried {_RAY_RETRIES + 1} times)" if isinstance(exc, lost) else ""
                     raise SweepError(
-                        f"Ray could not run config {_describe(config)} "
-                        f"(tried {_RAY_RETRIES + 1} times): {type(exc).__name__}: {exc}",
+                        f"Ray could not run config {_describe(config)}{tries}: "
+                        f"{type(exc).__name__}: {exc}",
                         config,
                         key,
                     ) from exc
