@@ -19,7 +19,7 @@ import numpy as np
 
 from sarsalab.envs.racetrack import load_track
 from sarsalab.learners.tabular import TableParams, evaluate_greedy, train
-from sarsalab.validation import ConfigError, check_int
+from sarsalab.validation import ConfigError, check_choice, check_int
 
 TRIALS_PER_EPOCH = 20
 SCALES = {"paper": {"runs": 25, "epochs": 500}, "quick": {"runs": 5, "epochs": 50}}
@@ -162,12 +162,7 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 def get_experiment(eid: str) -> Experiment:
     """The experiment ``eid``, or a ConfigError listing the valid ids."""
-    try:
-        return EXPERIMENTS[eid]
-    except KeyError:
-        raise ConfigError(
-            f"unknown experiment {eid!r}; valid experiments are: {', '.join(EXPERIMENTS)}"
-        ) from None
+    return EXPERIMENTS[check_choice("experiment", eid, EXPERIMENTS)]
 
 
 # --------------------------------------------------------------------------------------------

@@ -348,12 +348,7 @@ EXPERIMENTS: dict[str, Experiment5] = {
 
 def get_experiment(eid: str) -> Experiment5:
     """The experiment ``eid``, or a ConfigError listing the valid ids."""
-    try:
-        return EXPERIMENTS[eid]
-    except KeyError:
-        raise ConfigError(
-            f"unknown experiment {eid!r}; valid experiments are: {', '.join(EXPERIMENTS)}"
-        ) from None
+    return EXPERIMENTS[check_choice("experiment", eid, EXPERIMENTS)]
 
 
 # --------------------------------------------------------------------------------------------
