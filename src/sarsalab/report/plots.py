@@ -14,6 +14,7 @@ global state and no display is needed); save the returned figure with
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -46,6 +47,21 @@ _CELL_NAMES = {"off": "off track", "track": "track", "start": "start line", "fin
 
 _REFERENCE_GREYS = ("0.35", "0.55", "0.2", "0.7")
 _REFERENCE_DASHES: tuple[Any, ...] = ("--", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)))
+
+
+def _set_title(target: Any, text: str) -> None:
+    """``target.set_title`` (an Axes) or ``target.suptitle`` (a Figure), wrapped to its width.
+
+    A long title (an experiment's id and caption, its track and run count) would otherwise
+    run off both sides of the picture and lose its start and end.
+    """
+    if isinstance(target, Figure):
+        inches, setter = target.get_figwidth(), target.suptitle
+    else:
+        fig = target.get_figure()
+        inches, setter = target.get_position().width * fig.get_figwidth(), target.set_title
+    # about 0.105 inch per character of the default 12-point title font
+    setter(textwrap.fill(text, max(20, int(inches / 0.105))))
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,12 +219,12 @@ def learning_curves(
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
         if panel_titles is not None:
-            ax.set_title(panel_titles[i])
+            _set_title(ax, panel_titles[i])
     axes[-1].set_xlabel(xlabel)
     if len(groups) == 1 and panel_titles is None:
-        axes[0].set_title(title)
+        _set_title(axes[0], title)
     else:
-        fig.suptitle(title)
+        _set_title(fig, title)
     return fig
 
 
@@ -355,7 +371,7 @@ def track_trajectory(
         ax.set_xlim(min(-0.5, xmin - 0.5), max(ncols - 0.5, xmax + 0.5))
         ax.set_ylim(max(nrows - 0.5, ymax + 0.5), min(-0.5, ymin - 0.5))
     ax.set_aspect("equal")
-    ax.set_title(title)
+    _set_title(ax, title)
     if handles:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     return fig
@@ -437,7 +453,7 @@ def contour_grid(
             )
     ax.set_xlabel("η")
     ax.set_ylabel("λ")
-    ax.set_title(title)
+    _set_title(ax, title)
     return fig
 
 
@@ -545,7 +561,7 @@ def robot_trajectories(
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    ax.set_title(title)
+    _set_title(ax, title)
     if handles:
         ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
     return fig
