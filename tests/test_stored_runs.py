@@ -1,0 +1,48 @@
+"""Stored runs still report (issue 11): a store written before the architecture change
+(``tests/data/store-v1``: fig. 2.2 at 1 run of 2 epochs, figs. 4.5 and 4.10, table 4.6
+and fig. 5.5 at 60 trials per 30,000-trial run, made by ``sarsalab run ... --scale quick``)
+is found by today's run keys, and each report's ``--json`` summary is the one that store
+gave then, number for number."""
+
+from __future__ import annotations
+
+import contextlib
+import gzip
+import io
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from sarsalab.cli import main
+
+DATA = Path(__file__).parent / "data" / "store-v1"
+EXPERIMENTS = ("fig2.2", "fig4.5", "table4.6", "fig4.10", "fig5.5")
+
+
+def _without_files(x):
+    if isinstance(x, list):
+        return [_without_files(i) for i in x]
+    if isinstance(x, dict):
+        return {k: _without_files(v) for k, v in x.items() if k != "files"}
+    return x
+
+
+@pytest.fixture(scope="module")
+def old_store(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("store-v1") / "sarsalab-results.db"
+    with gzip.open(DATA / "sarsalab-results.db.gz") as src, open(path, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    return path
+
+
+@pytest.mark.parametrize("eid", EXPERIMENTS)
+def test_old_store_reports_the_same_numbers(eid, old_store, tmp_path):
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["report", eid, "--json", "--store", str(old_store), "--out", str(tmp_path)])
+    assert code == 0
+    got = _without_files(json.loads(out.getvalue()))
+    want = json.loads((DATA / f"{eid}.json").read_text())
+    assert got == want
