@@ -906,3 +906,16 @@ def room_arrays_summary(meta: np.ndarray) -> dict:
         "n_starts": int(meta[M_NSTARTS]),
         "capped": int(meta[M_CAPPED]),
     }
+
+
+def room_polygons(meta: np.ndarray, segs: np.ndarray) -> list[np.ndarray]:
+    """The obstacle polygons of room arrays as ``(k, 2)`` vertex arrays: group ``g`` of
+    ``meta`` ends one past its last edge, and edge ``i`` of a polygon runs from its vertex
+    ``i`` to vertex ``i + 1``, so the vertices are the edges' first points."""
+    polys, start = [], 0
+    for g in range(int(meta[M_NGROUPS])):
+        end = int(meta[M_GROUPS + 4 * g + 3])
+        if end > start:
+            polys.append(np.asarray(segs[start:end, :2], dtype=np.float64).copy())
+        start = end
+    return polys
