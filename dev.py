@@ -93,7 +93,7 @@ from pathlib import Path
 root = Path(sys.argv[1]).resolve()
 import sarsalab
 from sarsalab.envs.racetrack import BUILTIN_TRACKS, load_track
-from sarsalab.envs.robot_rooms import BUILTIN_ROOMS, load_room
+from sarsalab.envs.robot import BUILTIN_ROOMS, load_room
 here = Path(sarsalab.__file__).resolve()
 site = Path(sysconfig.get_paths()["purelib"]).resolve()
 if site not in here.parents:

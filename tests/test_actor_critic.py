@@ -2,7 +2,7 @@
 
 * the log-likelihood gradients (eqs. 5.4-5.5) against finite differences of ln p; the
   boosted rates, on the coefficients and on a whole update;
-* the compiled on-line update against the plain-NumPy reference_ac (1e-12) for every
+* the compiled on-line update against the plain-NumPy reference.actor_critic (1e-12) for every
   learner and both bounds; Q-AHC's trace bookkeeping worked by hand on two steps; the
   critic's TD(lambda) against chapter 3's reference;
 * a one-state continuous bandit: the Gaussian actor moves its mean to the optimum and
@@ -35,8 +35,8 @@ from sarsalab.learners.actor_critic import (
     train_ac,
     trajectories_ac,
 )
-from sarsalab.reference_ac import ac_reference
-from sarsalab.reference_mlp import online_reference
+from sarsalab.reference.actor_critic import ac_reference
+from sarsalab.reference.mlp import online_reference
 from sarsalab.validation import ConfigError
 
 STEERING = RobotWorld(task="steering")

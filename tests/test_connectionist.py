@@ -1,6 +1,6 @@
 """Tests for sarsalab.learners.connectionist (thesis chapter 3 on the robot of chapter 4).
 
-* (a) the compiled on-line update equals figs. 3.3 / 3.4 of :mod:`sarsalab.reference_mlp`
+* (a) the compiled on-line update equals figs. 3.3 / 3.4 of :mod:`sarsalab.reference.mlp`
   step by step (1e-12) on synthetic sequences, for every rule, both architectures,
   corrected or not; (b) backward replay equals the Q' recursion (eqs. 3.15-3.16) computed
   directly, and a two-step replay worked by hand;
@@ -28,7 +28,7 @@ from sarsalab.learners.connectionist import (
     train_robot,
     trajectories,
 )
-from sarsalab.reference_mlp import numpy_online_train, online_reference, replay_reference
+from sarsalab.reference.mlp import numpy_online_train, online_reference, replay_reference
 from sarsalab.rules import RULES
 from sarsalab.validation import ConfigError
 
@@ -122,7 +122,7 @@ def test_separate_networks_move_by_their_traces():
 def test_training_run_matches_numpy_run(rule, arch, jump):
     """End to end: 25 trials of the compiled training loop (room generation, sensing,
     Boltzmann draws, time-out and final payoffs, temperature schedule, the update) equal
-    :func:`numpy_online_train` (figs. 3.3 / 3.4 in NumPy over reference_robot's NumPy
+    :func:`numpy_online_train` (figs. 3.3 / 3.4 in NumPy over reference.robot's NumPy
     world, the same streams): the same trial lengths and payoffs, weights to 1e-12."""
     world = RobotWorld(jump=jump)
     p = MLPParams(rule=rule, architecture=arch, t_trials=20)
@@ -361,7 +361,7 @@ def test_temperature_schedule():
     """T falls linearly from t_start to t_end over t_trials trials, then stays: with
     t_trials = 2 the first trial explores (T = 1: the untrained robot's actions are all
     but uniform) and later trials are greedy (T = 0)."""
-    from sarsalab.learners.connectionist import _temperature
+    from sarsalab.learners.robot_core import temperature as _temperature
 
     assert _temperature(0, 0.05, 0.01, 20000) == 0.05
     assert math.isclose(_temperature(10000, 0.05, 0.01, 20000), 0.03)
@@ -389,7 +389,8 @@ def test_evaluate_counts_and_reproducible(trained):
     ev = evaluate_robot(WORLD, trained, params, n_rooms=300, seed=1, temperature=0.01)
     assert ev["goal"] + ev["crash"] + ev["timeout"] == 300 and ev["n_rooms"] == 300
     assert math.isclose(ev["payoff"], ev["payoffs"].mean())
-    assert math.isclose(ev["steps"], ev["lengths"].mean())
+    assert math.isclose(ev["mean_steps"], ev["lengths"].mean())
+    assert "steps" not in ev  # one name per figure (issue 11)
     again = evaluate_robot(WORLD, trained, params, n_rooms=300, seed=1, temperature=0.01)
     np.testing.assert_array_equal(again["payoffs"], ev["payoffs"])
     np.testing.assert_array_equal(again["lengths"], ev["lengths"])

@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 from sarsalab import _rng
 from sarsalab.envs.racetrack import FINISHED, RaceTrack, reset_kernel, step_kernel
-from sarsalab.reference import PyRaceTrack
+from sarsalab.reference.racetrack import PyRaceTrack
 
 A_RIGHT, A_NONE = 7, 4
 
@@ -70,7 +70,7 @@ def test_episode_matches_step_kernel_and_reference(tiny):
     world = _rng.make_stream(world_seed, _rng.WORLD)
     pworld = _rng.PyStream(_rng.make_stream(world_seed, _rng.WORLD))
     ref = PyRaceTrack.of(tiny)
-    s = int(reset_kernel(tiny.start_states, world))
+    s = int(reset_kernel(tiny.arrays(), world))
     ps = ref.reset_index(pworld)
     assert s == ps == info["state"]
     assert tuple(obs.tolist()) == tiny.decode(s)
@@ -78,7 +78,7 @@ def test_episode_matches_step_kernel_and_reference(tiny):
     terminated = False
     for t, a in enumerate(actions):
         obs, r, terminated, truncated, info = env.step(a)
-        nxt, outcome = step_kernel(tiny.table, tiny.start_states, tiny.slip, s, a, world)
+        nxt, outcome = step_kernel(tiny.arrays(), s, a, world)
         pn, kind = ref.step_index(ps, a, pworld)
         assert r == -1.0 and not truncated
         assert terminated == (kind == "finish") == (int(outcome) == FINISHED), t

@@ -19,7 +19,7 @@ import pytest
 
 from conftest import SHORT_TEXT, TINY_TEXT
 from sarsalab.learners.tabular import evaluate_greedy, train
-from sarsalab.reference import RULE_NAMES, py_modified_q_steps, py_train
+from sarsalab.reference.racetrack import RULE_NAMES, py_modified_q_steps, py_train
 from sarsalab.solvers import policy_evaluation, value_iteration
 from sarsalab.validation import ConfigError
 

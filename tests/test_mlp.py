@@ -2,7 +2,7 @@
 update restricted to the touched block, initial weights.
 
 The compiled kernels are compared with the plain-NumPy twins of
-:mod:`sarsalab.reference_mlp` and with central finite differences.
+:mod:`sarsalab.reference.mlp` and with central finite differences.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from sarsalab.approx.mlp import (
     init_weights,
     output_gradient,
 )
-from sarsalab.reference_mlp import ref_forward, ref_gradient, unpack
+from sarsalab.reference.mlp import ref_forward, ref_gradient, unpack
 from sarsalab.validation import ConfigError
 
 LAYOUTS = [

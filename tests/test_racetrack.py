@@ -27,7 +27,7 @@ from sarsalab.envs.racetrack import (
     reset_kernel,
     step_kernel,
 )
-from sarsalab.reference import FINISH, MOVE, NO_ACCELERATION, PyRaceTrack
+from sarsalab.reference.racetrack import FINISH, MOVE, NO_ACCELERATION, PyRaceTrack
 
 A_RIGHT = 7  # (a_x, a_y) = (+1, 0): a = 3 (a_x + 1) + (a_y + 1)
 A_UP = 5  # (0, +1)
@@ -218,17 +218,17 @@ def test_step_kernel_matches_reference_stream_for_stream(name, request):
     pworld = _rng.PyStream(_rng.make_stream(11, _rng.WORLD))
     actions = np.random.default_rng(3).integers(9, size=5000)
     kinds = {MOVED: "move", FINISHED: "finish", RESTARTED: "restart"}
-    s = int(reset_kernel(tr.start_states, world))
+    s = int(reset_kernel(tr.arrays(), world))
     ps = env.reset_index(pworld)
     seen = set()
     for a in actions.tolist():
         assert s == ps
-        nxt, outcome = step_kernel(tr.table, tr.start_states, tr.slip, s, a, world)
+        nxt, outcome = step_kernel(tr.arrays(), s, a, world)
         pn, kind = env.step_index(ps, a, pworld)
         assert kinds[int(outcome)] == kind
         seen.add(kind)
         if kind == "finish":
-            s = int(reset_kernel(tr.start_states, world))
+            s = int(reset_kernel(tr.arrays(), world))
             ps = env.reset_index(pworld)
         else:
             assert int(nxt) == pn
@@ -245,11 +245,11 @@ def test_slip_frequency(small):
     go = int(small.table[s, A_RIGHT])
     assert stay == s and go >= 0 and go != s
     world = _rng.make_stream(5, _rng.WORLD)
-    table, starts, slip = small.table, small.start_states, small.slip
+    arrays = small.arrays()
     n = 200_000
     stayed = 0
     for _ in range(n):
-        nxt, outcome = step_kernel(table, starts, slip, s, A_RIGHT, world)
+        nxt, outcome = step_kernel(arrays, s, A_RIGHT, world)
         assert outcome == MOVED
         stayed += int(nxt) == stay
     sd = math.sqrt(0.1 * 0.9 / n)
@@ -272,8 +272,9 @@ def test_restart_lands_uniformly_on_start_cells(small):
     world = _rng.make_stream(9, _rng.WORLD)
     n = 60_000
     counts = dict.fromkeys(starts, 0)
+    arrays = small.arrays()
     for _ in range(n):
-        nxt, outcome = step_kernel(table, small.start_states, small.slip, s, a, world)
+        nxt, outcome = step_kernel(arrays, s, a, world)
         assert outcome == RESTARTED
         counts[int(nxt)] += 1
     k = len(starts)

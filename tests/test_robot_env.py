@@ -10,16 +10,18 @@ import math
 import numpy as np
 import pytest
 
+from robot_records import body as _body
+from robot_records import world as _world
 from sarsalab import _rng
 from sarsalab.envs import robot as R
-from sarsalab.reference_robot import (
+from sarsalab.envs.robot import room_polygons
+from sarsalab.reference.robot import (
     clearance_np,
     encode_np,
     final_payoff_py,
     march_ranges,
     move_np,
     place_margin_np,
-    room_polygons,
     sense_np,
 )
 from sarsalab.validation import ConfigError
@@ -32,7 +34,7 @@ def _room(world: R.RobotWorld, seed: int, stream: int = R.ROOMS):
     meta, segs, circs, bounds = world.new_room()
     pose = np.zeros(3)
     rng = _rng.make_stream(seed, stream)
-    R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+    R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
     return wp, meta, segs, circs, bounds, pose, rng
 
 
@@ -72,7 +74,7 @@ def _random_poses(wp, meta, bounds, seed, n):
     poses = []
     for _ in range(n):
         pose = np.zeros(3)
-        R.free_place(wp, rng, meta, bounds, pose)
+        R.free_place(_world(wp, meta, bounds=bounds), rng, pose)
         pose[2] = 2 * math.pi * _rng.uniform(rng)
         poses.append(pose)
     return poses
@@ -97,7 +99,7 @@ def test_ranges_match_brute_force_ray_marching():
             wp, meta, segs, circs, bounds, _, _ = _room(world, seed)
             for pose in _random_poses(wp, meta, bounds, seed, 5):
                 raw = np.zeros(7)
-                R.sense(wp, meta, segs, circs, pose[0], pose[1], pose[2], raw)
+                R.sense(_world(wp, meta, segs, circs), pose[0], pose[1], pose[2], raw)
                 marched = march_ranges(wp, meta, segs, circs, *pose, step=step)
                 angles = pose[2] + np.radians([-30, -15, 0, 15, 30])
                 hx = pose[0] + raw[:5] * np.cos(angles)
@@ -118,7 +120,7 @@ def test_sense_matches_numpy_twin():
             wp, meta, segs, circs, bounds, _, _ = _room(world, seed)
             for pose in _random_poses(wp, meta, bounds, seed, 10):
                 raw = np.zeros(7)
-                R.sense(wp, meta, segs, circs, pose[0], pose[1], pose[2], raw)
+                R.sense(_world(wp, meta, segs, circs), pose[0], pose[1], pose[2], raw)
                 np.testing.assert_allclose(
                     raw, sense_np(wp, meta, segs, circs, *pose), rtol=1e-10, atol=1e-10
                 )
@@ -129,22 +131,22 @@ def test_ranges_by_hand():
     30 deg on the outer rays; a box ahead at x = 15 cuts the straight ray to 5."""
     wp, meta, segs, circs, _ = _hand_room()
     raw = np.zeros(7)
-    R.sense(wp, meta, segs, circs, 10.0, 20.0, 0.0, raw)
+    R.sense(_world(wp, meta, segs, circs), 10.0, 20.0, 0.0, raw)
     a, b = 30 / math.cos(30 * DEG), 30 / math.cos(15 * DEG)
     np.testing.assert_allclose(raw[:5], [a, b, 30, b, a], rtol=1e-12)
-    R.sense(wp, meta, segs, circs, 10.0, 36.0, 0.0, raw)
+    R.sense(_world(wp, meta, segs, circs), 10.0, 36.0, 0.0, raw)
     assert raw[4] == pytest.approx(4 / math.sin(30 * DEG))  # the top wall first
     assert raw[0] == pytest.approx(a)
     wp, meta, segs, circs, _ = _hand_room(polys=[_rect(15, 19, 16, 21)], circles=[(10, 25, 1)])
-    R.sense(wp, meta, segs, circs, 10.0, 20.0, 0.0, raw)
+    R.sense(_world(wp, meta, segs, circs), 10.0, 20.0, 0.0, raw)
     assert raw[2] == pytest.approx(5.0)
-    R.sense(wp, meta, segs, circs, 10.0, 20.0, math.pi / 2, raw)
+    R.sense(_world(wp, meta, segs, circs), 10.0, 20.0, math.pi / 2, raw)
     assert raw[2] == pytest.approx(4.0)  # the circle's bottom at y = 24
     # a long bar along the ray, stored after a small box beyond it: its bounding circle
     # reaches past the box's hit, but its near end is hit first
     bar = _rect(12, 19.5, 30, 20.5)
     wp, meta, segs, circs, _ = _hand_room(polys=[_rect(20, 18, 22, 22), bar])
-    R.sense(wp, meta, segs, circs, 10.0, 20.0, 0.0, raw)
+    R.sense(_world(wp, meta, segs, circs), 10.0, 20.0, 0.0, raw)
     assert raw[2] == pytest.approx(2.0)
 
 
@@ -161,14 +163,14 @@ def test_goal_distance_and_angle_by_hand():
         (5, 20, 3 * math.pi / 2, 5, math.pi / 2),  # phi = 0: mod(-3 pi / 2) = pi / 2
     ]
     for x, y, h, dist, psi in cases:
-        R.sense(wp, meta, segs, circs, x, y, h, raw)
+        R.sense(_world(wp, meta, segs, circs), x, y, h, raw)
         assert raw[5] == pytest.approx(dist)
         assert raw[6] == pytest.approx(psi, abs=1e-12)
         assert 0 <= raw[6] < 2 * math.pi
     wp[R.W_DAMAGED] = 1.0
-    R.sense(wp, meta, segs, circs, 5, 20, 3 * math.pi / 2, raw)
+    R.sense(_world(wp, meta, segs, circs), 5, 20, 3 * math.pi / 2, raw)
     assert raw[6] == pytest.approx(-3 * math.pi / 2)
-    R.sense(wp, meta, segs, circs, 10, 10, 0.0, raw)
+    R.sense(_world(wp, meta, segs, circs), 10, 10, 0.0, raw)
     assert raw[6] == pytest.approx(math.pi / 2)  # positive differences unchanged
 
 
@@ -308,7 +310,7 @@ def test_room_generator_guarantees():
         rng = _rng.make_stream(7, R.ROOMS)
         pose = np.zeros(3)
         for _ in range(n):
-            R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+            R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
             _check_room(wp, meta, segs, circs, bounds, pose, poly)
 
 
@@ -322,7 +324,7 @@ def test_room_distributions():
     pose = np.zeros(3)
     goals, centres, radii, th0, starts = [], [], [], [], []
     for _ in range(2000):
-        R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+        R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
         goals.append(meta[:2].copy())
         centres.append(bounds[:4, :2].copy())
         radii.append(bounds[:4, 2].copy())
@@ -352,10 +354,15 @@ def test_same_seed_same_rooms_and_stream_independence():
         pose = np.zeros(3)
         out = []
         for _ in range(30):
-            R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+            R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
             out.append((meta[:2].copy(), segs[:16].copy(), pose.copy()))
             for _ in range(_rng.randint(agent, 40) if play else 0):
-                if R.move(wp, meta, segs, circs, bounds, pose, _rng.randint(agent, 7), events):
+                if R.move(
+                    R.World(wp, meta, segs, circs, bounds),
+                    _body(pose),
+                    _rng.randint(agent, 7),
+                    events,
+                ):
                     break
         return out
 
@@ -377,7 +384,9 @@ def test_same_seed_same_rooms_and_stream_independence():
 def _move(room, pose, action, rng=None):
     wp, meta, segs, circs, bounds = room
     pose = np.asarray(pose, dtype=float)
-    out = R.move(wp, meta, segs, circs, bounds, pose, action, rng or _rng.make_stream(0, 5))
+    out = R.move(
+        R.World(wp, meta, segs, circs, bounds), _body(pose), action, rng or _rng.make_stream(0, 5)
+    )
     return out, pose
 
 
@@ -449,7 +458,9 @@ def test_turning_on_the_spot_never_crashes_in_forward_mode():
         wp, meta, segs, circs, bounds, pose, _ = _room(world, seed)
         # walk straight until the forward test stops the robot: it stands before a wall
         for _ in range(200):
-            out = R.move(wp, meta, segs, circs, bounds, pose, 1, _rng.make_stream(0, 5))
+            out = R.move(
+                R.World(wp, meta, segs, circs, bounds), _body(pose), 1, _rng.make_stream(0, 5)
+            )
             if out != R.RUNNING:
                 break
         if out != R.CRASH:
@@ -457,7 +468,9 @@ def test_turning_on_the_spot_never_crashes_in_forward_mode():
         crashes += 1
         for a in (3, 4, 5):
             for _ in range(24):
-                assert R.move(wp, meta, segs, circs, bounds, pose, a, _rng.make_stream(0, 5)) in (
+                assert R.move(
+                    R.World(wp, meta, segs, circs, bounds), _body(pose), a, _rng.make_stream(0, 5)
+                ) in (
                     R.RUNNING,
                     R.GOAL,
                 )
@@ -478,11 +491,11 @@ def test_move_matches_numpy_twin():
         pose = np.zeros(3)
         n_out = np.zeros(3, dtype=int)
         for _ in range(150):
-            R.generate_room(wp, rooms, meta, segs, circs, bounds, pose)
+            R.generate_room(R.World(wp, meta, segs, circs, bounds), rooms, _body(pose))
             ref = pose.copy()
             for _t in range(200):
                 a = int(agent.integers(7))
-                out = R.move(wp, meta, segs, circs, bounds, pose, a, events)
+                out = R.move(R.World(wp, meta, segs, circs, bounds), _body(pose), a, events)
                 ref_out = move_np(wp, meta, segs, circs, bounds, ref, a, py_events)
                 assert out == ref_out
                 np.testing.assert_allclose(pose, ref, rtol=0, atol=1e-9)
@@ -503,7 +516,7 @@ def test_jump_lands_on_a_free_place():
     spots = set()
     for _ in range(500):
         h = pose[2]
-        out = R.move(wp, meta, segs, circs, bounds, pose, R.JUMP, events)
+        out = R.move(R.World(wp, meta, segs, circs, bounds), _body(pose), R.JUMP, events)
         assert out in (R.RUNNING, R.GOAL)
         if out == R.GOAL:
             assert math.hypot(pose[0] - meta[0], pose[1] - meta[1]) <= 1
@@ -523,12 +536,12 @@ def test_attempts_cap():
     wp[R.W_TRIES] = 200
     meta, segs, circs, bounds = world.new_room()
     pose = np.zeros(3)
-    R.generate_room(wp, _rng.make_stream(0, 0), meta, segs, circs, bounds, pose)
+    R.generate_room(R.World(wp, meta, segs, circs, bounds), _rng.make_stream(0, 0), _body(pose))
     assert meta[R.M_NBOUNDS] < 10 and meta[R.M_CAPPED] == 1
     bounds[0] = (10, 10, 30)  # covers the room
     meta[R.M_NBOUNDS] = 1
     meta[R.M_CAPPED] = 0
-    assert not R.free_place(wp, _rng.make_stream(0, 0), meta, bounds, pose)
+    assert not R.free_place(_world(wp, meta, bounds=bounds), _rng.make_stream(0, 0), pose)
     assert meta[R.M_CAPPED] == 1 and 0 <= pose[0] <= 20
 
 
@@ -537,12 +550,14 @@ def test_final_payoffs():
     wp, meta, *_ = _hand_room(goal=(10.0, 10.0))
     pose = np.array([13.0, 14.0, 0.0])  # 5 from the goal
     crash = 0.5 * math.exp(-2 * 5 / 40)
-    assert R.final_payoff(wp, meta, pose, R.GOAL) == 1.0
-    assert R.final_payoff(wp, meta, pose, R.CRASH) == pytest.approx(crash, rel=1e-14)
-    assert R.final_payoff(wp, meta, pose, R.TIMEOUT) == pytest.approx(crash + 0.3, rel=1e-14)
-    assert R.final_payoff(wp, meta, pose, R.RUNNING) == 0.0
+    assert R.final_payoff(_world(wp, meta), _body(pose), R.GOAL) == 1.0
+    assert R.final_payoff(_world(wp, meta), _body(pose), R.CRASH) == pytest.approx(crash, rel=1e-14)
+    assert R.final_payoff(_world(wp, meta), _body(pose), R.TIMEOUT) == pytest.approx(
+        crash + 0.3, rel=1e-14
+    )
+    assert R.final_payoff(_world(wp, meta), _body(pose), R.RUNNING) == 0.0
     for o in (R.GOAL, R.CRASH, R.TIMEOUT, R.RUNNING):
-        assert R.final_payoff(wp, meta, pose, o) == pytest.approx(
+        assert R.final_payoff(_world(wp, meta), _body(pose), o) == pytest.approx(
             final_payoff_py(wp, meta, pose, o)
         )
 
@@ -552,7 +567,7 @@ def test_new_goal_avoids_bounding_circles():
     wp, meta, segs, circs, bounds, pose, _ = _room(world, 4)
     rng = _rng.make_stream(4, R.EVENTS)
     for _ in range(300):
-        assert R.new_goal(wp, rng, meta, bounds)
+        assert R.new_goal(_world(wp, meta, bounds=bounds), rng)
         g = meta[:2]
         assert np.all((0 <= g) & (g <= 40))
         assert np.all(np.hypot(*(bounds[:4, :2] - g).T) > bounds[:4, 2])

@@ -1,4 +1,4 @@
-"""Tests for the Gymnasium face of the robot world (sarsalab.envs.robot_gym.RobotEnv)."""
+"""Tests for the Gymnasium face of the robot world (sarsalab.envs.robot.gym_env.RobotEnv)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 import sarsalab.envs  # noqa: F401  (registers the environments)
 from sarsalab.envs import robot as R
-from sarsalab.envs.robot_gym import RobotEnv
-from sarsalab.reference_robot import encode_np, sense_np
+from sarsalab.envs.robot.gym_env import RobotEnv
+from sarsalab.reference.robot import encode_np, sense_np
 
 
 @pytest.mark.parametrize("jump", [False, True])

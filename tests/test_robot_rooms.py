@@ -1,4 +1,4 @@
-"""Tests for fixed robot rooms (sarsalab.envs.robot_rooms): the shipped rooms, the file
+"""Tests for fixed robot rooms (sarsalab.envs.robot.rooms): the shipped rooms, the file
 checks and their messages, and the compiled kernels in concave rooms."""
 
 from __future__ import annotations
@@ -9,10 +9,12 @@ import math
 import numpy as np
 import pytest
 
+from robot_records import body as _body
+from robot_records import world as _world
 from sarsalab import _rng
 from sarsalab.envs import robot as R
-from sarsalab.envs.robot_rooms import BUILTIN_ROOMS, RoomError, load_room, point_in_polygon
-from sarsalab.reference_robot import clearance_np, inside_solid, march_ranges, sense_np
+from sarsalab.envs.robot.rooms import BUILTIN_ROOMS, RoomError, load_room, point_in_polygon
+from sarsalab.reference.robot import clearance_np, inside_solid, march_ranges, sense_np
 
 GOOD = {
     "size": 40,
@@ -55,7 +57,7 @@ def test_builtin_rooms_load_and_run(name):
     pose = np.zeros(3)
     seen = set()
     for _ in range(60):
-        R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+        R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
         seen.add(tuple(pose))
         assert (meta[R.M_GOAL_X], meta[R.M_GOAL_Y]) == room.goal
         # every start is clear of everything by more than the crash radius
@@ -78,18 +80,18 @@ def test_concave_room_sensing_and_free_places(tmp_path):
     pose = np.zeros(3)
     raw = np.zeros(7)
     for i in range(400):
-        R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+        R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
         assert meta[R.M_CAPPED] == 0
         assert clearance_np(wp, meta, segs, circs, pose[0], pose[1])[0] > wp[R.W_GAP]
         assert not inside_solid(wp, meta, segs, circs, pose[:1], pose[1:2])[0]
-        R.sense(wp, meta, segs, circs, *pose, raw)
+        R.sense(_world(wp, meta, segs, circs), *pose, raw)
         np.testing.assert_allclose(raw, sense_np(wp, meta, segs, circs, *pose), atol=1e-9)
         if i < 40:
             marched = march_ranges(wp, meta, segs, circs, *pose, step=1e-3)
             assert np.all(raw[:5] <= marched + 1e-9) and np.all(raw[:5] > marched - 2e-3)
     # a robot inside the concave polygon's bounding circle but outside the polygon (the
     # notch between its arms) still sees the arms
-    R.sense(wp, meta, segs, circs, 14.0, 18.0, -math.pi / 2, raw)
+    R.sense(_world(wp, meta, segs, circs), 14.0, 18.0, -math.pi / 2, raw)
     assert raw[2] == pytest.approx(18.0 - 13.6)  # the notch edge from (15, 12) to (10, 20)
     np.testing.assert_allclose(raw, sense_np(wp, meta, segs, circs, 14.0, 18.0, -math.pi / 2))
 

@@ -15,10 +15,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import sarsalab.envs  # noqa: F401  (registers the environments)
+from robot_records import body as _body
 from sarsalab import _rng
 from sarsalab.envs import robot as R
-from sarsalab.envs.robot_gym import RobotEnv
-from sarsalab.reference_robot import clearance_np, move_real_np, sense_np
+from sarsalab.envs.robot.gym_env import RobotEnv
+from sarsalab.reference.robot import clearance_np, move_real_np, sense_np
 from sarsalab.validation import ConfigError
 
 DEG = math.pi / 180
@@ -36,7 +37,7 @@ def _rooms(kind: str, crash: str, n: int, seed: int = 7, **kw):
     pose = np.zeros(3)
     rng = _rng.make_stream(seed, R.ROOMS)
     for _ in range(n):
-        R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+        R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
         yield wp, meta.copy(), segs.copy(), circs.copy(), bounds.copy()
 
 
@@ -63,11 +64,11 @@ def _move_fingerprint(n_rooms=40, n_poses=60) -> tuple[str, np.ndarray]:
             rng = _rng.make_stream(7, R.ROOMS)
             ev = _rng.make_stream(7, R.EVENTS)
             for _ in range(n_rooms):
-                R.generate_room(wp, rng, meta, segs, circs, bounds, pose)
+                R.generate_room(R.World(wp, meta, segs, circs, bounds), rng, _body(pose))
                 for p0 in _poses(rs, meta, world.size, n_poses):
                     for a in range(7):
                         p = p0.copy()
-                        out = R.move(wp, meta, segs, circs, bounds, p, a, ev)
+                        out = R.move(R.World(wp, meta, segs, circs, bounds), _body(p), a, ev)
                         counts[out] += 1
                         h.update(np.int64(out).tobytes())
                         h.update(p.tobytes())
@@ -100,8 +101,8 @@ def test_move_is_move_real_for_the_six_actions(kind, crash):
                 turn = (15.0, 0.0, -15.0)[a % 3] * DEG
                 speed = R.D_MOVE if a < 3 else 0.0
                 p1, p2 = p0.copy(), p0.copy()
-                o1 = R.move(wp, meta, segs, circs, bounds, p1, a, ev)
-                o2 = R.move_real(wp, meta, segs, circs, bounds, p2, turn, speed, ev)
+                o1 = R.move(R.World(wp, meta, segs, circs, bounds), _body(p1), a, ev)
+                o2 = R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p2), turn, speed, ev)
                 assert o1 == o2
                 assert p1.tobytes() == p2.tobytes()
                 counts[o1] += 1
@@ -124,7 +125,9 @@ def test_move_real_matches_numpy_twin(crash):
                 turn = rs.uniform(-25.0, 25.0) * DEG
                 speed = rs.uniform(-0.3, 1.3)
                 p1, p2 = p0.copy(), p0.copy()
-                o1 = R.move_real(wp, meta, segs, circs, bounds, p1, turn, speed, None)
+                o1 = R.move_real(
+                    R.World(wp, meta, segs, circs, bounds), _body(p1), turn, speed, None
+                )
                 o2 = move_real_np(wp, meta, segs, circs, bounds, p2, turn, speed)
                 assert o1 == o2
                 np.testing.assert_allclose(p1, p2, rtol=0, atol=1e-9)
@@ -142,7 +145,7 @@ def test_move_real_clips_turn_and_speed():
         (0.1, 0.4, 0.1, 0.4),
     ]:
         p = np.array([10.0, 10.0, 1.0])
-        out = R.move_real(wp, meta, segs, circs, bounds, p, turn, speed, None)
+        out = R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p), turn, speed, None)
         assert out == R.RUNNING
         h = 1.0 + want_turn
         np.testing.assert_allclose(
@@ -169,7 +172,7 @@ def test_goal_before_crash(crash):
     meta[R.M_GOAL_X], meta[R.M_GOAL_Y] = 0.4, 20.0  # the goal almost on the left wall
     p = np.array([1.0, 20.0, math.pi])
     assert sense_np(wp, meta, segs, circs, 1.0, 20.0, math.pi)[2] < 0.5 + wp[R.W_CRASH_R]
-    out = R.move_real(wp, meta, segs, circs, bounds, p, 0.0, 0.5, None)
+    out = R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p), 0.0, 0.5, None)
     assert out == R.GOAL
     np.testing.assert_allclose(p[:2], [0.5, 20.0], atol=1e-12)
 
@@ -183,7 +186,7 @@ def test_forward_crash_depends_on_speed():
     for x, speed, want in [(2.5, 0.9, R.RUNNING), (1.8, 0.9, R.CRASH), (1.8, 0.7, R.RUNNING),
                            (1.5, 0.6, R.CRASH), (1.5, 0.4, R.RUNNING)]:  # fmt: skip
         p = np.array([x, 20.0, math.pi + 0.05])
-        out = R.move_real(wp, meta, segs, circs, bounds, p, -0.05, speed, None)
+        out = R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p), -0.05, speed, None)
         assert out == want, (x, speed)
         if want == R.CRASH:
             np.testing.assert_allclose(p, [x, 20.0, math.pi], atol=1e-12)
@@ -199,7 +202,9 @@ def test_speed_zero_never_crashes_forward():
     for wp, meta, segs, circs, bounds in _rooms("training", "forward", 20):
         for p0 in _poses(rs, meta, wp[R.W_SIZE], 30):
             p = p0.copy()
-            out = R.move_real(wp, meta, segs, circs, bounds, p, rs.uniform(-0.3, 0.3), 0.0, None)
+            out = R.move_real(
+                R.World(wp, meta, segs, circs, bounds), _body(p), rs.uniform(-0.3, 0.3), 0.0, None
+            )
             near_goal = math.hypot(p0[0] - meta[R.M_GOAL_X], p0[1] - meta[R.M_GOAL_Y]) <= 1.0
             assert out == (R.GOAL if near_goal else R.RUNNING)
             assert p[0] == p0[0] and p[1] == p0[1]
@@ -213,14 +218,16 @@ def test_proximity_crash_for_real_actions():
     crashes, the same slide one unit further out runs."""
     wp, meta, segs, circs, bounds = _wall_room("proximity")
     p = np.array([1.1, 20.0, math.pi / 2 + 0.1])  # heading up, the left wall 1.1 away
-    out = R.move_real(wp, meta, segs, circs, bounds, p, 0.3, 0.5, None)
+    out = R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p), 0.3, 0.5, None)
     h = math.pi / 2 + 0.1 + R.TURN_MAX
     assert out == R.CRASH
     np.testing.assert_allclose(p, [1.1 + 0.5 * math.cos(h), 20 + 0.5 * math.sin(h), h])
     p = np.array([0.8, 20.0, 0.0])
-    assert R.move_real(wp, meta, segs, circs, bounds, p, 0.0, 0.0, None) == R.CRASH
+    assert R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p), 0.0, 0.0, None) == R.CRASH
     p = np.array([2.2, 20.0, math.pi / 2 + 0.1])
-    assert R.move_real(wp, meta, segs, circs, bounds, p, 0.3, 0.5, None) == R.RUNNING
+    assert (
+        R.move_real(R.World(wp, meta, segs, circs, bounds), _body(p), 0.3, 0.5, None) == R.RUNNING
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -310,7 +317,9 @@ def test_make_vector_env_steps_like_the_kernel():
     for action in ([0.1, 0.5], [-1.0, 3.0], [0.2, -1.0]):
         _, _, term, trunc, info = env.step(np.array(action))
         a = np.clip(action, *R.action_bounds("vector"))
-        out = R.move_real(u._wp, u._meta, u._segs, u._circs, u._bounds, ref, a[0], a[1], ev)
+        out = R.move_real(
+            R.World(u._wp, u._meta, u._segs, u._circs, u._bounds), _body(ref), a[0], a[1], ev
+        )
         np.testing.assert_array_equal(info["pose"], ref)
         assert info["outcome"] == R.OUTCOME_NAMES[out]
         if term or trunc:

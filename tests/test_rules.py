@@ -31,7 +31,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sarsalab.approx.table import apply_traces, buffer_entries, new_buffer, update_and_decay
-from sarsalab.reference import py_rule
+from sarsalab.reference.racetrack import py_rule
 from sarsalab.rules import RULES, next_summary, rule_id, td_errors, td_errors_py
 
 GAMMA, LAM = 0.9, 0.5

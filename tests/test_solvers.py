@@ -13,7 +13,7 @@ import pytest
 
 from conftest import TINY_TEXT
 from sarsalab.envs.racetrack import Track
-from sarsalab.reference import FINISH, RESTART, PyRaceTrack
+from sarsalab.reference.racetrack import FINISH, RESTART, PyRaceTrack
 from sarsalab.solvers import policy_evaluation, value_iteration
 
 CORRIDOR = "S..F\n"  # x = 0 start, x = 1, 2 track, x = 3 finish

@@ -6,7 +6,7 @@ and eligibility buffer).  Each rule trains from scratch on the large track with
 lambda = 0.75 for a fixed number of trials, on one core, after a warm-up run that loads the
 compiled kernels; steps per second = steps taken / wall time, the best of ``repeats``
 identical runs (the usual way to time code on a machine that does other things too).  The
-plain-Python reference (:func:`sarsalab.reference.py_modified_q_steps`) does the same work
+plain-Python reference (:func:`sarsalab.reference.racetrack.py_modified_q_steps`) does the same work
 for Modified Q, timed once.
 """
 
@@ -63,7 +63,7 @@ def bench_racetrack(
                 repeats,
             )
         )
-    from sarsalab.reference import py_modified_q_steps
+    from sarsalab.reference.racetrack import py_modified_q_steps
 
     t0 = time.perf_counter()
     done = py_modified_q_steps(track, python_steps, seed=0, lam=lam)
@@ -140,10 +140,10 @@ def bench_robot(n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int =
             repeats,
         )
     )  # fmt: skip
-    # the plain-NumPy twin of the same run (reference_mlp.numpy_online_train: sensing,
+    # the plain-NumPy twin of the same run (reference.mlp.numpy_online_train: sensing,
     # coding, six networks, selection, TD error, traces and weights in NumPy), over as many
     # of the same first trials as make about `numpy_steps` steps
-    from sarsalab.reference_mlp import numpy_online_train
+    from sarsalab.reference.mlp import numpy_online_train
 
     first = rows[0]["steps"] / n_trials
     n_np = max(1, round(numpy_steps / first))

@@ -732,7 +732,7 @@ def format_evaluation(o: dict) -> str:
             head,
             f"{'average payoff':>16}{reached:>8}{'crash':>8}{'timed-out':>11}{'mean steps':>12}",
             f"{o['payoff']:>16.3f}{o['goal']:>8}{o['crash']:>8}{o['timeout']:>11}"
-            f"{o['steps']:>12.1f}",
+            f"{o['mean_steps']:>12.1f}",
         ]
     )
 
@@ -1006,7 +1006,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from sarsalab.envs.racetrack import TrackError
-    from sarsalab.envs.robot_rooms import RoomError
+    from sarsalab.envs.robot import RoomError
     from sarsalab.experiments.store import StoreError
     from sarsalab.experiments.sweep import ExecutorUnavailable
     from sarsalab.report.racetrack import MissingRuns

@@ -137,7 +137,8 @@ def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
         "evaluation": {
             "rooms": rooms,
             "temperature": 0.0,
-            **{k: ev[k] for k in ("payoff", "goal", "crash", "timeout", "steps")},
+            **{k: ev[k] for k in ("payoff", "goal", "crash", "timeout")},
+            "steps": ev["mean_steps"],
         },
         "seconds": time.perf_counter() - t0,
         "files": [str(saved), str(pic)],

@@ -233,6 +233,46 @@ def td_errors(rule, r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max,
     )
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def row_errors(rule, r, gamma, terminal, q_t, p_t, a, q_n, p_n, a2, n):
+    """:func:`td_errors` of the transition ``(x_t, a) -> r -> (x_{t+1}, a2)`` from the rows
+    of ``n`` action values and selection probabilities at both states (``q_t, p_t`` and
+    ``q_n, p_n``; those at ``x_{t+1}`` are not read when ``terminal``).
+
+    The numbers each rule receives, computed the way every learner computes them (the
+    maxima first largest, the expectations summed in action order), and only those some
+    rule needs: the expectation at ``x_{t+1}`` for the summation rules, the maximum at
+    ``x_t`` for Q(lambda), the expectation at ``x_t`` for Summation Q(lambda).
+    """
+    next_sel = 0.0
+    next_max = 0.0
+    next_exp = 0.0
+    next_p = 0.0
+    if not terminal:
+        next_sel = q_n[a2]
+        next_p = p_n[a2]
+        next_max = q_n[0]
+        for i in range(1, n):
+            if q_n[i] > next_max:
+                next_max = q_n[i]
+        if rule == SUMMATION or rule == FIXED_SUMMATION or rule == SUMMATION_Q_LAMBDA:
+            for i in range(n):
+                next_exp += p_n[i] * q_n[i]
+    q_sel = q_t[a]
+    q_max = q_t[0]
+    q_exp = 0.0
+    if rule == Q_LAMBDA:
+        for i in range(1, n):
+            if q_t[i] > q_max:
+                q_max = q_t[i]
+    elif rule == SUMMATION_Q_LAMBDA:
+        for i in range(n):
+            q_exp += p_t[i] * q_t[i]
+    return td_errors(
+        rule, r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p
+    )
+
+
 def next_summary(q_next, p_next, a_next: int) -> tuple[float, float, float, float]:
     """``(next_sel, next_max, next_exp, next_p)`` of a row of action values and
     probabilities at ``x_{t+1}`` and the action selected there."""

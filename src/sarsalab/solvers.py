@@ -83,7 +83,7 @@ def _policy_evaluation(table, start_states, slip, pi, v, tol, max_sweeps):
 
 
 @njit(cache=True)
-def _q_from_v(table, start_states, slip, v, q, gamma=1.0):
+def q_from_v(table, start_states, slip, v, q, gamma=1.0):
     """``Q(s, a)``: the one-step look-ahead of ``V`` with the model."""
     restart_v = 0.0
     for j in range(start_states.shape[0]):
@@ -113,7 +113,7 @@ class Solution:
 
 def _finish(tr: Track, v: np.ndarray, result: tuple[int, bool]) -> Solution:
     q = np.empty((tr.n_states, 9))
-    _q_from_v(tr.table, tr.start_states, tr.slip, v, q)
+    q_from_v(tr.table, tr.start_states, tr.slip, v, q)
     sweeps, converged = result
     return Solution(v, q, int(sweeps), bool(converged), float(v[tr.start_states].mean()))
 

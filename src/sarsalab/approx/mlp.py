@@ -251,7 +251,7 @@ def gradient(w, x, n_in, n_hid, n_out, multi, hid, q, k, eta, g):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _decay_only(w, e, lo, hi, d_old, factor):
+def decay_block(w, e, lo, hi, d_old, factor):
     """``w += d_old e; e = factor e`` on ``[lo, hi)`` (where ``g`` is 0)."""
     for j in range(lo, hi):
         ej = e[j]
@@ -260,7 +260,7 @@ def _decay_only(w, e, lo, hi, d_old, factor):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _with_gradient(w, e, g, lo, hi, d_new, d_old, factor):
+def update_block(w, e, g, lo, hi, d_new, d_old, factor):
     """``w += d_new g + d_old e; e = factor (e + g)`` on ``[lo, hi)``."""
     for j in range(lo, hi):
         ej = e[j]
@@ -286,13 +286,13 @@ def update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live):
     hb = n_hid * (n_in + 1)
     ob = n_hid + 1
     if multi:
-        _with_gradient(w, e, g, 0, hb, d_new, d_old, factor)
+        update_block(w, e, g, 0, hb, d_new, d_old, factor)
         for kk in range(n_out):
             lo = hb + kk * ob
             if kk == k:
-                _with_gradient(w, e, g, lo, lo + ob, d_new, d_old, factor)
+                update_block(w, e, g, lo, lo + ob, d_new, d_old, factor)
             elif (live >> kk) & 1:
-                _decay_only(w, e, lo, lo + ob, d_old, factor)
+                decay_block(w, e, lo, lo + ob, d_old, factor)
     else:
         # network by network: every inner loop has the same trip count (a constant in the
         # training loop), so only the tests on kk depend on the action
@@ -300,9 +300,9 @@ def update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live):
         for kk in range(n_out):
             lo = kk * nb
             if kk == k:
-                _with_gradient(w, e, g, lo, lo + nb, d_new, d_old, factor)
+                update_block(w, e, g, lo, lo + nb, d_new, d_old, factor)
             elif (live >> kk) & 1:
-                _decay_only(w, e, lo, lo + nb, d_old, factor)
+                decay_block(w, e, lo, lo + nb, d_old, factor)
     if factor == 0.0:
         return 0
     return live | (1 << k)

@@ -30,6 +30,7 @@ compiled loop costs a third more per step.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -51,12 +52,21 @@ def buffer_capacity(lam: float, threshold: float, requested: int | None = None) 
     return 1 << max(0, (need - 1).bit_length())
 
 
-def new_buffer(capacity: int):
+class Buffer(NamedTuple):
+    """The eligibility ring: per entry the flat index ``idx`` (int64), the learning rate
+    ``eta`` of that visit and the decay product ``dec``."""
+
+    idx: np.ndarray
+    eta: np.ndarray
+    dec: np.ndarray
+
+
+def new_buffer(capacity: int) -> Buffer:
     """Empty ring arrays (indices, learning rates, decay products) of ``capacity`` entries,
     a power of two.  The ring's ``tail`` and ``count`` start at 0."""
     if capacity < 1 or capacity & (capacity - 1):
         raise ValueError(f"buffer capacity must be a power of two, got {capacity}")
-    return (
+    return Buffer(
         np.zeros(capacity, dtype=np.int64),
         np.zeros(capacity, dtype=np.float64),
         np.zeros(capacity, dtype=np.float64),

@@ -15,7 +15,9 @@ try:
             id="sarsalab/RaceTrack-v0", entry_point="sarsalab.envs.racetrack:RaceTrack"
         )
     if "sarsalab/Robot-v0" not in gymnasium.registry:
-        gymnasium.register(id="sarsalab/Robot-v0", entry_point="sarsalab.envs.robot_gym:RobotEnv")
+        gymnasium.register(
+            id="sarsalab/Robot-v0", entry_point="sarsalab.envs.robot.gym_env:RobotEnv"
+        )
 except ImportError:  # pragma: no cover
     pass
 

@@ -54,6 +54,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -170,27 +171,43 @@ def _reachable(full, starts):
     return np.nonzero(seen)[0]
 
 
+class TrackArrays(NamedTuple):
+    """What the compiled kernels read of a track (:meth:`Track.arrays`): the transition
+    ``table`` (states x 9, int32: a next state, TERMINAL or RESTART), the same as one flat
+    vector ``flat`` (for prefetch hints), the ``start_states`` and the ``slip``
+    probability."""
+
+    table: np.ndarray
+    flat: np.ndarray
+    start_states: np.ndarray
+    slip: float
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def reset_kernel(start_states, world):
-    """A trial's first state: a uniformly random start cell at zero velocity."""
+def reset_kernel(track, world):
+    """A trial's first state: a uniformly random start cell at zero velocity
+    (``track`` a :class:`TrackArrays`)."""
+    start_states = track.start_states
     return start_states[_rng.randint(world, start_states.shape[0])]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def step_kernel(table, start_states, slip, s, a, world):
-    """One environment step from state ``s`` with action ``a``.
+def step_kernel(track, s, a, world):
+    """One environment step from state ``s`` with action ``a`` (``track`` a
+    :class:`TrackArrays`).
 
     Returns ``(next_state, outcome)`` with outcome MOVED, FINISHED (the trial ends; the
     next state is -1) or RESTARTED (the car left the track and now stands on a random start
     cell).  The payoff is always -1.  The world stream is drawn once for the slip on every
     step, so that streams stay aligned across learners, and once more on a restart.
     """
-    if _rng.uniform(world) < slip:
+    if _rng.uniform(world) < track.slip:
         a = NO_ACCEL
-    nxt = table[s, a]
+    nxt = track.table[s, a]
     if nxt == TERMINAL:
         return -1, FINISHED
     if nxt == RESTART:
+        start_states = track.start_states
         return start_states[_rng.randint(world, start_states.shape[0])], RESTARTED
     return nxt, MOVED
 
@@ -299,6 +316,11 @@ class Track:
             arr.setflags(write=False)
 
     # -- construction ----------------------------------------------------------------------
+    def arrays(self) -> TrackArrays:
+        """The kernels' record of this track (:class:`TrackArrays`)."""
+        return TrackArrays(self.table, self.table.reshape(-1), self.start_states,
+                           float(self.slip))  # fmt: skip
+
     @classmethod
     def from_text(cls, text: str, name: str = "custom", **kw) -> Track:
         """Parse a track from its text (validated: unknown cells, ragged rows, no S or F)."""
@@ -467,6 +489,7 @@ if gym is not None:
             **track_kw,
         ):
             self.track = load_track(track, **track_kw)
+            self._arrays = self.track.arrays()
             if render_mode not in (None, "ansi"):
                 raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
             self.render_mode = render_mode
@@ -493,7 +516,7 @@ if gym is not None:
                 # the compiled core draws from its own stream, seeded from Gymnasium's
                 self._world = _rng.make_stream(int(self.np_random.integers(2**63)), _rng.WORLD)
                 self._seeded = True
-            self._s = int(reset_kernel(self.track.start_states, self._world))
+            self._s = int(reset_kernel(self._arrays, self._world))
             self._t = 0
             return self._obs(), {"state": self._s}
 
@@ -502,10 +525,7 @@ if gym is not None:
                 raise RuntimeError("call reset() first: no trial is running")
             if not self.action_space.contains(action):
                 raise ValueError(f"action {action!r} is not in Discrete(9)")
-            tr = self.track
-            nxt, outcome = step_kernel(
-                tr.table, tr.start_states, tr.slip, self._s, int(action), self._world
-            )
+            nxt, outcome = step_kernel(self._arrays, self._s, int(action), self._world)
             self._t += 1
             truncated = self.max_episode_steps is not None and self._t >= self.max_episode_steps
             info = {"restarted": outcome == RESTARTED}

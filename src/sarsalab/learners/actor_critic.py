@@ -92,6 +92,16 @@ state; ``mean_actions[e]`` averages ``start_actions`` over the last 100 trials.
 
 Divergence as in chapter 4: a TD error that is not finite, or a weight beyond 1e15 at
 the end of a trial, ends the run with ``status="diverged"``.
+
+Records (module level, so numba caches the kernels that take them): :class:`Tables`
+(the architecture's tables), :class:`ACHyper` (the constants), :class:`ACPass` (one pass
+over every network at a state, at ``x_t`` and ``x_{t+1}``), :class:`Shared`,
+:class:`Draw` (how a pass chooses), :class:`Restart` (the remedy's state),
+:class:`PolicyLog` and :class:`ACPolicy` (a controller for evaluation), besides chapter
+4's ``Net`` and the core's (:mod:`sarsalab.learners.robot_core`).  The sizes are
+compile-time constants of the training kernel (a ``dims`` tuple for the others).
+Q-AHC's option selection is :func:`_act`; the TD error is Modified Q's,
+:func:`sarsalab.rules.modified_q`, through :func:`sarsalab.rules.td_errors`.
 """
 
 from __future__ import annotations
@@ -99,6 +109,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -114,44 +125,30 @@ from sarsalab.approx.gaussian import (
 )
 from sarsalab.approx.mlp import (
     Layout,
-    _decay_only,
-    _with_gradient,
-    all_within,
+    decay_block,
     forward_one,
     gradient,
     init_weights,
+    update_block,
 )
-from sarsalab.envs import robot as env
 from sarsalab.envs.robot import (
-    CRASH,
-    GOAL,
-    M_GOAL_X,
-    M_GOAL_Y,
+    AGENT,
+    INIT,
     N_INPUTS,
     RUNNING,
     TIMEOUT,
     W_D,
-    W_GOAL_R,
     RobotWorld,
+    action_bounds,
     final_payoff,
     generate_room,
-    new_goal,
+    move_real,
+    new_body,
     observe,
 )
-from sarsalab.learners.connectionist import (
-    _BLOWUP,
-    DIVERGED,
-    OK,
-    RobotTrainResult,
-    _first_room,
-    _place_target,
-    _polygons,
-    _seed,
-    _select,
-    _start_pose,
-    _target_arrays,
-    _temperature,
-)
+from sarsalab.learners import robot_core as core
+from sarsalab.learners.connectionist import Net, RobotTrainResult
+from sarsalab.rules import MODIFIED, td_errors
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
 
 STEERING_LEARNERS = ("ahc", "srv", "q-ahc")
@@ -380,7 +377,7 @@ def initial_weights(params: ACParams, seed: int) -> np.ndarray:
     network's output bias is set to the logit of its element's initial mean."""
     lay = params.layout()
     arch = params.architecture()
-    w = init_weights(lay, _rng.make_stream(seed, env.INIT), params.init_scale)
+    w = init_weights(lay, _rng.make_stream(seed, INIT), params.init_scale)
     nb = lay.hidden_block + lay.output_block
     for e in range(arch.n_el):
         m = arch.spread_mu[e]
@@ -404,14 +401,183 @@ class ACTrainResult(RobotTrainResult):
 
 
 # --------------------------------------------------------------------------------------------
+# records
+
+
+class Tables(NamedTuple):
+    """The architecture's tables (:class:`Architecture`) as the kernels read them (int64,
+    ``el_lo``/``el_hi`` float64, ``opt_elem`` 2-d)."""
+
+    sys_lo: np.ndarray
+    sys_n: np.ndarray
+    comp_sys: np.ndarray
+    opt_elem: np.ndarray
+    el_mu: np.ndarray
+    el_sig: np.ndarray
+    el_lo: np.ndarray
+    el_hi: np.ndarray
+    net_sys: np.ndarray
+    el_comp: np.ndarray
+
+
+class ACHyper(NamedTuple):
+    """A chapter-5 learner's constants: ``lam``, ``gamma``, ``eta`` (0 in evaluation:
+    nothing learns), the sigma range ``smin``, ``smax`` (fractions of a range), the
+    temperature schedule ``t_start``, ``t_end``, ``t_trials``, the world's ``max_steps`` and
+    the action's bounds ``act_lo``, ``act_hi`` (world units, one per component)."""
+
+    lam: float
+    gamma: float
+    eta: float
+    smin: float
+    smax: float
+    t_start: float
+    t_end: float
+    t_trials: int
+    max_steps: int
+    act_lo: np.ndarray
+    act_hi: np.ndarray
+
+
+class ACPass(NamedTuple):
+    """One pass over every network at a state: inputs ``x``, hidden units ``hid``, the
+    networks' outputs ``out``, the gradient buffer ``g``, each system's option ``opt``
+    (int64) and each component's bounded action ``u`` (a fraction of its range)."""
+
+    x: np.ndarray
+    hid: np.ndarray
+    out: np.ndarray
+    g: np.ndarray
+    opt: np.ndarray
+    u: np.ndarray
+
+
+class Shared(NamedTuple):
+    """Scratch every pass shares: the selector's values ``qs`` and probabilities ``p``,
+    each system's TD error ``d``."""
+
+    qs: np.ndarray
+    p: np.ndarray
+    d: np.ndarray
+
+
+class Draw(NamedTuple):
+    """How a pass chooses: ``temp`` (0: greedy), the ``rng`` (agent stream), ``noise``
+    (False: the action is the mean), and ``given`` with ``opt`` (index within each system)
+    and ``normals`` (per component) to take given choices instead (the sequence tests)."""
+
+    temp: float
+    rng: np.ndarray
+    noise: bool
+    given: bool
+    opt: np.ndarray
+    normals: np.ndarray
+
+
+class Restart(NamedTuple):
+    """The restart remedy (module docstring): ``after`` (N agent steps), ``bonus`` (b),
+    ``decay`` (beta), ``scale`` (the fresh weights' +-init_scale), ``rng`` (the RESTART
+    stream), each element's ``idle`` count (int64) and ``bonus_el``, and ``counts``
+    (trials x elements, int32: the restarts made at the start of each trial)."""
+
+    after: int
+    bonus: float
+    decay: float
+    scale: float
+    rng: np.ndarray
+    idle: np.ndarray
+    bonus_el: np.ndarray
+    counts: np.ndarray
+
+
+class PolicyLog(NamedTuple):
+    """Per trial: ``selected`` (steps each option was selected), ``mu0`` / ``sig0`` (each
+    element's bounded mean and sigma, world units, at the trial's first state)."""
+
+    selected: np.ndarray
+    mu0: np.ndarray
+    sig0: np.ndarray
+
+
+class ACPolicy(NamedTuple):
+    """A trained controller for evaluation: its layout ``dims`` (:func:`dims_of`), tables,
+    constants (eta 0: nothing learns), weights and how it draws (``temp``, ``noise``);
+    ``steering``: the speed is the world's ``d``; ``restart``: a remedy state that is
+    never read (evaluation uses no bonus)."""
+
+    dims: tuple
+    tables: Tables
+    hyper: ACHyper
+    w: np.ndarray
+    temp: float
+    noise: bool
+    steering: bool
+    restart: Restart
+
+
+def tables_of(arch: Architecture) -> Tables:
+    return Tables(arch.sys_lo, arch.sys_n, arch.comp_sys, arch.opt_elem, arch.el_mu,
+                  arch.el_sig, arch.el_lo, arch.el_hi, arch.net_sys, arch.el_comp)  # fmt: skip
+
+
+def hyper_of(params: ACParams, max_steps: int, act_lo: np.ndarray, act_hi: np.ndarray, *,
+             eta: float | None = None) -> ACHyper:  # fmt: skip
+    """The constants of ``params`` with the action bounds ``act_lo, act_hi`` (world units;
+    the bandit's are fractions) and ``eta`` unless given (0 for evaluation)."""
+    return ACHyper(
+        float(params.lam), float(params.gamma), float(params.eta if eta is None else eta),
+        float(params.sigma_min), float(params.sigma_max), float(params.t_start),
+        float(params.t_end), int(params.t_trials), int(max_steps),
+        np.ascontiguousarray(act_lo, dtype=np.float64),
+        np.ascontiguousarray(act_hi, dtype=np.float64),
+    )  # fmt: skip
+
+
+def dims_of(params: ACParams, arch: Architecture) -> tuple:
+    """``(n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted)``: what the training
+    kernel has as compile-time constants, as a tuple for the other kernels."""
+    return (N_INPUTS, int(params.hidden), int(arch.n_nets), int(arch.n_sys), int(arch.n_comp),
+            int(arch.n_el), BOUNDS.index(params.bound), bool(params.boosted))  # fmt: skip
+
+
+def new_acpass(arch: Architecture, n_hid: int, n_w: int) -> ACPass:
+    n_net = arch.n_nets
+    return ACPass(np.zeros(N_INPUTS), np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
+                  np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_comp))  # fmt: skip
+
+
+def new_shared(arch: Architecture) -> Shared:
+    return Shared(np.zeros(arch.n_nets), np.zeros(arch.n_nets), np.zeros(arch.n_sys))
+
+
+def no_restart(arch: Architecture, rows: int = 1) -> Restart:
+    return Restart(1, 0.0, 1.0, 0.0, np.array([1, 2], dtype=np.uint64),
+                   np.zeros(arch.n_el, dtype=np.int64), np.zeros(arch.n_el),
+                   np.zeros((rows, arch.n_el), dtype=np.int32))  # fmt: skip
+
+
+def restart_of(params: ACParams, arch: Architecture, seed: int, rows: int) -> Restart:
+    return Restart(int(params.restart_after), float(params.bonus), float(params.bonus_decay),
+                   float(params.init_scale), _rng.make_stream(seed, RESTART),
+                   np.zeros(arch.n_el, dtype=np.int64), np.zeros(arch.n_el),
+                   np.zeros((rows, arch.n_el), dtype=np.int32))  # fmt: skip
+
+
+def _no_given(arch: Architecture) -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_comp)
+
+
+# --------------------------------------------------------------------------------------------
 # compiled pieces
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _bonus_values(out, lo, k, opt_elem, n_comp, bonus_el, idle, decay, qs):
+def _bonus_values(out, lo, k, opt_elem, n_comp, restart, qs):
     """The restart remedy's selector values ``qs[i] = Q_i + max bonus of option i's
     elements``, the idle counts from the greedy option (first largest value) and the
     bonuses' decay, for the system of options ``lo .. lo + k - 1`` (see :func:`_act`)."""
+    bonus_el = restart.bonus_el
+    idle = restart.idle
     best = 0
     for i in range(k):
         b = 0.0
@@ -433,7 +599,7 @@ def _bonus_values(out, lo, k, opt_elem, n_comp, bonus_el, idle, decay, qs):
                     first = False
             if first:
                 idle[el] += 1
-                bonus_el[el] *= decay
+                bonus_el[el] *= restart.decay
     for c in range(n_comp):
         el = opt_elem[lo + best, c]
         if el >= 0:
@@ -441,26 +607,26 @@ def _bonus_values(out, lo, k, opt_elem, n_comp, bonus_el, idle, decay, qs):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _act(
-    w, x, hid, out, g, opt, u, qs, p, temp, rng, use_given, given_opt, given_noise, noise,
-    n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin, smax, mode, rs_on,
-    bonus_el, idle, decay,
-):  # fmt: skip
-    """Select every system's option and every component's action at ``x`` (into ``opt``
-    and the bounded fractions ``u``), leaving the networks' outputs in ``out`` and the
-    gradients (module docstring) in ``g``; returns the bit set of the networks that got
-    a gradient.  ``use_given``: options (index within each system) and standard normals
-    come from ``given_opt``, ``given_noise``; ``noise`` False: the action is the mean.
-    ``tabs`` is ``(sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)`` (a
-    tuple: CPython passes a call of more than 30 arguments as ``*args``, which numba
-    cannot inline).
+def _act(dims, tables, hyper, w, ps, shared, draw, rs_on, restart):
+    """Select every system's option and every component's action at ``ps.x`` (into
+    ``ps.opt`` and the bounded fractions ``ps.u``), leaving the networks' outputs in
+    ``ps.out`` and the gradients (module docstring) in ``ps.g``; returns the bit set of the
+    networks that got a gradient.  ``draw`` says how (:class:`Draw`: Boltzmann at its
+    temperature or greedy, or the given options and normals; ``noise`` False: the action
+    is the mean).
 
     ``rs_on`` (the restart remedy, module docstring): the selector's values are ``Q +``
     the option's bonus (the largest ``bonus_el`` of its elements); each element's ``idle``
     count is set to 0 if it is in the greedy option (first largest value) and else
     increased by 1; then every bonus of the system's elements is multiplied by ``decay``.
     The TD error (``out``) never sees a bonus."""
-    sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi = tabs
+    n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
+    sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi, net_sys, el_comp = tables
+    x, hid, out, g, opt, u = ps
+    qs = shared.qs
+    eta = hyper.eta
+    smin = hyper.smin
+    smax = hyper.smax
     active = 0
     for s in range(n_sys):
         lo = sys_lo[s]
@@ -468,16 +634,16 @@ def _act(
         for i in range(k):
             forward_one(w, x, n_in, n_hid, n_net, False, hid, out, lo + i)
         if rs_on and k > 1:
-            _bonus_values(out, lo, k, opt_elem, n_comp, bonus_el, idle, decay, qs)
+            _bonus_values(out, lo, k, opt_elem, n_comp, restart, qs)
         else:
             for i in range(k):
                 qs[i] = out[lo + i]
         if k == 1:
             o = lo
-        elif use_given:
-            o = lo + given_opt[s]
+        elif draw.given:
+            o = lo + draw.opt[s]
         else:
-            o = lo + _select(temp, qs, rng, p, k)
+            o = lo + core.select(draw.temp, qs, draw.rng, shared.p, k)
         opt[s] = o
         gradient(w, x, n_in, n_hid, n_net, False, hid, out, o, eta, g)
         active |= 1 << o
@@ -495,12 +661,12 @@ def _act(
             sigma = span * sigma_of(out[sg], smin, smax)
         else:
             sigma = span * srv_sigma(out[opt[s]], smin, smax)
-        if not noise:
+        if not draw.noise:
             z = mu
-        elif use_given:
-            z = mu + sigma * given_noise[c]
+        elif draw.given:
+            z = mu + sigma * draw.normals[c]
         else:
-            z = mu + sigma * normal(rng)
+            z = mu + sigma * normal(draw.rng)
         u[c] = bound(z, lo_e, lo_e + span, mode)
         c_mu, c_sig = ll_coefficients(z, mu, sigma, boosted)
         gradient(w, x, n_in, n_hid, n_net, False, hid, out, m, eta * c_mu * span, g)
@@ -519,91 +685,113 @@ def _fresh_net(w, lo, nb, scale, rng):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _restart_elements(
-    w, nb, n_el, el_mu, el_sig, idle, bonus_el, restart_after, bonus, scale, rng, count_row,
-):  # fmt: skip
+def _restart_elements(w, nb, n_el, tables, restart, row):
     """The restart remedy at the start of a trial (module docstring): every element idle
-    for ``restart_after`` steps or more gets fresh networks from ``rng`` (mean network:
-    ``nb`` uniforms in +-scale, then its output bias the logit of ``0.05 + 0.9 U``;
-    sigma network: ``nb`` uniforms), idle count 0, bonus ``bonus``; counted in
-    ``count_row``."""
+    for ``restart.after`` steps or more gets fresh networks from ``restart.rng`` (mean
+    network: ``nb`` uniforms in +-scale, then its output bias the logit of ``0.05 + 0.9 U``;
+    sigma network: ``nb`` uniforms), idle count 0, bonus ``restart.bonus``; counted in
+    ``restart.counts[row]``."""
+    idle = restart.idle
+    rng = restart.rng
     for el in range(n_el):
-        if idle[el] < restart_after:
+        if idle[el] < restart.after:
             continue
-        lo = el_mu[el] * nb
-        _fresh_net(w, lo, nb, scale, rng)
+        lo = tables.el_mu[el] * nb
+        _fresh_net(w, lo, nb, restart.scale, rng)
         m = 0.05 + 0.9 * _rng.uniform(rng)
         w[lo + nb - 1] = math.log(m / (1.0 - m))
-        if el_sig[el] >= 0:
-            _fresh_net(w, el_sig[el] * nb, nb, scale, rng)
+        sg = tables.el_sig[el]
+        if sg >= 0:
+            _fresh_net(w, sg * nb, nb, restart.scale, rng)
         idle[el] = 0
-        bonus_el[el] = bonus
-        count_row[el] += 1
+        restart.bonus_el[el] = restart.bonus
+        restart.counts[row, el] += 1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _td_update(
-    w, e, g, out_t, out_n, opt_t, opt_n, d, r, gamma, lam, finished, n_sys, n_net, nb,
-    net_sys, active, live,
-):  # fmt: skip
-    """Each system's TD error (eq. 5.1 / 5.6) into ``d``, then every network ``j``:
-    ``w += d_s (g + e); e = gamma lambda (e + g)`` (``g`` only on ``active`` networks;
-    networks whose traces are exactly 0 and that get no gradient are skipped, which
-    changes no number).  Returns ``(ok, live)``; nothing changes if an error is not
+def _td_update(dims, tables, hyper, net, now, nxt, d, r, finished, active, live):
+    """Each system's TD error into ``d`` (eqs. 5.1 and 5.6: Modified Q's, from
+    :mod:`sarsalab.rules`, with the option each system selects next), then every network
+    ``j``: ``w += d_s (g + e); e = gamma lambda (e + g)`` (``g`` only on ``active``
+    networks; networks whose traces are exactly 0 and that get no gradient are skipped,
+    which changes no number).  Returns ``(ok, live)``; nothing changes if an error is not
     finite."""
+    n_in, n_hid, n_net, n_sys = dims[0], dims[1], dims[2], dims[3]
+    nb = n_hid * (n_in + 1) + n_hid + 1
+    w, e = net
+    out_t = now.out
+    out_n = nxt.out
+    decay = 0.0
     for s in range(n_sys):
-        q = out_t[opt_t[s]]
-        if finished:
-            d[s] = r - q
-        else:
-            d[s] = r + gamma * out_n[opt_n[s]] - q
-        if not math.isfinite(d[s]):
+        q_sel = out_t[now.opt[s]]
+        next_sel = 0.0 if finished else out_n[nxt.opt[s]]
+        # eq. 5.6 (and eq. 5.1 for one option) is Modified Q's error; no other number is read
+        d_new, _d_old, decay = td_errors(
+            MODIFIED, r, hyper.gamma, finished, q_sel, 0.0, 0.0, next_sel, 0.0, 0.0, 0.0
+        )
+        d[s] = d_new
+        if not math.isfinite(d_new):
             return False, live
-    factor = 0.0 if finished else gamma * lam
+    factor = 0.0 if finished else decay * hyper.lam
+    g = now.g
     for j in range(n_net):
         lo = j * nb
-        dj = d[net_sys[j]]
+        dj = d[tables.net_sys[j]]
         if (active >> j) & 1:
-            _with_gradient(w, e, g, lo, lo + nb, dj, dj, factor)
+            update_block(w, e, g, lo, lo + nb, dj, dj, factor)
         elif (live >> j) & 1:
-            _decay_only(w, e, lo, lo + nb, dj, factor)
+            decay_block(w, e, lo, lo + nb, dj, factor)
     if factor == 0.0:
         return True, 0
     return True, live | active
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _element_means(
-    w, x, hid, out, n_in, n_hid, n_net, n_el, el_mu, el_sig, el_lo, el_hi, el_comp,
-    comp_sys, sys_lo, smin, smax, mode, act_lo, act_hi, mu_row, sig_row,
-):  # fmt: skip
-    """Every element's bounded mean action and sigma at ``x``, in world units."""
+def _element_means(dims, tables, hyper, w, x, hid, out, mu_row, sig_row):
+    """Every element's bounded mean action and sigma at ``x``, in world units (``hid``
+    and ``out`` are scratch)."""
+    n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
+    act_lo = hyper.act_lo
+    act_hi = hyper.act_hi
     for el in range(n_el):
-        c = el_comp[el]
-        m = el_mu[el]
+        c = tables.el_comp[el]
+        m = tables.el_mu[el]
         forward_one(w, x, n_in, n_hid, n_net, False, hid, out, m)
-        lo_e = el_lo[el]
-        span = el_hi[el] - lo_e
+        lo_e = tables.el_lo[el]
+        span = tables.el_hi[el] - lo_e
         scale = act_hi[c] - act_lo[c]
         mu_row[el] = act_lo[c] + scale * bound(lo_e + span * out[m], lo_e, lo_e + span, mode)
-        sg = el_sig[el]
+        sg = tables.el_sig[el]
         if sg >= 0:
             forward_one(w, x, n_in, n_hid, n_net, False, hid, out, sg)
-            sig_row[el] = scale * span * sigma_of(out[sg], smin, smax)
+            sig_row[el] = scale * span * sigma_of(out[sg], hyper.smin, hyper.smax)
         else:
-            v = sys_lo[comp_sys[c]]
+            v = tables.sys_lo[tables.comp_sys[c]]
             forward_one(w, x, n_in, n_hid, n_net, False, hid, out, v)
-            sig_row[el] = scale * span * srv_sigma(out[v], smin, smax)
+            sig_row[el] = scale * span * srv_sigma(out[v], hyper.smin, hyper.smax)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _world_action(world, hyper, u, steering, ratio):
+    """``(turn, speed)`` in world units of the bounded fractions ``u``: turn
+    ``lo + (hi - lo) u_0``; speed the world's ``d`` (steering) or ``ratio`` times
+    ``lo + (hi - lo) u_1`` (vector; ``ratio`` the catcher target's speed factor, else 1)."""
+    act_lo = hyper.act_lo
+    act_hi = hyper.act_hi
+    turn = act_lo[0] + (act_hi[0] - act_lo[0]) * u[0]
+    if steering:
+        return turn, world.wp[W_D]
+    speed = act_lo[1] + (act_hi[1] - act_lo[1]) * u[1]
+    if ratio != 1.0:
+        speed = ratio * speed
+    return turn, speed
 
 
 _TRAIN_KERNELS: dict = {}
 
 
-def _train_kernel(
-    n_hid: int, arch: Architecture, mode: int, boosted: bool, steering: bool, restart: bool
-):
-    key = (N_INPUTS, n_hid, arch.n_nets, arch.n_sys, arch.n_comp, arch.n_el, mode,
-           bool(boosted), bool(steering), bool(restart))  # fmt: skip
+def _train_kernel(dims: tuple, steering: bool, restart: bool):
+    key = (*dims, bool(steering), bool(restart))
     if key not in _TRAIN_KERNELS:
         _TRAIN_KERNELS[key] = _make_train_kernel(*key)
     return _TRAIN_KERNELS[key]
@@ -611,175 +799,153 @@ def _train_kernel(
 
 def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, STEERING, RESTART):  # noqa: N803, E501
     """The training loop with the sizes, bound, boost, task and restart remedy as
-    compile-time constants
-    (fixed-trip loops, as connectionist's kernels), no reference counting, no
-    allocation: all scratch comes in as arguments."""
+    compile-time constants (fixed-trip loops, as connectionist's kernels), no reference
+    counting, no allocation: all scratch comes in as arguments, grouped in records."""
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def _train(
-        wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, sys_lo, sys_n,
-        comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi, net_sys, el_comp, act_lo, act_hi,
-        lam, gamma, eta, smin, smax, t_start, t_end, t_trials, trial0, trial1, max_steps,
-        w, e, g_t, g_n, x_t, x_n, hid_t, hid_n, out_t, out_n, opt_t, opt_n, u_t, u_n, qs, p,
-        d, gi, gz, payoff_out, steps_out, outcome_out, updates_out, rooms_out, sel_out,
-        mu0_out, sig0_out, updates, restart_after, bonus, decay, init_scale, rs_rng, idle,
-        bonus_el, restarts_out,
-    ):  # fmt: skip
+    def _train(world, body, streams, tables, hyper, net, now, nxt, shared, logs, restart,
+               span):  # fmt: skip
+        """Trials ``span = (trial0, trial1, updates so far)`` of a run; returns ``(status,
+        trials_done, updates)``.  ``logs = (TrialLog, PolicyLog)``."""
+        dims = (N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED)
         n_in = N_IN
         n_hid = N_HID
-        n_net = N_NET
-        n_sys = N_SYS
-        n_comp = N_COMP
         n_el = N_EL
-        mode = MODE
-        boosted = BOOSTED
         nb = n_hid * (n_in + 1) + n_hid + 1
-        n_w = w.shape[0]
-        tabs = (sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)
+        trial0, trial1, updates = span
+        log, plog = logs
+        rooms, agent, events = streams
+        max_steps = hyper.max_steps
+        w, e = net
+        given_opt = now.opt  # not read: training draws its own options and normals
+        given_z = now.u
         for trial in range(trial0, trial1):
-            temp = _temperature(trial, t_start, t_end, t_trials)
-            generate_room(wp, rooms, meta, segs, circs, bounds, pose)
-            rooms_out[trial, 0] = meta[M_GOAL_X]
-            rooms_out[trial, 1] = meta[M_GOAL_Y]
-            rooms_out[trial, 2] = pose[0]
-            rooms_out[trial, 3] = pose[1]
-            rooms_out[trial, 4] = pose[2]
-            for j in range(n_w):
+            temp = core.temperature(trial, hyper.t_start, hyper.t_end, hyper.t_trials)
+            draw = Draw(temp, agent, True, False, given_opt, given_z)
+            generate_room(world, rooms, body)
+            core.log_trial_start(log, trial, world, body)
+            for j in range(w.shape[0]):
                 e[j] = 0.0
             live = 0
             if RESTART:
-                _restart_elements(w, nb, n_el, el_mu, el_sig, idle, bonus_el, restart_after,
-                                  bonus, init_scale, rs_rng, restarts_out[trial])  # fmt: skip
+                _restart_elements(w, nb, n_el, tables, restart, trial)
             steps = max_steps
             outcome = TIMEOUT
             r = 0.0
             ok = True
-            observe(wp, meta, segs, circs, pose, raw, x_t)
-            _element_means(w, x_t, hid_n, out_n, n_in, n_hid, n_net, n_el, el_mu, el_sig,
-                           el_lo, el_hi, el_comp, comp_sys, sys_lo, smin, smax, mode, act_lo,
-                           act_hi, mu0_out[trial], sig0_out[trial])  # fmt: skip
-            act_t = _act(w, x_t, hid_t, out_t, g_t, opt_t, u_t, qs, p, temp, agent, False, gi,
-                         gz, True, n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin,
-                         smax, mode, RESTART, bonus_el, idle, decay)  # fmt: skip
+            pt = now
+            pn = nxt
+            observe(world, body, pt.x)
+            _element_means(dims, tables, hyper, w, pt.x, pn.hid, pn.out, plog.mu0[trial],
+                           plog.sig0[trial])  # fmt: skip
+            act_t = _act(dims, tables, hyper, w, pt, shared, draw, RESTART, restart)
             for t in range(max_steps):
-                for s in range(n_sys):
-                    sel_out[trial, opt_t[s]] += 1
-                turn = act_lo[0] + (act_hi[0] - act_lo[0]) * u_t[0]
-                if STEERING:
-                    speed = wp[W_D]
-                else:
-                    speed = act_lo[1] + (act_hi[1] - act_lo[1]) * u_t[1]
-                out = env.move_real(wp, meta, segs, circs, bounds, pose, turn, speed, events)
+                for s in range(N_SYS):
+                    plog.selected[trial, pt.opt[s]] += 1
+                turn, speed = _world_action(world, hyper, pt.u, STEERING, 1.0)
+                out = move_real(world, body, turn, speed, events)
                 finished = out != RUNNING or t + 1 == max_steps
                 act_n = 0
                 if finished:
                     if out != RUNNING:
                         outcome = out
-                    r = final_payoff(wp, meta, pose, outcome)
+                    r = final_payoff(world, body, outcome)
                 else:
-                    observe(wp, meta, segs, circs, pose, raw, x_n)
-                    act_n = _act(w, x_n, hid_n, out_n, g_n, opt_n, u_n, qs, p, temp, agent,
-                                 False, gi, gz, True, n_in, n_hid, n_net, n_sys, n_comp, tabs,
-                                 eta, boosted, smin, smax, mode, RESTART, bonus_el, idle,
-                                 decay)  # fmt: skip
-                ok, live = _td_update(w, e, g_t, out_t, out_n, opt_t, opt_n, d, r, gamma, lam,
-                                      finished, n_sys, n_net, nb, net_sys, act_t, live)  # fmt: skip
+                    observe(world, body, pn.x)
+                    act_n = _act(dims, tables, hyper, w, pn, shared, draw, RESTART, restart)
+                ok, live = _td_update(dims, tables, hyper, net, pt, pn, shared.d, r, finished,
+                                      act_t, live)  # fmt: skip
                 updates += 1
                 if finished or not ok:
                     steps = t + 1
                     break
-                x_t, x_n = x_n, x_t
-                hid_t, hid_n = hid_n, hid_t
-                out_t, out_n = out_n, out_t
-                g_t, g_n = g_n, g_t
-                opt_t, opt_n = opt_n, opt_t
-                u_t, u_n = u_n, u_t
+                pt, pn = pn, pt
                 act_t = act_n
-            payoff_out[trial] = r
-            steps_out[trial] = steps
-            outcome_out[trial] = outcome
-            updates_out[trial] = updates
-            if not ok or not all_within(w, _BLOWUP):
-                return DIVERGED, trial + 1, updates
-        return OK, trial1, updates
+            core.log_trial_end(log, trial, r, steps, outcome, updates)
+            if core.diverged(ok, w):
+                return core.DIVERGED, trial + 1, updates
+        return core.OK, trial1, updates
 
     return _train
 
 
 # --------------------------------------------------------------------------------------------
-# the same update over given sequences, and a one-state bandit (tests; reference_ac.py)
+# the same update over given sequences, and a one-state bandit (tests; reference.actor_critic)
+
+
+class Sequence(NamedTuple):
+    """A given sequence: inputs ``X`` (n, 26), options ``O`` (n, systems), standard
+    normals ``NZ`` (n, components), payoffs ``R`` and trial ends ``TERM`` (n,)."""
+
+    X: np.ndarray
+    O: np.ndarray  # noqa: E741 (the thesis's o for options)
+    NZ: np.ndarray
+    R: np.ndarray
+    TERM: np.ndarray
+
+
+class SequenceOut(NamedTuple):
+    """Per row: weights after its update ``W``, each system's TD error ``D``, the bounded
+    actions ``U`` and each element's bonus ``bonus``."""
+
+    W: np.ndarray
+    D: np.ndarray
+    U: np.ndarray
+    bonus: np.ndarray
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _given(ps, x, draw, o, nz):
+    """``ps`` at inputs ``x`` and ``draw`` with the given options ``o`` and normals ``nz``."""
+    return (ACPass(x, ps.hid, ps.out, ps.g, ps.opt, ps.u),
+            Draw(draw.temp, draw.rng, draw.noise, True, o, nz))  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
-def _sequence(
-    n_in, n_hid, n_net, n_sys, n_comp, sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig,
-    el_lo, el_hi, net_sys, lam, gamma, eta, boosted, smin, smax, mode, w, X, O, NZ, R, TERM,
-    W_out, D_out, U_out, rs_on, restart_after, bonus, decay, init_scale, rs_rng, idle,
-    bonus_el, restarts_out, bonus_out,
-):  # fmt: skip
+def _sequence(dims, tables, hyper, w, seq, out, rs_on, restart):
+    """The training loop's update over a given sequence (``seq``), results into ``out``."""
+    n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
     n_w = w.shape[0]
-    n_el = el_mu.shape[0]
     nb = n_hid * (n_in + 1) + n_hid + 1
-    e = np.zeros(n_w)
-    g_t = np.zeros(n_w)
-    g_n = np.zeros(n_w)
-    hid_t = np.zeros(n_net * n_hid)
-    hid_n = np.zeros(n_net * n_hid)
-    out_t = np.zeros(n_net)
-    out_n = np.zeros(n_net)
-    opt_t = np.zeros(n_sys, dtype=np.int64)
-    opt_n = np.zeros(n_sys, dtype=np.int64)
-    u_t = np.zeros(n_comp)
-    u_n = np.zeros(n_comp)
-    d = np.zeros(n_sys)
-    qs = np.zeros(n_net)
-    p = np.zeros(n_net)
-    dummy = np.array([1, 2], dtype=np.uint64)
-    tabs = (sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)
+    net = Net(w, np.zeros(n_w))
+    X, O, NZ, R, TERM = seq
+    pt = ACPass(X[0], np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
+                np.zeros(n_sys, dtype=np.int64), np.zeros(n_comp))  # fmt: skip
+    pn = ACPass(X[0], np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
+                np.zeros(n_sys, dtype=np.int64), np.zeros(n_comp))  # fmt: skip
+    shared = Shared(np.zeros(n_net), np.zeros(n_net), np.zeros(n_sys))
+    base = Draw(1.0, np.array([1, 2], dtype=np.uint64), True, True, O[0], NZ[0])
     start = True
     live = 0
     act_t = 0
     for t in range(X.shape[0]):
         if start:
-            e[:] = 0.0
+            net.e[:] = 0.0
             live = 0
             if rs_on:
-                _restart_elements(w, nb, n_el, el_mu, el_sig, idle, bonus_el, restart_after,
-                                  bonus, init_scale, rs_rng, restarts_out[t])  # fmt: skip
-            act_t = _act(w, X[t], hid_t, out_t, g_t, opt_t, u_t, qs, p, 1.0, dummy, True, O[t],
-                         NZ[t], True, n_in, n_hid, n_net, n_sys, n_comp, tabs, eta, boosted,
-                         smin, smax, mode, rs_on, bonus_el, idle, decay)  # fmt: skip
+                _restart_elements(w, nb, n_el, tables, restart, t)
+            pt, draw = _given(pt, X[t], base, O[t], NZ[t])
+            act_t = _act(dims, tables, hyper, w, pt, shared, draw, rs_on, restart)
             start = False
         for c in range(n_comp):
-            U_out[t, c] = u_t[c]
+            out.U[t, c] = pt.u[c]
         finished = TERM[t]
         act_n = 0
         if not finished:
-            act_n = _act(w, X[t + 1], hid_n, out_n, g_n, opt_n, u_n, qs, p, 1.0, dummy, True,
-                         O[t + 1], NZ[t + 1], True, n_in, n_hid, n_net, n_sys, n_comp, tabs,
-                         eta, boosted, smin, smax, mode, rs_on, bonus_el, idle,
-                         decay)  # fmt: skip
-        _ok, live = _td_update(w, e, g_t, out_t, out_n, opt_t, opt_n, d, R[t], gamma, lam,
-                               finished, n_sys, n_net, nb, net_sys, act_t, live)  # fmt: skip
-        W_out[t] = w
+            pn, draw = _given(pn, X[t + 1], base, O[t + 1], NZ[t + 1])
+            act_n = _act(dims, tables, hyper, w, pn, shared, draw, rs_on, restart)
+        _ok, live = _td_update(dims, tables, hyper, net, pt, pn, shared.d, R[t], finished,
+                               act_t, live)  # fmt: skip
+        out.W[t] = w
         for s in range(n_sys):
-            D_out[t, s] = d[s]
+            out.D[t, s] = shared.d[s]
         for el in range(n_el):
-            bonus_out[t, el] = bonus_el[el]
+            out.bonus[t, el] = restart.bonus_el[el]
         if finished:
             start = True
         else:
-            hid_t, hid_n = hid_n, hid_t
-            out_t, out_n = out_n, out_t
-            g_t, g_n = g_n, g_t
-            opt_t, opt_n = opt_n, opt_t
-            u_t, u_n = u_n, u_t
+            pt, pn = pn, pt
             act_t = act_n
-
-
-def _kernel_consts(params: ACParams, arch: Architecture) -> tuple:
-    return (params.lam, params.gamma, params.eta, params.boosted, params.sigma_min,
-            params.sigma_max, BOUNDS.index(params.bound))  # fmt: skip
 
 
 def sequence_updates(
@@ -796,10 +962,11 @@ def sequence_updates(
     info: dict | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The compiled on-line update over a given sequence (format of
-    :mod:`sarsalab.reference_ac`): ``options[t, s]`` the option system ``s`` takes at row
-    ``t`` (index within the system; ignored for one-option systems), ``normals[t, c]`` the
-    standard normal of component ``c``.  Returns ``(W, D, U)``: the weights after each
-    row's update, each system's TD error, the bounded actions (fractions).
+    :mod:`sarsalab.reference.actor_critic`): ``options[t, s]`` the option system ``s``
+    takes at row ``t`` (index within the system; ignored for one-option systems),
+    ``normals[t, c]`` the standard normal of component ``c``.  Returns ``(W, D, U)``: the
+    weights after each row's update, each system's TD error, the bounded actions
+    (fractions).
 
     With ``params.restart`` the remedy runs as in training (the greedy option of the
     selector values counts, the given option is the one taken), its draws from the
@@ -811,7 +978,7 @@ def sequence_updates(
     w = lay.check_weights(w0).copy()
     X = np.ascontiguousarray(X, dtype=np.float64)
     n = len(X)
-    O = np.ascontiguousarray(options, dtype=np.int64).reshape(n, arch.n_sys)
+    O = np.ascontiguousarray(options, dtype=np.int64).reshape(n, arch.n_sys)  # noqa: E741
     NZ = np.ascontiguousarray(normals, dtype=np.float64).reshape(n, arch.n_comp)
     R = np.ascontiguousarray(R, dtype=np.float64)
     TERM = np.ascontiguousarray(TERM, dtype=np.bool_)
@@ -819,57 +986,46 @@ def sequence_updates(
         raise ConfigError("a sequence needs X (n, 26), R, TERM (n,), the last row terminal")
     if (O < 0).any() or (O >= arch.sys_n[None, :]).any():
         raise ConfigError("options must index each system's options")
-    W = np.empty((n, len(w)))
-    D = np.empty((n, arch.n_sys))
-    U = np.empty((n, arch.n_comp))
-    restarts = np.zeros((n, arch.n_el), dtype=np.int32)
-    bonus = np.zeros((n, arch.n_el))
-    _sequence(N_INPUTS, params.hidden, arch.n_nets, arch.n_sys, arch.n_comp, *arch.args(),
-              *_kernel_consts(params, arch), w, X, O, NZ, R, TERM, W, D, U, params.restart,
-              params.restart_after, params.bonus, params.bonus_decay, params.init_scale,
-              _rng.make_stream(_seed(restart_seed), RESTART), np.zeros(arch.n_el, np.int64),
-              np.zeros(arch.n_el), restarts, bonus)  # fmt: skip
+    out = SequenceOut(np.empty((n, len(w))), np.empty((n, arch.n_sys)),
+                      np.empty((n, arch.n_comp)), np.zeros((n, arch.n_el)))  # fmt: skip
+    restart = restart_of(params, arch, core.check_seed(restart_seed), n)
+    ones = np.ones(arch.n_comp)
+    _sequence(dims_of(params, arch), tables_of(arch), hyper_of(params, 1, 0 * ones, ones), w,
+              Sequence(X, O, NZ, R, TERM), out, params.restart, restart)  # fmt: skip
     if info is not None:
-        info["restarts"] = restarts
-        info["bonus"] = bonus
-    return W, D, U
+        info["restarts"] = restart.counts
+        info["bonus"] = out.bonus
+    return out.W, out.D, out.U
+
+
+class BanditOut(NamedTuple):
+    """Per bandit trial: each element's mean ``mu`` and ``sigma`` and the ``payoff``."""
+
+    mu: np.ndarray
+    sigma: np.ndarray
+    payoff: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
-def _bandit(
-    n_in, n_hid, n_net, n_sys, n_comp, sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig,
-    el_lo, el_hi, net_sys, el_comp, lam, gamma, eta, boosted, smin, smax, mode, w, x, a_star,
-    width, temp, n_trials, agent, act_lo, act_hi, mu_out, sig_out, pay_out,
-):  # fmt: skip
+def _bandit(dims, tables, hyper, w, x, a_star, width, draw, out):
+    n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
     n_w = w.shape[0]
-    nb = n_hid * (n_in + 1) + n_hid + 1
-    e = np.zeros(n_w)
-    g = np.zeros(n_w)
-    hid = np.zeros(n_net * n_hid)
-    out = np.zeros(n_net)
-    out_n = np.zeros(n_net)
-    opt = np.zeros(n_sys, dtype=np.int64)
-    u = np.zeros(n_comp)
-    d = np.zeros(n_sys)
-    qs = np.zeros(n_net)
-    p = np.zeros(n_net)
-    gi = np.zeros(n_sys, dtype=np.int64)
-    gz = np.zeros(n_comp)
-    tabs = (sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)
-    for i in range(n_trials):
-        _element_means(w, x, hid, out, n_in, n_hid, n_net, el_mu.shape[0], el_mu, el_sig,
-                       el_lo, el_hi, el_comp, comp_sys, sys_lo, smin, smax, mode, act_lo,
-                       act_hi, mu_out[i], sig_out[i])  # fmt: skip
-        act = _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, True, n_in,
-                   n_hid, n_net, n_sys, n_comp, tabs, eta, boosted, smin, smax, mode, False,
-                   gz, gi, 1.0)  # fmt: skip
+    net = Net(w, np.zeros(n_w))
+    ps = ACPass(x, np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
+                np.zeros(n_sys, dtype=np.int64), np.zeros(n_comp))  # fmt: skip
+    pn = ACPass(x, ps.hid, np.zeros(n_net), ps.g, ps.opt, ps.u)
+    shared = Shared(np.zeros(n_net), np.zeros(n_net), np.zeros(n_sys))
+    restart = Restart(1, 0.0, 1.0, 0.0, draw.rng, np.zeros(n_el, dtype=np.int64),
+                      np.zeros(n_el), np.zeros((1, n_el), dtype=np.int32))  # fmt: skip
+    for i in range(out.payoff.shape[0]):
+        _element_means(dims, tables, hyper, w, x, ps.hid, ps.out, out.mu[i], out.sigma[i])
+        act = _act(dims, tables, hyper, w, ps, shared, draw, False, restart)
         r = 1.0
         for c in range(n_comp):
-            dz = (u[c] - a_star[c]) / width
+            dz = (ps.u[c] - a_star[c]) / width
             r *= math.exp(-0.5 * dz * dz)
-        pay_out[i] = r
-        _td_update(w, e, g, out, out_n, opt, opt, d, r, gamma, lam, True, n_sys, n_net, nb,
-                   net_sys, act, 0)  # fmt: skip
+        out.payoff[i] = r
+        _td_update(dims, tables, hyper, net, ps, pn, shared.d, r, True, act, 0)
 
 
 def bandit_run(
@@ -891,15 +1047,14 @@ def bandit_run(
         raise ConfigError(f"a_star needs {arch.n_comp} numbers")
     w = initial_weights(params, seed)
     x = np.random.default_rng(seed).uniform(0.0, 1.0, N_INPUTS)
-    mu = np.zeros((n_trials, arch.n_el))
-    sig = np.zeros((n_trials, arch.n_el))
-    pay = np.zeros(n_trials)
+    out = BanditOut(np.zeros((n_trials, arch.n_el)), np.zeros((n_trials, arch.n_el)),
+                    np.zeros(n_trials))  # fmt: skip
     lo, hi = np.zeros(arch.n_comp), np.ones(arch.n_comp)
-    _bandit(N_INPUTS, params.hidden, arch.n_nets, arch.n_sys, arch.n_comp, *arch.args(),
-            arch.el_comp, *_kernel_consts(params, arch), w, x, a_star, float(width),
-            float(params.t_end), int(n_trials), _rng.make_stream(seed, env.AGENT), lo, hi, mu,
-            sig, pay)  # fmt: skip
-    return {"mu": mu, "sigma": sig, "payoff": pay, "weights": w}
+    no_opt, no_z = _no_given(arch)
+    draw = Draw(float(params.t_end), _rng.make_stream(seed, AGENT), True, False, no_opt, no_z)
+    _bandit(dims_of(params, arch), tables_of(arch), hyper_of(params, 1, lo, hi), w, x, a_star,
+            float(width), draw, out)  # fmt: skip
+    return {"mu": out.mu, "sigma": out.sigma, "payoff": out.payoff, "weights": w}
 
 
 # --------------------------------------------------------------------------------------------
@@ -938,7 +1093,7 @@ def train_ac(
     remedy)."""
     _check_world(world, params)
     n_trials = check_int("n_trials", n_trials, 0)
-    seed = _seed(seed)
+    seed = core.check_seed(seed)
     arch = params.architecture()
     lay = params.layout()
     if weights is None:
@@ -946,79 +1101,41 @@ def train_ac(
     else:
         w = lay.check_weights(weights).copy()
     n_w = lay.n_weights
-    n_net = arch.n_nets
-    max_steps = world.max_steps
-    wp = world.params_array()
-    meta, segs, circs, bounds = world.new_room()
-    rooms = _rng.make_stream(seed, env.ROOMS)
-    agent = _rng.make_stream(seed, env.AGENT)
-    events = _rng.make_stream(seed, env.EVENTS)
-    act_lo, act_hi = env.action_bounds(world.task)
-    scratch = (
-        np.zeros(n_w), np.zeros(n_w), np.zeros(n_w),  # e, g_t, g_n
-        np.zeros(N_INPUTS), np.zeros(N_INPUTS),  # x_t, x_n
-        np.zeros(n_net * lay.n_hid), np.zeros(n_net * lay.n_hid),  # hid
-        np.zeros(n_net), np.zeros(n_net),  # out
-        np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_sys, dtype=np.int64),  # opt
-        np.zeros(arch.n_comp), np.zeros(arch.n_comp),  # u
-        np.zeros(n_net), np.zeros(n_net), np.zeros(arch.n_sys),  # qs, p, d
-        np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_comp),  # unused given rows
+    dims = dims_of(params, arch)
+    log = core.new_log(n_trials)
+    plog = PolicyLog(np.zeros((n_trials, arch.n_opt), dtype=np.int32),
+                     np.zeros((n_trials, arch.n_el)), np.zeros((n_trials, arch.n_el)))  # fmt: skip
+    restart = restart_of(params, arch, seed, n_trials)
+    args = (
+        world.arrays(), new_body(), core.training_streams(seed), tables_of(arch),
+        hyper_of(params, world.max_steps, *action_bounds(world.task)), Net(w, np.zeros(n_w)),
+        new_acpass(arch, lay.n_hid, n_w), new_acpass(arch, lay.n_hid, n_w), new_shared(arch),
+        (log, plog), restart,
     )  # fmt: skip
-    payoff = np.zeros(n_trials)
-    steps = np.zeros(n_trials, dtype=np.int32)
-    outcome = np.zeros(n_trials, dtype=np.uint8)
-    updates = np.zeros(n_trials, dtype=np.int64)
-    room_log = np.zeros((n_trials, 5))
-    selected = np.zeros((n_trials, arch.n_opt), dtype=np.int32)
-    mu0 = np.zeros((n_trials, arch.n_el))
-    sig0 = np.zeros((n_trials, arch.n_el))
-    restarts = np.zeros((n_trials, arch.n_el), dtype=np.int32)
-    rs_state = (np.zeros(arch.n_el, dtype=np.int64), np.zeros(arch.n_el))  # idle, bonus
-    rs_rng = _rng.make_stream(seed, RESTART)
-    pose = np.zeros(3)
-    raw = np.zeros(env.N_RAW)
-    chunk = max(n_trials, 1) if progress is None else 2000
-    status, done, total = OK, 0, 0
-    kernel = _train_kernel(params.hidden, arch, BOUNDS.index(params.bound), params.boosted,
-                           world.task == "steering", params.restart)  # fmt: skip
-
-    def run(first: int, stop: int, total: int):
-        return kernel(
-            wp, meta, segs, circs, bounds, pose, raw, rooms, agent, events, *arch.args(),
-            arch.el_comp, act_lo, act_hi, params.lam, params.gamma, params.eta,
-            params.sigma_min, params.sigma_max, params.t_start, params.t_end,
-            params.t_trials, first, stop, max_steps, w, *scratch, payoff, steps, outcome,
-            updates, room_log, selected, mu0, sig0, total, params.restart_after, params.bonus,
-            params.bonus_decay, params.init_scale, rs_rng, *rs_state, restarts,
-        )  # fmt: skip
-
-    run(0, 0, 0)  # compiles or loads the kernel: `seconds` is the run alone
+    kernel = _train_kernel(dims, world.task == "steering", params.restart)
     t0 = time.perf_counter()
-    while done < n_trials and status == OK:
-        before = done
-        status, done, total = run(done, min(n_trials, done + chunk), total)
-        if progress is not None:
-            progress(done - before)
+    status, n = core.run_in_chunks(lambda first, stop, total: kernel(*args, (first, stop, total)),
+                              n_trials, progress)  # fmt: skip
     seconds = time.perf_counter() - t0
-    n = done
+    mu0 = plog.mu0
     return ACTrainResult(
-        payoff=payoff[:n],
-        steps=steps[:n],
-        outcome=outcome[:n],
-        updates=updates[:n],
+        payoff=log.payoff[:n],
+        steps=log.steps[:n],
+        outcome=log.outcome[:n],
+        updates=log.updates[:n],
         weights=w,
-        rooms=room_log[:n],
-        status="ok" if status == OK else "diverged",
+        rooms=log.rooms[:n],
+        status=core.STATUS_NAMES[status],
         params=params.to_dict(),
         world=world.to_dict(),
         layout={**lay.to_dict(), **arch.to_dict()},
         seconds=seconds,
-        selected=selected[:n],
+        selected=plog.selected[:n],
         start_actions=mu0[:n],
-        start_sigmas=sig0[:n],
+        start_sigmas=plog.sig0[:n],
         mean_actions=mu0[max(0, n - RECENT) : n].mean(0) if n else np.full(arch.n_el, np.nan),
         architecture=arch.to_dict(),
-        restarts=restarts[:n],
+        restarts=restart.counts[:n],
     )
 
 
@@ -1048,116 +1165,71 @@ def bench_steps_q_ahc(n_trials: int = 2000, seed: int = 0) -> tuple[int, float]:
 # evaluation and trajectories
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _choose(world, body, policy, scratch, rng, ratio):
+    """The controller's ``(turn, speed)`` at ``body``'s pose (no learning; ``ratio`` the
+    speed factor of the catcher's target, else 1)."""
+    ps, shared = scratch
+    observe(world, body, ps.x)
+    draw = Draw(policy.temp, rng, policy.noise, False, ps.opt, ps.u)
+    _act(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw, False,
+         policy.restart)  # fmt: skip
+    return _world_action(world, policy.hyper, ps.u, policy.steering, ratio)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
+    """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
+    The catcher task and the recording as :func:`sarsalab.learners.connectionist._episode`;
+    the same order of draws: the catcher's selection and normals, the target's, the
+    catcher's move, the target's move and new goal.  The target moves ``wp_t[W_D] /
+    wp[W_D]`` times as far as the controller's action says."""
+    agent = streams.agent
+    events = streams.events
+    ratio = target.world.wp[W_D] / world.wp[W_D] if world.wp[W_D] > 0.0 else 1.0
+    turn_t = 0.0
+    speed_t = 0.0
+    for t in range(max_steps):
+        core.begin_step(world, body, target, catcher, record, rec, t)
+        turn, speed = _choose(world, body, policy, scratch, agent, 1.0)
+        if catcher:
+            turn_t, speed_t = _choose(target.world, target.body, policy, scratch, agent, ratio)
+        o = move_real(world, body, turn, speed, events)
+        if o == RUNNING and catcher:
+            o = core.target_step(world, body, target, -1, turn_t, speed_t, events)
+        if o != RUNNING:
+            return core.end_episode(rec, record, t + 1, body, target, o)
+    return core.end_episode(rec, record, max_steps, body, target, TIMEOUT)
+
+
 @njit(cache=True, error_model="numpy")
-def _episodes(
-    wp, meta, segs, circs, bounds, pose, raw, n_in, n_hid, n_net, n_sys, n_comp, sys_lo,
-    sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi, smin, smax, mode, act_lo,
-    act_hi, steering, w, temp, noise, max_steps, n_rooms, rooms, agent, events, new_rooms,
-    record, path, payoff_out, steps_out, outcome_out, catcher, wp_t, meta_t, pose_t, path_t,
-    goals,
-):  # fmt: skip
-    """``n_rooms`` trials without learning (a new room each, or with ``new_rooms`` False
-    one trial from the given pose); with ``record`` the poses go to ``path`` (and the
-    target's to ``path_t``, its goals to ``goals``).  ``catcher``: the catcher task of
-    :mod:`sarsalab.learners.connectionist` (the target ``pose_t`` in the room copy
-    ``meta_t``, moving ``wp_t[W_D] / wp[W_D]`` times as far as the controller's action
-    says; same order of draws: the catcher's selection and normals, the target's, the
-    catcher's move, the target's move and new goal)."""
-    x = np.zeros(n_in)
-    hid = np.zeros(n_net * n_hid)
-    out = np.zeros(n_net)
-    g = np.zeros(w.shape[0])
-    opt = np.zeros(n_sys, dtype=np.int64)
-    u = np.zeros(n_comp)
-    qs = np.zeros(n_net)
-    p = np.zeros(n_net)
-    gi = np.zeros(n_sys, dtype=np.int64)
-    gz = np.zeros(n_comp)
-    tabs = (sys_lo, sys_n, comp_sys, opt_elem, el_mu, el_sig, el_lo, el_hi)
-    gr = wp[W_GOAL_R]
-    ratio = wp_t[W_D] / wp[W_D] if wp[W_D] > 0.0 else 1.0
-    for k in range(n_rooms):
-        if new_rooms:
-            generate_room(wp, rooms, meta, segs, circs, bounds, pose)
-            if catcher:
-                _place_target(wp, rooms, meta, meta_t, bounds, pose_t)
-        outcome = TIMEOUT
-        steps = max_steps
-        for t in range(max_steps):
-            if catcher:
-                meta[M_GOAL_X] = pose_t[0]
-                meta[M_GOAL_Y] = pose_t[1]
-            if record:
-                for i in range(3):
-                    path[t, i] = pose[i]
-                    path_t[t, i] = pose_t[i]
-                goals[t, 0] = meta_t[M_GOAL_X]
-                goals[t, 1] = meta_t[M_GOAL_Y]
-            observe(wp, meta, segs, circs, pose, raw, x)
-            _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, noise, n_in,
-                 n_hid, n_net, n_sys, n_comp, tabs, 0.0, True, smin, smax, mode, False, gz,
-                 gi, 1.0)  # fmt: skip
-            turn = act_lo[0] + (act_hi[0] - act_lo[0]) * u[0]
-            if steering:
-                speed = wp[W_D]
-            else:
-                speed = act_lo[1] + (act_hi[1] - act_lo[1]) * u[1]
-            turn_t = 0.0
-            speed_t = 0.0
-            if catcher:
-                observe(wp_t, meta_t, segs, circs, pose_t, raw, x)
-                _act(w, x, hid, out, g, opt, u, qs, p, temp, agent, False, gi, gz, noise,
-                     n_in, n_hid, n_net, n_sys, n_comp, tabs, 0.0, True, smin, smax, mode,
-                     False, gz, gi, 1.0)  # fmt: skip
-                turn_t = act_lo[0] + (act_hi[0] - act_lo[0]) * u[0]
-                if steering:
-                    speed_t = wp_t[W_D]
-                else:
-                    speed_t = ratio * (act_lo[1] + (act_hi[1] - act_lo[1]) * u[1])
-            o = env.move_real(wp, meta, segs, circs, bounds, pose, turn, speed, events)
-            if o == RUNNING and catcher:
-                sx = pose_t[0]
-                sy = pose_t[1]
-                ot = env.move_real(wp_t, meta_t, segs, circs, bounds, pose_t, turn_t, speed_t,
-                                   events)  # fmt: skip
-                if ot == GOAL:
-                    new_goal(wp_t, events, meta_t, bounds)
-                elif ot == CRASH:
-                    pose_t[0] = sx
-                    pose_t[1] = sy
-                meta[M_GOAL_X] = pose_t[0]
-                meta[M_GOAL_Y] = pose_t[1]
-                vx = pose[0] - pose_t[0]
-                vy = pose[1] - pose_t[1]
-                if vx * vx + vy * vy <= gr * gr:
-                    o = GOAL
-            if o != RUNNING:
-                outcome = o
-                steps = t + 1
-                break
-        if record:
-            for i in range(3):
-                path[steps, i] = pose[i]
-                path_t[steps, i] = pose_t[i]
-            goals[steps, 0] = meta_t[M_GOAL_X]
-            goals[steps, 1] = meta_t[M_GOAL_Y]
-        payoff_out[k] = final_payoff(wp, meta, pose, outcome)
-        steps_out[k] = steps
-        outcome_out[k] = outcome
+def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher, out, rec):
+    """``len(out.payoff)`` trials, each in a new room (rooms stream), into ``out``."""
+    for k in range(out.payoff.shape[0]):
+        core.first_room(world, streams.rooms, body, catcher, target)
+        o, steps = _episode(world, body, target, streams, policy, scratch, max_steps, catcher,
+                            False, rec)  # fmt: skip
+        core.log_outcome(out, k, world, body, o, steps)
 
 
-def _eval_args(world, weights, params, temperature, max_steps):
+@njit(cache=True, error_model="numpy")
+def _record(world, body, target, streams, policy, scratch, max_steps, catcher, rec):
+    """A recorded trial from ``body``'s pose; returns ``(outcome, steps)``."""
+    return _episode(world, body, target, streams, policy, scratch, max_steps, catcher, True,
+                    rec)  # fmt: skip
+
+
+def _eval_setup(world, weights, params, temperature, max_steps, stochastic):
     _check_world(world, params)
     arch = params.architecture()
-    w = params.layout().check_weights(weights)
+    lay = params.layout()
+    w = lay.check_weights(weights)
     check_range("temperature", temperature, 0.0, None)
     check_int("max_steps", max_steps, 1, 10_000_000)
-    act_lo, act_hi = env.action_bounds(world.task)
-    return arch, w, (
-        N_INPUTS, params.hidden, arch.n_nets, arch.n_sys, arch.n_comp, *arch.args()[:8],
-        params.sigma_min, params.sigma_max, BOUNDS.index(params.bound), act_lo, act_hi,
-        world.task == "steering", w, float(temperature),
-    )  # fmt: skip
+    hyper = hyper_of(params, max_steps, *action_bounds(world.task), eta=0.0)
+    policy = ACPolicy(dims_of(params, arch), tables_of(arch), hyper, w, float(temperature),
+                      bool(stochastic), world.task == "steering", no_restart(arch))  # fmt: skip
+    return policy, (new_acpass(arch, lay.n_hid, lay.n_weights), new_shared(arch))
 
 
 def evaluate_ac(
@@ -1176,43 +1248,19 @@ def evaluate_ac(
     EVAL_ROOMS, EVAL_AGENT, EVAL_EVENTS of ``seed``).  Options greedy at ``temperature``
     0 (ties at random), else Boltzmann; actions the bounded means, or sampled with
     ``stochastic``.  ``target_speed`` S: the catcher task of
-    :func:`sarsalab.learners.connectionist.evaluate_robot` (a target robot driven by the
-    same controller towards its own goals, a new one from the events stream on each
-    arrival, its moves S times the controller's: S d on the steering task, S d u on the
-    vector task; the catcher's goal is the target's position; time-out ``max_steps``,
-    the caller's: the CLI's 500 of table 4.9).  Returns the dict of
-    :func:`sarsalab.learners.connectionist.evaluate_robot` (with ``caught`` for the
+    :mod:`sarsalab.learners.robot_core` (a target robot driven by the same controller
+    towards its own goals, a new one from the events stream on each arrival, its moves S
+    times the controller's: S d on the steering task, S d u on the vector task; the
+    catcher's goal is the target's position; time-out ``max_steps``, the caller's: the
+    CLI's 500 of table 4.9).  Returns the dict of
+    :func:`sarsalab.learners.robot_core.evaluation_summary` (with ``caught`` for the
     catcher)."""
-    arch, w, args = _eval_args(world, weights, params, temperature, max_steps)
-    n_rooms = check_int("n_rooms", n_rooms, 1)
-    seed = _seed(seed)
-    wp = world.params_array()
-    meta, segs, circs, bounds = world.new_room()
-    wp_t, meta_t, pose_t = _target_arrays(world, wp, target_speed)
-    dummy = np.zeros((1, 3))
-    payoff = np.zeros(n_rooms)
-    steps = np.zeros(n_rooms, dtype=np.int32)
-    outcome = np.zeros(n_rooms, dtype=np.uint8)
-    _episodes(wp, meta, segs, circs, bounds, np.zeros(3), np.zeros(env.N_RAW), *args,
-              bool(stochastic), int(max_steps), n_rooms, _rng.make_stream(seed, env.EVAL_ROOMS),
-              _rng.make_stream(seed, env.EVAL_AGENT), _rng.make_stream(seed, env.EVAL_EVENTS),
-              True, False, dummy, payoff, steps, outcome, target_speed is not None, wp_t,
-              meta_t, pose_t, dummy, np.zeros((1, 2)))  # fmt: skip
-    res = {
-        "payoff": float(payoff.mean()),
-        "goal": int((outcome == GOAL).sum()),
-        "crash": int((outcome == CRASH).sum()),
-        "timeout": int((outcome == TIMEOUT).sum()),
-        "steps": float(steps.mean()),
-        "mean_steps": float(steps.mean()),
-        "n_rooms": n_rooms,
-        "payoffs": payoff,
-        "lengths": steps,
-        "outcomes": outcome,
-    }
-    if target_speed is not None:
-        res["caught"] = res["goal"]
-    return res
+    policy, scratch = _eval_setup(world, weights, params, temperature, max_steps, stochastic)
+
+    def run(w, body, target, streams, catcher, out, rec):
+        _evaluate(w, body, target, streams, policy, scratch, int(max_steps), catcher, out, rec)
+
+    return core.run_evaluation(world, run, n_rooms=n_rooms, seed=seed, target_speed=target_speed)
 
 
 def trajectories_ac(
@@ -1228,65 +1276,15 @@ def trajectories_ac(
     stochastic: bool = False,
     target_speed: float | None = None,
 ) -> dict:
-    """Paths of a trained controller from ``starts`` start poses in one room, as
-    :func:`sarsalab.learners.connectionist.trajectories`; ``target_speed`` the catcher
-    task (:func:`evaluate_ac`), adding ``targets`` and ``target_goals``."""
-    arch, w, args = _eval_args(world, weights, params, temperature, max_steps)
-    starts = check_int("starts", starts, 1, 10_000)
-    seed = _seed(seed)
-    wp = world.params_array()
-    wp_t, meta_t, pose_t = _target_arrays(world, wp, target_speed)
+    """Paths of a trained controller from ``starts`` start poses in one room:
+    :func:`sarsalab.learners.robot_core.drive_trajectories` with this controller's
+    episodes; ``target_speed`` the catcher task (:func:`evaluate_ac`), adding ``targets``
+    and ``target_goals``."""
+    policy, scratch = _eval_setup(world, weights, params, temperature, max_steps, stochastic)
     catcher = target_speed is not None
-    rng = _rng.make_stream(seed, env.EVAL_ROOMS)
-    agent = _rng.make_stream(seed, env.EVAL_AGENT)
-    events = _rng.make_stream(seed, env.EVAL_EVENTS)
-    pose = np.zeros(3)
-    if room is None:
-        meta, segs, circs, bounds = world.new_room()
-        _first_room(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
-    else:
-        meta, segs, circs, bounds = (np.array(a, dtype=np.float64) for a in room)
-        _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
-    goal = (float(meta[M_GOAL_X]), float(meta[M_GOAL_Y]))
-    room_arrays = tuple(a.copy() for a in (meta, segs, circs, bounds))
-    listed = int(meta[env.M_NSTARTS]) if wp[env.W_KIND] == env.FIXED else 0
-    paths, targets, target_goals, outcomes, lengths = [], [], [], [], []
-    pay, st, oc = np.zeros(1), np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.uint8)
-    for k in range(starts):
-        if k > 0:
-            meta[M_GOAL_X], meta[M_GOAL_Y] = goal
-            _start_pose(wp, rng, meta, segs, circs, bounds, pose, catcher, meta_t, pose_t)
-        if listed:
-            i = env.M_STARTS + 3 * (k % listed)
-            pose[:] = meta[i : i + 3]
-        path = np.zeros((max_steps + 1, 3))
-        path_t = np.zeros((max_steps + 1, 3))
-        goal_t = np.zeros((max_steps + 1, 2))
-        _episodes(wp, meta, segs, circs, bounds, pose, np.zeros(env.N_RAW), *args,
-                  bool(stochastic), int(max_steps), 1, rng, agent, events, False, True, path,
-                  pay, st, oc, catcher, wp_t, meta_t, pose_t, path_t, goal_t)  # fmt: skip
-        n = int(st[0])
-        paths.append(path[: n + 1].copy())
-        targets.append(path_t[: n + 1].copy())
-        gl = goal_t[: n + 1]
-        keep = np.ones(len(gl), dtype=bool)
-        keep[1:] = (gl[1:] != gl[:-1]).any(axis=1)
-        target_goals.append(gl[keep].copy())
-        outcomes.append(env.OUTCOME_NAMES[int(oc[0])])
-        lengths.append(n)
-    meta[M_GOAL_X], meta[M_GOAL_Y] = goal
-    res = {
-        "paths": paths,
-        "outcomes": outcomes,
-        "steps": lengths,
-        "size": float(wp[env.W_SIZE]),
-        "goal": goal,
-        "segments": segs[: int(meta[env.M_NSEGS])].copy(),
-        "polygons": _polygons(meta, segs),
-        "circles": circs[: int(meta[env.M_NCIRCS])].copy(),
-        "room": room_arrays,
-    }
-    if catcher:
-        res["targets"] = targets
-        res["target_goals"] = target_goals
-    return res
+
+    def episode(w, body, streams, target, rec):
+        return _record(w, body, target, streams, policy, scratch, int(max_steps), catcher, rec)
+
+    return core.drive_trajectories(world, episode, seed=seed, room=room, starts=starts,
+                              max_steps=max_steps, target_speed=target_speed)  # fmt: skip

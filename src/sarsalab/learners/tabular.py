@@ -30,6 +30,7 @@ Choices the thesis leaves open, all named options here (defaults are NOTES.md's 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -46,16 +47,8 @@ from sarsalab.envs.racetrack import (
     step_kernel,
 )
 from sarsalab.policy import GREEDY, POLICIES, next_temperature, select
-from sarsalab.rules import (
-    FIXED_SUMMATION,
-    Q_LAMBDA,
-    RULES,
-    SUMMATION,
-    SUMMATION_Q_LAMBDA,
-    rule_id,
-    td_errors,
-)
-from sarsalab.solvers import _q_from_v
+from sarsalab.rules import RULES, row_errors, rule_id
+from sarsalab.solvers import q_from_v
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
 
 OK, DIVERGED = 0, 1
@@ -133,29 +126,92 @@ class TrainResult:
 
 
 # --------------------------------------------------------------------------------------------
+# records
+
+
+class TableHyper(NamedTuple):
+    """A run's constants (:class:`TableParams`): ``rule`` (id), ``lam``, ``gamma``, the
+    learning rate ``alpha0 tau / (tau + n)``, the temperature ``t_max`` -> ``t_min`` by
+    ``beta`` per selection, the buffer ``threshold``, the ``policy`` (id), ``corrected``,
+    ``n_trials`` and ``max_steps``."""
+
+    rule: int
+    lam: float
+    gamma: float
+    alpha0: float
+    tau: float
+    t_max: float
+    t_min: float
+    beta: float
+    threshold: float
+    policy: int
+    corrected: bool
+    n_trials: int
+    max_steps: int
+
+
+class Table(NamedTuple):
+    """The action values ``q`` (states x 9) with flat views ``qf`` of them and ``vf`` of
+    the visit counts (reshaping inside the loop would make new array objects)."""
+
+    q: np.ndarray
+    qf: np.ndarray
+    vf: np.ndarray
+
+
+class Rows(NamedTuple):
+    """Scratch rows (9 each): the action values and probabilities at ``x_t`` and
+    ``x_{t+1}``."""
+
+    q_t: np.ndarray
+    p_t: np.ndarray
+    q_n: np.ndarray
+    p_n: np.ndarray
+
+
+class GreedyOut(NamedTuple):
+    """A greedy evaluation's outputs: each trial's ``steps`` and ``last`` state (-1 if it
+    finished), and the recorded trial's states ``path`` and accelerations ``moves``."""
+
+    steps: np.ndarray
+    path: np.ndarray
+    moves: np.ndarray
+    last: np.ndarray
+
+
+def _hyper(p: TableParams, n_trials: int) -> TableHyper:
+    return TableHyper(
+        rule_id(p.rule), float(p.lam), float(p.gamma), float(p.alpha0), float(p.tau),
+        float(p.t_max), float(p.t_min), float(p.beta), float(p.threshold), POLICIES[p.policy],
+        bool(p.corrected), int(n_trials), int(p.max_steps),
+    )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
 # the compiled loop
 
 
 # _nrt=False: the loop allocates nothing, so it needs no reference counting; with it, every
 # inlined helper that takes an array cost a pair of atomic increments and decrements per
 # step, about a quarter of the step's time.  Hence everything the loop uses comes in as an
-# argument, including the flat views qf, vf, tf of q, visits and table (reshaping inside
-# would make new array objects) and the scratch rows q_t, p_t, q_n, p_n.
+# argument, grouped in records, including the flat views qf, vf (Table) and the table's
+# (TrackArrays.flat) (reshaping inside would make new array objects) and the scratch Rows.
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _train_td(
-    table, start_states, slip, rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold,
-    policy, corrected, n_trials, max_steps, world, agent, q, qf, vf, steps_out, idx, eta, dec,
-    q_t, p_t, q_n, p_n, tf,
-):  # fmt: skip
+def _train_td(track, hyper, world, agent, table, buffer, rows, steps_out):
+    """Trials of a TD run (module docstring); returns ``(status, trials done, truncated)``."""
     n_a = N_ACTIONS  # a compile-time constant: the 9-action loops unroll
-    # only the summation rules read the expectation over the next state's actions
-    needs_exp = rule == SUMMATION or rule == FIXED_SUMMATION or rule == SUMMATION_Q_LAMBDA
+    tab, tf, _starts, _slip = track
+    (rule, lam, gamma, alpha0, tau, t_max, t_min, beta, threshold, policy, corrected, n_trials,
+     max_steps) = hyper  # fmt: skip
+    q, qf, vf = table
+    idx, eta, dec = buffer
+    q_t, p_t, q_n, p_n = rows
     temp = t_max
     truncated = 0
     for trial in range(n_trials):
         tail = 0
         count = 0
-        s = reset_kernel(start_states, world)
+        s = reset_kernel(track, world)
         for i in range(n_a):
             q_t[i] = q[s, i]
         a = select(policy, q_t, temp, agent, p_t, n_a)
@@ -165,10 +221,9 @@ def _train_td(
         vf[sa] += 1
         steps = max_steps
         for t in range(max_steps):
-            s2, outcome = step_kernel(table, start_states, slip, s, a, world)
+            s2, outcome = step_kernel(track, s, a, world)
             finished = outcome == FINISHED
             a2 = 0
-            next_sel = next_max = next_exp = next_p = 0.0
             if not finished:
                 base = s2 * n_a
                 prefetch(vf, base)  # visits[s2, .] and table[s2, .]: needed once a2 is chosen
@@ -179,38 +234,18 @@ def _train_td(
                     q_n[i] = q[s2, i]
                 a2 = select(policy, q_n, temp, agent, p_n, n_a)
                 # the action values of the two states the next step can reach (slip or not)
-                for nxt in (table[s2, a2], table[s2, NO_ACCEL]):
+                for nxt in (tab[s2, a2], tab[s2, NO_ACCEL]):
                     if nxt >= 0:
                         prefetch(qf, nxt * n_a)
                         prefetch(qf, nxt * n_a + n_a - 1)
                 temp = next_temperature(temp, t_min, beta)
-                # the numbers a rule may need about x_{t+1} (rules take numbers, not arrays)
-                next_sel = q_n[a2]
-                next_p = p_n[a2]
-                next_max = q_n[0]
-                for i in range(1, n_a):
-                    if q_n[i] > next_max:
-                        next_max = q_n[i]
-                if needs_exp:
-                    for i in range(n_a):
-                        next_exp += p_n[i] * q_n[i]
             if corrected:
                 for i in range(n_a):
                     q_t[i] = q[s, i]
-            q_sel = q_t[a]
-            q_max = q_t[0]
-            q_exp = 0.0
-            if rule == Q_LAMBDA:
-                for i in range(1, n_a):
-                    if q_t[i] > q_max:
-                        q_max = q_t[i]
-            elif rule == SUMMATION_Q_LAMBDA:
-                for i in range(n_a):
-                    q_exp += p_t[i] * q_t[i]
-            d_new, d_old, decay = td_errors(
-                rule, -1.0, gamma, finished, q_sel, q_max, q_exp, next_sel, next_max, next_exp,
-                next_p,
-            )  # fmt: skip
+            # the numbers the rule needs of x_t and x_{t+1} (rules take numbers, not arrays)
+            d_new, d_old, decay = row_errors(
+                rule, -1.0, gamma, finished, q_t, p_t, a, q_n, p_n, a2, n_a
+            )
             if not (abs(d_new) < _BLOWUP and abs(d_old) < _BLOWUP):
                 steps_out[trial] = t + 1
                 return DIVERGED, trial, truncated
@@ -236,12 +271,13 @@ def _train_td(
 
 
 @njit(cache=True, error_model="numpy")
-def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, agent, v, steps_out):
+def _train_rtdp(track, gamma, n_trials, max_steps, world, agent, v, steps_out):
     """RTDP (eq. 2.38): back up the visited state with the full model, act greedily.
 
     The restart term needs the mean of V over the start states; it is kept as a running sum
     updated whenever a start state's value changes, so a backup costs 9 x 2 look-ups.
     """
+    table, _flat, start_states, slip = track
     n_start = start_states.shape[0]
     n_states = v.shape[0]
     slot = np.full(n_states, -1, dtype=np.int64)
@@ -254,7 +290,7 @@ def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, ag
     p = np.empty(9)
     truncated = 0
     for trial in range(n_trials):
-        s = reset_kernel(start_states, world)
+        s = reset_kernel(track, world)
         steps = max_steps
         for t in range(max_steps):
             restart_v = start_sum / n_start
@@ -280,7 +316,7 @@ def _train_rtdp(table, start_states, slip, gamma, n_trials, max_steps, world, ag
             v[s] = best
             # act greedily on the backed-up values, ties at random (the agent's stream)
             from_policy = select(GREEDY, vals, 1.0, agent, p, N_ACTIONS)
-            s2, outcome = step_kernel(table, start_states, slip, s, from_policy, world)
+            s2, outcome = step_kernel(track, s, from_policy, world)
             if outcome == FINISHED:
                 steps = t + 1
                 break
@@ -333,19 +369,10 @@ def train(
             raise ConfigError("q_init for RTDP must be one finite number (the initial V)")
         v[:] = float(q_init)
         status, done, truncated = _train_rtdp(
-            tr.table,
-            tr.start_states,
-            tr.slip,
-            p.gamma,
-            n_trials,
-            p.max_steps,
-            world,
-            agent,
-            v,
-            steps,
+            tr.arrays(), float(p.gamma), n_trials, int(p.max_steps), world, agent, v, steps
         )
         q = np.empty((tr.n_states, 9))
-        _q_from_v(tr.table, tr.start_states, tr.slip, v, q, p.gamma)
+        q_from_v(tr.table, tr.start_states, tr.slip, v, q, p.gamma)
         return TrainResult(steps, q, "ok", int(truncated), v=v, params=p.to_dict())
     q = np.empty((tr.n_states, 9))
     if not np.isfinite(q_init).all():
@@ -359,11 +386,10 @@ def train(
         q[:] = q_init
     visits = np.zeros((tr.n_states, 9), dtype=np.int32)
     status, done, truncated = _train_td(
-        tr.table, tr.start_states, tr.slip, rule_id(p.rule), p.lam, p.gamma, p.alpha0, p.tau,
-        p.t_max, p.t_min, p.beta, p.threshold, POLICIES[p.policy], p.corrected, n_trials,
-        p.max_steps, world, agent, q, q.reshape(-1), visits.reshape(-1), steps,
-        *new_buffer(buffer_capacity(p.lam, p.threshold, p.buffer_capacity)),
-        *(np.empty(9) for _ in range(4)), tr.table.reshape(-1),
+        tr.arrays(), _hyper(p, n_trials), world, agent,
+        Table(q, q.reshape(-1), visits.reshape(-1)),
+        new_buffer(buffer_capacity(p.lam, p.threshold, p.buffer_capacity)),
+        Rows(*(np.empty(9) for _ in range(4))), steps,
     )  # fmt: skip
     if status == DIVERGED:
         return TrainResult(
@@ -377,20 +403,21 @@ def train(
 
 
 @njit(cache=True, error_model="numpy")
-def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent, steps_out,
-                path_out, moves_out, record, last_out):  # fmt: skip
+def _run_greedy(track, q, n_trials, max_steps, world, agent, out, record):
     """Greedy trials, ties among maximal actions broken uniformly at random from the
     ``agent`` stream; the states of trial ``record`` go to ``path_out`` (-1 marks the end)
     and the accelerations applied to them (after the slip) to ``moves_out``; each trial's
     last state goes to ``last_out`` (-1 if it finished).  Returns the number of trials that
-    hit ``max_steps``."""
+    hit ``max_steps``.  ``out`` a :class:`GreedyOut`."""
+    steps_out, path_out, moves_out, last_out = out
+    slip = track.slip
     n_a = q.shape[1]
     q_t = np.empty(n_a)
     p_t = np.empty(n_a)
     peek = np.empty(2, dtype=np.uint64)
     capped = 0
     for trial in range(n_trials):
-        s = reset_kernel(start_states, world)
+        s = reset_kernel(track, world)
         steps = max_steps
         for t in range(max_steps):
             for i in range(n_a):
@@ -402,7 +429,7 @@ def _run_greedy(table, start_states, slip, q, n_trials, max_steps, world, agent,
                 peek[0] = world[0]
                 peek[1] = world[1]
                 moves_out[t] = NO_ACCEL if _rng.uniform(peek) < slip else a
-            s2, outcome = step_kernel(table, start_states, slip, s, a, world)
+            s2, outcome = step_kernel(track, s, a, world)
             if outcome == FINISHED:
                 steps = t + 1
                 break
@@ -496,8 +523,8 @@ def evaluate_greedy(
     for _ in range(2):  # pass 1 finds the median trial, pass 2 replays it to record its path
         world = _rng.make_stream(_seed(seed), 2)
         agent = _rng.make_stream(seed, 3)
-        capped = _run_greedy(tr.table, tr.start_states, tr.slip, q, n_trials, max_steps,
-                             world, agent, steps, path, moves, median_trial, last)  # fmt: skip
+        capped = _run_greedy(tr.arrays(), q, n_trials, max_steps, world, agent,
+                             GreedyOut(steps, path, moves, last), median_trial)  # fmt: skip
         median_trial = int(np.argsort(steps, kind="stable")[n_trials // 2])
     end = int(np.argmax(path < 0)) if (path < 0).any() else len(path)
     states = path[:end]

@@ -6,7 +6,7 @@ eq. 5.7 for Q-AHC: only the selected networks' gradients enter), and the update 
 ``Delta w = eta eps_t e_t`` with each network's system's TD error ``eps_t = r_t + gamma
 Q(x_{t+1}, o_{t+1}) - Q(x_t, o_t)`` (eqs. 5.1, 5.6).  The log-likelihood gradients are
 eqs. 5.4-5.5 (5.5 read as d ln p / d sigma), times ``sigma^2`` / ``sigma^3`` when boosted;
-the network is :func:`sarsalab.reference_mlp.ref_forward` / ``ref_gradient`` (appendix
+the network is :func:`sarsalab.reference.mlp.ref_forward` / ``ref_gradient`` (appendix
 B), the bound and the output-to-(mu, sigma) maps are written out here.  Shared with the
 fast code: only the packing of the networks (one 'separate' layout) and the
 :class:`~sarsalab.learners.actor_critic.Architecture` tables saying which network is
@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from sarsalab import _rng
-from sarsalab.reference_mlp import ref_forward, ref_gradient
+from sarsalab.reference.mlp import ref_forward, ref_gradient
 
 RESTART_STREAM = 8  # actor_critic.RESTART
 

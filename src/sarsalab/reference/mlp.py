@@ -267,7 +267,7 @@ def _draw(q: np.ndarray, temperature: float, stream) -> tuple[int, np.ndarray]:
 def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
     """On-line training on the robot world in plain NumPy: figs. 3.3 / 3.4 as in
     :func:`online_reference` (uncorrected), with the world of
-    :mod:`sarsalab.reference_robot` (NumPy sensors, coding and moves).  Rooms come from
+    :mod:`sarsalab.reference.robot` (NumPy sensors, coding and moves).  Rooms come from
     the compiled generator (the data, not the method), the streams are the compiled
     learner's (ROOMS, AGENT, EVENTS, INIT of ``seed``), so for as long as no action is a
     near tie the two runs take the same actions.  Returns ``payoff``, ``steps``,
@@ -276,7 +276,7 @@ def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
     from sarsalab import _rng
     from sarsalab.approx.mlp import Layout
     from sarsalab.envs import robot as env
-    from sarsalab.reference_robot import final_payoff_py, move_np, observe_np
+    from sarsalab.reference.robot import final_payoff_py, move_np, observe_np
 
     if params.corrected or params.method != "online":
         raise ValueError("numpy_online_train does the uncorrected on-line method only")
@@ -285,20 +285,21 @@ def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
     lay = Layout(env.N_INPUTS, params.hidden, world.n_actions, params.architecture)
     init = _rng.PyStream(_rng.make_stream(seed, env.INIT))
     w = np.array([params.init_scale * (2.0 * init.uniform() - 1.0) for _ in range(lay.n_weights)])
-    wp = world.params_array()
-    meta, segs, circs, bounds = world.new_room()
+    room = world.arrays()  # the compiled generator's arrays, read by the NumPy twins below
+    wp, meta, segs, circs, bounds = room
     rooms = _rng.make_stream(seed, env.ROOMS)
     agent = _rng.PyStream(_rng.make_stream(seed, env.AGENT))
     events = _rng.PyStream(_rng.make_stream(seed, env.EVENTS))
     lam, gamma, eta = params.lam, params.gamma, params.eta
-    pose = np.zeros(3)
+    body = env.new_body()
+    pose = body.pose
     payoffs, lengths = [], []
     for trial in range(n_trials):
         if trial >= params.t_trials:
             temp = params.t_end
         else:
             temp = params.t_start + (params.t_end - params.t_start) * (trial / params.t_trials)
-        env.generate_room(wp, rooms, meta, segs, circs, bounds, pose)
+        env.generate_room(room, rooms, body)
         x = observe_np(wp, meta, segs, circs, pose)[1]
         q = ref_forward(lay, w, x)
         a, p = _draw(q, temp, agent)

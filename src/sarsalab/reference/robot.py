@@ -27,6 +27,7 @@ import numpy as np
 
 from sarsalab._rng import PyStream
 from sarsalab.envs import robot as R
+from sarsalab.envs.robot import room_polygons
 
 ANGLES_DEG = (-30.0, -15.0, 0.0, 15.0, 30.0)
 
@@ -42,17 +43,6 @@ def room_edges(meta: np.ndarray, segs: np.ndarray) -> np.ndarray:
 
 def room_circles(meta: np.ndarray, circs: np.ndarray) -> np.ndarray:
     return circs[: int(meta[R.M_NCIRCS])]
-
-
-def room_polygons(meta: np.ndarray, segs: np.ndarray) -> list[np.ndarray]:
-    """The polygons as vertex arrays (edge i runs from vertex i to vertex i + 1)."""
-    polys = []
-    first = 0
-    for g in range(int(meta[R.M_NGROUPS])):
-        end = int(meta[R.M_GROUPS + 4 * g + 3])
-        polys.append(segs[first:end, :2].copy())
-        first = end
-    return polys
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,5 +1,5 @@
 """The robot world as a Gymnasium environment over the compiled kernels of
-:mod:`sarsalab.envs.robot`.
+:mod:`sarsalab.envs.robot.kernels`.
 
 ``gymnasium.make("sarsalab/Robot-v0", kind="circles")`` or ``RobotEnv(world=RobotWorld(...))``.
 
@@ -38,7 +38,10 @@ import numpy as np
 from gymnasium import spaces
 
 from sarsalab import _rng
-from sarsalab.envs import robot as R
+from sarsalab.envs.robot import kernels as K
+from sarsalab.envs.robot import layout as R
+from sarsalab.envs.robot.records import new_body
+from sarsalab.envs.robot.world import RobotWorld, action_bounds, room_polygons
 
 
 class RobotEnv(gym.Env):
@@ -48,14 +51,14 @@ class RobotEnv(gym.Env):
 
     def __init__(
         self,
-        world: R.RobotWorld | dict | None = None,
+        world: RobotWorld | dict | None = None,
         render_mode: str | None = None,
         **world_kw,
     ):
         if world is None:
-            world = R.RobotWorld(**world_kw)
+            world = RobotWorld(**world_kw)
         elif isinstance(world, dict):
-            world = R.RobotWorld(**{**world, **world_kw})
+            world = RobotWorld(**{**world, **world_kw})
         elif world_kw:
             raise TypeError("give either a RobotWorld or its options, not both")
         if render_mode not in (None, "rgb_array"):
@@ -66,12 +69,12 @@ class RobotEnv(gym.Env):
         if world.task == "discrete":
             self.action_space = spaces.Discrete(world.n_actions)
         else:
-            low, high = R.action_bounds(world.task)
+            low, high = action_bounds(world.task)
             self.action_space = spaces.Box(low, high, dtype=np.float64)
-        self._wp = world.params_array()
-        self._meta, self._segs, self._circs, self._bounds = world.new_room()
-        self._pose = np.zeros(3)
-        self._raw = np.zeros(R.N_RAW)
+        self._world = world.arrays()
+        self._wp, self._meta, self._segs, self._circs, self._bounds = self._world
+        self._body = new_body()
+        self._pose, self._raw = self._body
         self._inputs = np.zeros(R.N_INPUTS)
         self._rooms = _rng.make_stream(0, R.ROOMS)
         self._events = _rng.make_stream(0, R.EVENTS)
@@ -81,9 +84,7 @@ class RobotEnv(gym.Env):
 
     # ------------------------------------------------------------------------------------
     def _observe(self) -> np.ndarray:
-        R.observe(
-            self._wp, self._meta, self._segs, self._circs, self._pose, self._raw, self._inputs
-        )
+        K.observe(self._world, self._body, self._inputs)
         return self._inputs.copy()
 
     def _info(self) -> dict:
@@ -103,9 +104,7 @@ class RobotEnv(gym.Env):
             self._rooms = _rng.make_stream(base, R.ROOMS)
             self._events = _rng.make_stream(base, R.EVENTS)
             self._seeded = True
-        R.generate_room(
-            self._wp, self._rooms, self._meta, self._segs, self._circs, self._bounds, self._pose
-        )
+        K.generate_room(self._world, self._rooms, self._body)
         self._t = 0
         self._outcome = R.RUNNING
         obs = self._observe()
@@ -114,23 +113,20 @@ class RobotEnv(gym.Env):
     def step(self, action):
         if self._outcome != R.RUNNING:
             raise RuntimeError("call reset() first: no trial is running")
-        room = (self._wp, self._meta, self._segs, self._circs, self._bounds, self._pose)
         if self.world.task == "discrete":
             if not self.action_space.contains(action):
                 raise ValueError(f"action {action!r} is not in {self.action_space}")
-            out = R.move(*room, int(action), self._events)
+            out = K.move(self._world, self._body, int(action), self._events)
         else:
             turn, speed = self._real_action(action)
-            out = R.move_real(*room, turn, speed, self._events)
+            out = K.move_real(self._world, self._body, turn, speed, self._events)
         self._t += 1
         terminated = out != R.RUNNING
         truncated = not terminated and self._t >= self.world.max_steps
         if truncated:
             out = R.TIMEOUT
         reward = (
-            float(R.final_payoff(self._wp, self._meta, self._pose, out))
-            if terminated or truncated
-            else 0.0
+            float(K.final_payoff(self._world, self._body, out)) if terminated or truncated else 0.0
         )
         self._outcome = out
         obs = self._observe()
@@ -158,8 +154,6 @@ class RobotEnv(gym.Env):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
         from matplotlib.patches import Circle, Polygon
-
-        from sarsalab.reference_robot import room_polygons
 
         size = self.world.size
         fig = Figure(figsize=(4, 4), dpi=100)

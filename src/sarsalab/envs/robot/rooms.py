@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarsalab.envs import robot as R
+from sarsalab.envs.robot import layout as R
 
 BUILTIN_ROOMS = ("corridor", "enclosure", "u-trap", "cluttered")
 _FIELDS = ("size", "goal", "obstacles", "starts", "description")

@@ -1,0 +1,106 @@
+"""The robot world's layout: random stream ids, sensor and input sizes, actions, outcomes,
+and the index constants of the kernels' flat arrays (``wp`` and ``meta``).
+
+Everything here is a plain constant, read by the compiled kernels
+(:mod:`sarsalab.envs.robot.kernels`) as a compile-time value; nothing here is compiled.
+The meaning of each array is in the package docstring (:mod:`sarsalab.envs.robot`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sarsalab import _rng
+
+# --------------------------------------------------------------------------------------------
+# random streams (ids mixed into the run's seed, see _rng.make_stream)
+
+ROOMS = _rng.WORLD  # 0: goals, obstacles and start poses only
+AGENT = _rng.AGENT  # 1: action selection only
+EVAL_ROOMS = 2
+EVAL_AGENT = 3
+EVENTS = 5  # in-trial world randomness: the jump, the catcher target's new goals
+INIT = 6  # initial weights
+EVAL_EVENTS = 7
+
+# --------------------------------------------------------------------------------------------
+# sensors, inputs, actions, outcomes
+
+N_RANGES = 5
+RANGE_ANGLES = np.radians(np.array([-30.0, -15.0, 0.0, 15.0, 30.0]))
+N_RAW = 7  # ranges[0:5], goal distance [5], goal angle psi [6]
+R_GOAL_DIST, R_GOAL_ANGLE = 5, 6
+N_INPUTS = 26
+N_MOVES = 6
+JUMP = 6
+TURN = math.radians(15.0)
+TURN_MAX = TURN  # real-valued steering: the angle lies in [-TURN_MAX, TURN_MAX]
+
+RUNNING, GOAL, CRASH, TIMEOUT = 0, 1, 2, 3
+OUTCOME_NAMES = ("running", "goal", "crash", "timeout")
+CRASH_FORWARD, CRASH_PROXIMITY = 0, 1
+CRASH_MODES = ("forward", "proximity")
+TRAINING, CIRCLES, BIG, FIXED = 0, 1, 2, 3
+KINDS = ("training", "circles", "big", "file")
+TASK_DISCRETE, TASK_STEERING, TASK_VECTOR = 0, 1, 2
+TASKS = ("discrete", "steering", "vector")
+
+# coarse coding (A.4-A.6): N units per value over the range r
+RANGE_N, RANGE_R = 3, 8.0
+GOAL_N, GOAL_R = 5, 25.0
+ANGLE_N, ANGLE_R = 3, math.pi
+
+# --------------------------------------------------------------------------------------------
+# world parameters wp[WP_LEN]
+
+W_SIZE = 0
+W_GAP = 1
+W_RMAX = 2
+W_RMIN = 3
+W_NOBST = 4
+W_KIND = 5
+W_CRASH = 6
+W_DAMAGED = 7
+W_D = 8
+W_GOAL_R = 9
+W_CRASH_R = 10
+W_JUMP = 11
+W_NSTARTS = 12
+W_MAXSTEPS = 13
+W_TRIES = 14
+W_TASK = 15  # TASKS index (appended: the indices before it keep chapter 4's meaning)
+WP_LEN = 16
+
+D_MOVE = 0.9  # A.2.2
+GOAL_RADIUS = 1.0
+CRASH_RADIUS = 1.0
+MAX_TRIES = 10_000
+
+# --------------------------------------------------------------------------------------------
+# room arrays
+
+MAX_SEGS = 1024
+MAX_CIRCS = 128
+MAX_BOUNDS = 2048
+MAX_GROUPS = 128
+MAX_STARTS = 16
+MAX_OBSTACLES = 100  # generated rooms: n_obstacles <= 100
+
+M_GOAL_X = 0
+M_GOAL_Y = 1
+M_NSEGS = 2
+M_NCIRCS = 3
+M_NBOUNDS = 4
+M_NGROUPS = 5
+M_NSTARTS = 6  # fixed rooms: the number of start poses
+M_CAPPED = 7  # attempts caps hit while making this room (and its jumps)
+M_GOAL0_X = 8  # the room's own goal (restored by generate_room for fixed rooms)
+M_GOAL0_Y = 9
+M_STARTS = 10  # MAX_STARTS poses x, y, heading (radians)
+M_GROUPS = M_STARTS + 3 * MAX_STARTS  # MAX_GROUPS rows cx, cy, r, end (one past last edge)
+META_LEN = M_GROUPS + 4 * MAX_GROUPS
+
+#: every constant above (the package re-exports them)
+__all__ = [name for name in dict(globals()) if name[:1].isupper()]
