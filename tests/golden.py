@@ -204,15 +204,15 @@ def _gym_case(seed):
 def _run_keys_case():
     """The sorted run keys of every experiment at both named scales (seed 0; the robot's
     at both crash tests)."""
-    from sarsalab.experiments import racetrack, robot, robot5
+    from sarsalab.experiments import chapter2, chapter4, chapter5
     from sarsalab.experiments.store import config_key
 
     out = {}
-    for mod in (racetrack, robot, robot5):
+    for mod in (chapter2, chapter4, chapter5):
         for eid in mod.EXPERIMENTS:
             exp = mod.get_experiment(eid)
             for scale in ("paper", "quick"):
-                if mod is racetrack:
+                if mod is chapter2:
                     runs, epochs = mod.resolve_scale(scale)
                     cfgs = mod.experiment_configs(exp, base_seed=0, runs=runs, epochs=epochs)
                     keys = sorted(config_key(c) for cs in cfgs.values() for c in cs)

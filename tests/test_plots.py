@@ -321,7 +321,7 @@ def _check_moves_agree_with_states(track, ev, d):
 def test_greedy_trajectory_is_drawn_up_to_the_finish_line(small):
     from sarsalab.envs.racetrack import FINISH
     from sarsalab.learners.tabular import evaluate_greedy
-    from sarsalab.report.racetrack import drawn_path, trajectory_figure
+    from sarsalab.report.chapter2 import drawn_path, trajectory_figure
     from sarsalab.solvers import value_iteration
 
     vi = value_iteration(small)
@@ -350,7 +350,7 @@ def test_greedy_trajectory_is_drawn_up_to_the_finish_line(small):
 
 def test_greedy_trajectory_marks_crashes_and_does_not_join_restarts(tiny):
     from sarsalab.learners.tabular import evaluate_greedy
-    from sarsalab.report.racetrack import drawn_path, trajectory_figure
+    from sarsalab.report.chapter2 import drawn_path, trajectory_figure
 
     q = np.zeros((tiny.n_states, 9))
     q[:, 5] = 1.0  # always accelerate up (a = (0, +1)): the car leaves the grid at the top

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from sarsalab.envs.robot import CRASH, GOAL, action_bounds
-from sarsalab.experiments import robot as ex4
-from sarsalab.experiments import robot5 as ex
+from sarsalab.experiments import chapter4 as ex4
+from sarsalab.experiments import chapter5 as ex
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.experiments.sweep import run_sweep
-from sarsalab.report import robot5 as rep
+from sarsalab.report import chapter5 as rep
 from sarsalab.validation import ConfigError
 
 TINY = 200  # trials of a 30,000-trial run in the sweep tests

@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from sarsalab.envs.robot import CRASH, GOAL, TIMEOUT
-from sarsalab.experiments import robot as ex
+from sarsalab.experiments import chapter4 as ex
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.experiments.sweep import run_sweep
-from sarsalab.report import robot as rep
+from sarsalab.report import chapter4 as rep
 from sarsalab.report.plots import robot_trajectories
 from sarsalab.validation import ConfigError
 

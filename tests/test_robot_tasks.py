@@ -266,7 +266,7 @@ def test_task_option():
 def test_chapter4_run_hashes_unchanged():
     """Chapter 4's stored runs are keyed by configurations written out explicitly, not by
     RobotWorld.to_dict(): their keys are the same as before the task option."""
-    from sarsalab.experiments import robot as E
+    from sarsalab.experiments import chapter4 as E
     from sarsalab.experiments.store import config_key
 
     spec = E.get_experiment("table4.2").runs[0]

@@ -22,9 +22,9 @@ EXIT_BAD_INPUT = 2
 def _chapters() -> dict:
     """Group id -> the experiments module of that chapter (each has the same shape:
     EXPERIMENTS, get_experiment, resolve_scale, experiment_configs, run_config)."""
-    from sarsalab.experiments import racetrack, robot, robot5
+    from sarsalab.experiments import chapter2, chapter4, chapter5
 
-    return {"chapter2": racetrack, "chapter4": robot, "chapter5": robot5}
+    return {"chapter2": chapter2, "chapter4": chapter4, "chapter5": chapter5}
 
 
 def _groups() -> dict[str, tuple[str, ...]]:
@@ -230,16 +230,16 @@ def cmd_run(args) -> int:
 
 def _report_module(group: str):
     if group == "chapter2":
-        from sarsalab.report import racetrack
+        from sarsalab.report import chapter2
 
-        return racetrack
+        return chapter2
     if group == "chapter5":
-        from sarsalab.report import robot5
+        from sarsalab.report import chapter5
 
-        return robot5
-    from sarsalab.report import robot
+        return chapter5
+    from sarsalab.report import chapter4
 
-    return robot
+    return chapter4
 
 
 def _no_options(scale: str | None = None, **given) -> argparse.Namespace:
@@ -375,7 +375,7 @@ def cmd_report(args) -> int:
     before, whose error names the ``run`` to do.  See :func:`_stored_sets` for which sets
     are found."""
     from sarsalab.experiments.store import ResultStore
-    from sarsalab.report.racetrack import MissingRuns
+    from sarsalab.report.chapter2 import MissingRuns
 
     group, ids = _resolve_ids(args.experiment)
     mod = _chapters()[group]
@@ -550,8 +550,8 @@ def cmd_train_robot(args) -> int:
     if not args.save:
         raise ConfigError("sarsalab train robot needs --save FILE (where the controller goes)")
     from sarsalab.envs.robot import RobotWorld
+    from sarsalab.experiments.chapter4 import compact_result
     from sarsalab.experiments.progress import Progress
-    from sarsalab.experiments.robot import compact_result
     from sarsalab.learners.connectionist import MLPParams, train_robot
     from sarsalab.learners.controller import save_controller
 
@@ -739,7 +739,7 @@ def format_evaluation(o: dict) -> str:
 
 def cmd_show(args) -> int:
     from sarsalab.io import save_figure
-    from sarsalab.report.robot import trajectory_figure
+    from sarsalab.report.chapter4 import trajectory_figure
 
     ctrl, params, _, trajectories, extra, world = _controller_and_world(args)
     paths = trajectories(
@@ -1009,7 +1009,7 @@ def main(argv: list[str] | None = None) -> int:
     from sarsalab.envs.robot_rooms import RoomError
     from sarsalab.experiments.store import StoreError
     from sarsalab.experiments.sweep import ExecutorUnavailable
-    from sarsalab.report.racetrack import MissingRuns
+    from sarsalab.report.chapter2 import MissingRuns
     from sarsalab.validation import ConfigError
 
     args = build_parser().parse_args(argv)

@@ -19,8 +19,8 @@ from pathlib import Path
 from sarsalab.envs.racetrack import load_track
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.learners.tabular import GREEDY_TIES, evaluate_greedy, train
+from sarsalab.report.chapter2 import trajectory_figure
 from sarsalab.report.plots import Curve, learning_curves
-from sarsalab.report.racetrack import trajectory_figure
 from sarsalab.solvers import optimal_expected_steps
 
 
@@ -95,10 +95,10 @@ def run_demo(
 def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
     """The best controller of chapter 4: train, save, evaluate on new rooms, draw."""
     from sarsalab.envs.robot import RobotWorld
-    from sarsalab.experiments.robot import compact_result
+    from sarsalab.experiments.chapter4 import compact_result
     from sarsalab.learners.connectionist import MLPParams, evaluate_robot, train_robot
     from sarsalab.learners.controller import save_controller
-    from sarsalab.report.robot import trajectory_figure
+    from sarsalab.report.chapter4 import trajectory_figure
 
     t0 = time.perf_counter()
     world = RobotWorld()

@@ -1,6 +1,6 @@
 """Chapter 5's experiments (fig. 5.4, table 5.1, figs. 5.5-5.7) and the remedies of 5.5.1.
 
-Same shape as :mod:`sarsalab.experiments.robot` (EXPERIMENTS, get_experiment,
+Same shape as :mod:`sarsalab.experiments.chapter4` (EXPERIMENTS, get_experiment,
 resolve_scale, experiment_configs, run_config, cost), whose scale rules, seeds
 (``run_seed``), room geometry, exploration schedule and ``compact_result`` are reused.
 
@@ -14,7 +14,7 @@ A run is one of:
     chapter 4's on-line Modified Q with its six fixed actions (the reference of the vector
     task: its actions are the discrete subset {-15, 0, +15 deg} x {d, 0} of the vector
     task's range).  The configuration is *exactly* chapter 4's
-    (:func:`sarsalab.experiments.robot.run_config_for`), so these are table 4.2's stored
+    (:func:`sarsalab.experiments.chapter4.run_config_for`), so these are table 4.2's stored
     runs and are not trained again.
 ``kind "robot-fixed"``
     Modified Q with the three steering actions at speed d (fig. 5.4's Q-learner, the
@@ -39,8 +39,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from sarsalab.experiments import robot as ch4
-from sarsalab.experiments.robot import (
+from sarsalab.experiments import chapter4 as ch4
+from sarsalab.experiments.chapter4 import (
     BEST,
     BLOCK,
     CRASH_MODES,
@@ -138,7 +138,7 @@ AC_DEFAULTS = {
 class RunSpec5:
     """One training run of chapter 5: a learner on a task at one (eta, lambda) cell, with
     extra learner options (the remedies).  ``rule``/``gamma``/``damaged`` let the chapter-4
-    report functions read it like a :class:`sarsalab.experiments.robot.RunSpec`."""
+    report functions read it like a :class:`sarsalab.experiments.chapter4.RunSpec`."""
 
     label: str
     group: str

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from sarsalab.envs.racetrack import ACTIONS, Track, load_track
-from sarsalab.experiments.racetrack import (
+from sarsalab.experiments.chapter2 import (
     SCALES,
     TRIALS_PER_EPOCH,
     Experiment,

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarsalab.experiments.robot import (
+from sarsalab.experiments.chapter4 import (
     BLOCK,
     ETAS,
     LAMBDAS,
@@ -37,8 +37,8 @@ from sarsalab.experiments.robot import (
 )
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.chapter2 import MissingRuns
 from sarsalab.report.plots import Curve, contour_grid, learning_curves, robot_trajectories
-from sarsalab.report.racetrack import MissingRuns
 
 __all__ = [
     "CONTOUR_LEVELS",

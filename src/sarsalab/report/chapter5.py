@@ -2,9 +2,9 @@
 curves, the policy analysis of the Q-AHC systems and the remedies' verdicts, each beside
 the thesis.
 
-Built on :mod:`sarsalab.report.robot` (its RunData/RobotData, grid summary, text table,
+Built on :mod:`sarsalab.report.chapter4` (its RunData/RobotData, grid summary, text table,
 training curves and MissingRuns with the ``sarsalab run`` command that stores exactly the
-missing runs).  Groups that cannot be run yet (:func:`sarsalab.experiments.robot5.unavailable`)
+missing runs).  Groups that cannot be run yet (:func:`sarsalab.experiments.chapter5.unavailable`)
 are listed as not run instead of being asked for.
 
 Policy analysis (readings of 'almost exclusively' and 'at the limits'): a robot uses a
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarsalab.experiments.robot5 import (
+from sarsalab.experiments.chapter5 import (
     ETAS,
     FIXED_LEARNERS,
     LAMBDAS,
@@ -35,9 +35,9 @@ from sarsalab.experiments.robot5 import (
 )
 from sarsalab.experiments.store import ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
-from sarsalab.report import robot as rep4
+from sarsalab.report import chapter4 as rep4
+from sarsalab.report.chapter4 import MissingRuns, RobotData
 from sarsalab.report.plots import contour_grid
-from sarsalab.report.robot import MissingRuns, RobotData
 
 __all__ = [
     "LIMIT",

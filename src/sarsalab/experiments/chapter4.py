@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sarsalab.experiments.racetrack import run_seed
+from sarsalab.experiments.chapter2 import run_seed
 from sarsalab.validation import ConfigError, check_choice, check_int
 
 __all__ = [
