@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from sarsalab import __version__
+from sarsalab.experiments.store import DEFAULT_STORE
 
 EXIT_BAD_INPUT = 2
 
@@ -82,7 +83,6 @@ def _scale_text(scale: dict) -> str:
 
 
 _SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "seed")
-_DEFAULT_STORE = "sarsalab-results.db"
 _DEFAULT_OUT = "sarsalab-report"
 
 
@@ -158,20 +158,6 @@ def _configs_for(group: str, ids, base_seed: int, scale: dict) -> dict[str, list
     return per_exp
 
 
-def _racetrack_cost(config: dict) -> float:
-    """A rough relative cost, so the longest runs start first and the cores stay busy."""
-    rule = config["params"]["rule"]
-    per_rule = {
-        "rtdp": 0.2,
-        "modified": 0.5,
-        "fixed": 0.5,
-        "fixed-summation": 0.6,
-        "q-lambda": 0.6,
-        "summation-q-lambda": 0.6,
-    }
-    return (3.0 if config["track"] == "large" else 1.0) * per_rule.get(rule, 1.0)
-
-
 def cmd_run(args) -> int:
     from sarsalab.experiments.store import ResultStore, config_key
     from sarsalab.experiments.sweep import check_executor, run_sweep
@@ -183,8 +169,7 @@ def cmd_run(args) -> int:
     seed = _base_seed(args)
     per_exp = _configs_for(group, ids, seed, scale)
     unique = {config_key(c): c for cs in per_exp.values() for c in cs}
-    cost = _racetrack_cost if group == "chapter2" else mod.cost
-    configs = sorted(unique.values(), key=cost, reverse=True)
+    configs = sorted(unique.values(), key=mod.cost, reverse=True)
     t0 = time.perf_counter()
     with ResultStore(args.store) as store:
         summary = run_sweep(
@@ -340,7 +325,7 @@ def _stored_sets(group: str, ids, store) -> tuple[list[dict], list[dict]]:
 
 def _store_option(args) -> str:
     """`` --store PATH`` unless the store is the default one."""
-    if str(args.store) == _DEFAULT_STORE:
+    if str(args.store) == DEFAULT_STORE:
         return ""
     return f" --store {shlex.quote(str(args.store))}"
 
@@ -374,8 +359,7 @@ def cmd_report(args) -> int:
     several, exit 2 listing a command for each; with none, the paper scale at seed 0 as
     before, whose error names the ``run`` to do.  See :func:`_stored_sets` for which sets
     are found."""
-    from sarsalab.experiments.store import ResultStore
-    from sarsalab.report.chapter2 import MissingRuns
+    from sarsalab.experiments.store import MissingRuns, ResultStore
 
     group, ids = _resolve_ids(args.experiment)
     mod = _chapters()[group]
@@ -791,7 +775,7 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
-        default=_DEFAULT_STORE,
+        default=DEFAULT_STORE,
         help="SQLite results store (default ./sarsalab-results.db)",
     )
 
@@ -1007,9 +991,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from sarsalab.envs.racetrack import TrackError
     from sarsalab.envs.robot_rooms import RoomError
-    from sarsalab.experiments.store import StoreError
+    from sarsalab.experiments.store import MissingRuns, StoreError
     from sarsalab.experiments.sweep import ExecutorUnavailable
-    from sarsalab.report.chapter2 import MissingRuns
     from sarsalab.validation import ConfigError
 
     args = build_parser().parse_args(argv)

@@ -212,6 +212,21 @@ def experiment_configs(
     }
 
 
+def cost(config: dict) -> float:
+    """A rough relative cost of a run, so the longest runs start first and the cores stay
+    busy (``sarsalab run`` sorts a sweep by it)."""
+    rule = config["params"]["rule"]
+    per_rule = {
+        "rtdp": 0.2,
+        "modified": 0.5,
+        "fixed": 0.5,
+        "fixed-summation": 0.6,
+        "q-lambda": 0.6,
+        "summation-q-lambda": 0.6,
+    }
+    return (3.0 if config["track"] == "large" else 1.0) * per_rule.get(rule, 1.0)
+
+
 def run_config(config: dict) -> dict:
     """Carry out one run (a top-level function, so worker processes can be given it)."""
     p = dict(config["params"])

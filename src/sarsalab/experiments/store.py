@@ -66,8 +66,10 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "DEFAULT_STORE",
     "SCHEMA_VERSION",
     "STATUSES",
+    "MissingRuns",
     "ResultStore",
     "StoreError",
     "StoredRun",
@@ -79,6 +81,9 @@ SCHEMA_VERSION = 1
 
 STATUSES = ("ok", "diverged")
 """Allowed values of a run's status."""
+
+DEFAULT_STORE = "sarsalab-results.db"
+"""The store ``sarsalab run`` and ``sarsalab report`` use unless ``--store`` names another."""
 
 _APP = "sarsalab"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -129,6 +134,11 @@ CREATE TABLE IF NOT EXISTS sweeps (
 
 class StoreError(Exception):
     """A results file cannot be used: not SQLite, not a sarsalab store, or from a newer version."""
+
+
+class MissingRuns(LookupError):
+    """The store lacks runs a report needs (the reports' messages name the ``sarsalab run``
+    command that stores them)."""
 
 
 # --------------------------------------------------------------------------- configuration keys

@@ -20,16 +20,27 @@ from sarsalab.experiments.chapter2 import (
     Experiment,
     experiment_configs,
 )
-from sarsalab.experiments.store import ResultStore, config_key
+from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report.plots import Curve, learning_curves, track_trajectory
 from sarsalab.solvers import optimal_expected_steps
 
+__all__ = [
+    "TABLE_EPOCHS",
+    "CurveData",
+    "DrawnPath",
+    "MissingRuns",
+    "collect",
+    "drawn_path",
+    "floor",
+    "format_table",
+    "run_command",
+    "summary",
+    "trajectory_figure",
+    "write_report",
+]
+
 TABLE_EPOCHS = (1, 10, 50, 100, 250, 500)
-
-
-class MissingRuns(LookupError):
-    """The store lacks runs the report needs."""
 
 
 @cache
@@ -101,9 +112,6 @@ def collect(
             f"runs per curve, {epochs} epochs, base seed {base_seed}); run `{cmd}` first"
         )
     return out
-
-
-DEFAULT_STORE = "sarsalab-results.db"
 
 
 def run_command(

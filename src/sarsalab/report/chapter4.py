@@ -35,9 +35,8 @@ from sarsalab.experiments.chapter4 import (
     make_controller,
     scaled,
 )
-from sarsalab.experiments.store import ResultStore, config_key
+from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
-from sarsalab.report.chapter2 import MissingRuns
 from sarsalab.report.plots import Curve, contour_grid, learning_curves, robot_trajectories
 
 __all__ = [
@@ -55,7 +54,6 @@ __all__ = [
 #: the thesis's contours start at 0.95 (fig. 4.4: 'the lowest contour plotted')
 CONTOUR_LEVELS = (0.95, 0.96, 0.97, 0.98, 0.99, 1.0001)
 AFTER_LEVEL = 0.95  # fig. 4.4 counts robots above the lowest contour
-DEFAULT_STORE = "sarsalab-results.db"
 
 
 @dataclass
