@@ -22,6 +22,7 @@ from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.experiments.sweep import run_sweep
 from sarsalab.report import chapter4 as rep
 from sarsalab.report.plots import robot_trajectories
+from sarsalab.report.robot_runs import run_command
 from sarsalab.validation import ConfigError
 
 
@@ -260,8 +261,8 @@ def test_missing_runs_names_the_command_that_works(tmp_path: Path):
         assert "lacks 192 of the 216" in msg
         cmd = "sarsalab run table4.2 --store {} --trials 300 --runs 2 --seed 7 --crash proximity"
         assert f"`{cmd.format(path)}`" in msg
-    assert rep.run_command("fig4.2", runs=1, trials=30_000) == "sarsalab run fig4.2"
-    assert rep.run_command("fig4.2", runs=3, trials=3000) == (
+    assert run_command("fig4.2", runs=1, trials=30_000) == "sarsalab run fig4.2"
+    assert run_command("fig4.2", runs=3, trials=3000) == (
         "sarsalab run fig4.2 --scale quick --runs 3"
     )
 

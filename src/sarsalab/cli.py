@@ -723,7 +723,7 @@ def format_evaluation(o: dict) -> str:
 
 def cmd_show(args) -> int:
     from sarsalab.io import save_figure
-    from sarsalab.report.chapter4 import trajectory_figure
+    from sarsalab.report.robot_runs import trajectory_figure
 
     ctrl, params, _, trajectories, extra, world = _controller_and_world(args)
     paths = trajectories(

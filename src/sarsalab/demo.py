@@ -98,7 +98,7 @@ def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
     from sarsalab.experiments.chapter4 import compact_result
     from sarsalab.learners.connectionist import MLPParams, evaluate_robot, train_robot
     from sarsalab.learners.controller import save_controller
-    from sarsalab.report.chapter4 import trajectory_figure
+    from sarsalab.report.robot_runs import trajectory_figure
 
     t0 = time.perf_counter()
     world = RobotWorld()

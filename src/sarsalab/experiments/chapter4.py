@@ -35,6 +35,7 @@ from sarsalab.validation import ConfigError, check_choice, check_int
 
 __all__ = [
     "BLOCK",
+    "CONTOUR_LEVELS",
     "CRASH_MODES",
     "ETAS",
     "EXPERIMENTS",
@@ -75,6 +76,9 @@ THESIS_UPDATES_MARK = 1_000_000  # fig. 4.4: contours after one million updates
 SCALES = {"paper": {"runs": 1, "trials": THESIS_TRIALS}, "quick": {"runs": 1, "trials": 3_000}}
 BLOCK = 100  # trials per stored block of the training curve
 SUCCESS = 0.98  # a robot is successful when its mean payoff over the window exceeds this
+#: the thesis's contour levels of the final payoff: they start at 0.95 (fig. 4.4: 'the
+#: lowest contour plotted'); chapter 5 draws figs. 5.5 and 5.7 at them too
+CONTOUR_LEVELS = (0.95, 0.96, 0.97, 0.98, 0.99, 1.0001)
 
 #: the best controller of section 4.4.3 and the '+' of the contour plots (reading: the
 #: thesis does not print where its + is; this is the cell it singles out everywhere else)

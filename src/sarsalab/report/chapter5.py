@@ -2,10 +2,11 @@
 curves, the policy analysis of the Q-AHC systems and the remedies' verdicts, each beside
 the thesis.
 
-Built on :mod:`sarsalab.report.chapter4` (its RunData/RobotData, grid summary, text table,
-training curves and MissingRuns with the ``sarsalab run`` command that stores exactly the
-missing runs).  Groups that cannot be run yet (:func:`sarsalab.experiments.chapter5.unavailable`)
-are listed as not run instead of being asked for.
+Built on :mod:`sarsalab.report.robot_runs` (reading the stored runs with MissingRuns naming
+the ``sarsalab run`` command that stores exactly the missing ones, the success grid, the
+training curves, contours and the text of a success table, shared with chapter 4).  Groups
+that cannot be run yet (:func:`sarsalab.experiments.chapter5.unavailable`) are listed as
+not run instead of being asked for.
 
 Policy analysis (readings of 'almost exclusively' and 'at the limits'): a robot uses a
 *single* element when one option takes at least :data:`SINGLE` of the steps of its success
@@ -26,18 +27,27 @@ from pathlib import Path
 import numpy as np
 
 from sarsalab.experiments.chapter5 import (
-    ETAS,
     FIXED_LEARNERS,
-    LAMBDAS,
     Experiment5,
     experiment_configs,
     unavailable,
 )
-from sarsalab.experiments.store import ResultStore
+from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
-from sarsalab.report import chapter4 as rep4
-from sarsalab.report.chapter4 import MissingRuns, RobotData
-from sarsalab.report.plots import contour_grid
+from sarsalab.report.robot_runs import (
+    RobotData,
+    contour_files,
+    curves_csv,
+    format_cells,
+    format_head,
+    format_success,
+    grid_csv,
+    grid_groups,
+    read_runs,
+    scale_note,
+    summary_head,
+    training_curves,
+)
 
 __all__ = [
     "LIMIT",
@@ -81,12 +91,12 @@ def collect(
     """Read every runnable run of the experiment from the store (MissingRuns naming the
     ``sarsalab run`` command if any is absent)."""
     configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
-    out = rep4.read_runs(
+    out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
         crash=crash,
     )  # fmt: skip
     first = next(iter(configs.values()))
-    return RobotData(exp, out, runs, trials, base_seed, crash, [c["seed"] for c in first])
+    return RobotData(out, runs, trials, base_seed, crash, [c["seed"] for c in first])
 
 
 # --------------------------------------------------------------------------------------------
@@ -217,7 +227,7 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
     runnable groups, plus ``unavailable``, ``levels``, ``marked``, ``policy``,
     ``comparisons`` and ``thesis_best``."""
     view = _available_view(exp)
-    summ = rep4.summary(view, data)
+    summ = {**summary_head(view, data), "groups": grid_groups(view, data)}
     best = dict(exp.thesis_best)
     for g in summ["groups"]:
         vals = [c["mean_payoff"] for c in g["cells"] if c["mean_payoff"] is not None]
@@ -239,28 +249,6 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
 
 # --------------------------------------------------------------------------------------------
 # figures and files
-
-
-def _contours(exp, data, summ, out: Path) -> list[Path]:
-    written = []
-    marked = (summ["marked"]["eta"], summ["marked"]["lambda"])
-    lo = exp.levels[0]
-    for g in summ["groups"]:
-        z = np.full((len(ETAS), len(LAMBDAS)), np.nan)
-        for c in g["cells"]:
-            v = c["mean_payoff"]
-            z[ETAS.index(c["eta"]), LAMBDAS.index(c["lambda"])] = np.nan if v is None else v
-        if not np.isfinite(z).any():
-            continue
-        fig = contour_grid(
-            z, ETAS, LAMBDAS,
-            title=f"{exp.id} {g['group']}: final payoff\n({rep4._scale_note(data)})",
-            levels=list(exp.levels), label=f"mean payoff (blank below {lo:g})",
-        )  # fmt: skip
-        fig.axes[0].plot(*marked, marker="+", markersize=16, color="red", mew=2)
-        name = g["group"].replace(" ", "_")
-        written.append(save_figure(fig, out / f"{exp.id}_{name}.png"))
-    return written
 
 
 def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
@@ -299,7 +287,7 @@ def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
     ax2.set_ylabel("mean action (fraction of range)")
     ax2.set_title("final mean action per element, all cells (red: single element, "
                   "blue: Q-like)", fontsize=9)  # fmt: skip
-    fig.suptitle(f"{exp.id} {pol['group']}: policy analysis ({rep4._scale_note(data)})",
+    fig.suptitle(f"{exp.id} {pol['group']}: policy analysis ({scale_note(data)})",
                  fontsize=10)  # fmt: skip
     fig.tight_layout()
     return save_figure(fig, out / f"{exp.id}_{pol['group'].replace(' ', '_')}_policy.png")
@@ -312,32 +300,20 @@ def write_report(exp: Experiment5, data: RobotData, out: Path) -> list[Path]:
     view = _available_view(exp)
     written: list[Path] = []
     if exp.levels:
-        written += _contours(exp, data, summ, out)
-        marked = [
-            s
-            for s in view.runs
-            if (s.eta, s.lam) == (summ["marked"]["eta"], summ["marked"]["lambda"])
-        ]
+        mark = (summ["marked"]["eta"], summ["marked"]["lambda"])
+        written += contour_files(exp.id, summ["groups"], data, out, levels=exp.levels, marked=mark)
+        marked = [s for s in view.runs if (s.eta, s.lam) == mark]
         if marked:
-            fig = rep4._training_curves(
+            fig = training_curves(
                 data, marked,
                 f"{exp.id}: eta {summ['marked']['eta']:g}, lambda {summ['marked']['lambda']:g}"
-                f"\n({rep4._scale_note(data)})", by_updates=False,
+                f"\n({scale_note(data)})", by_updates=False,
             )  # fmt: skip
             written.append(save_figure(fig, out / f"{exp.id}_curves.png"))
-            written.append(rep4._curves_csv(data, marked, out / f"{exp.id}_curves.csv"))
+            written.append(curves_csv(data, marked, out / f"{exp.id}_curves.csv"))
     for pol in summ["policy"]:
         written.append(_policy_figure(view, data, pol, out))
-    rows = []
-    for g in summ["groups"]:
-        for c in g["cells"]:
-            for i in range(data.n_runs):
-                rows.append([g["group"], c["eta"], c["lambda"], i, data.seeds[i],
-                             c["payoff_per_seed"][i], c["successful_per_seed"][i],
-                             c["updates_per_seed"][i], c["mean_steps_per_seed"][i]])  # fmt: skip
-    written.append(write_csv(out / f"{exp.id}.csv",
-                             ["group", "eta", "lambda", "run", "seed", "mean_payoff",
-                              "successful", "updates", "mean_steps"], rows))  # fmt: skip
+    written.append(grid_csv(out / f"{exp.id}.csv", summ["groups"], data))
     prow = []
     for pol in summ["policy"]:
         for r in pol["per_robot"]:
@@ -365,7 +341,7 @@ def _f(v, fmt: str) -> str:
 def format_table(summ: dict) -> str:
     """The summary as text: chapter 4's grid table (ours beside the thesis), then the best
     cells, the groups not run, the policy analysis and the remedies' verdicts."""
-    lines = [rep4.format_table(summ), ""]
+    lines = [*format_head(summ), *format_success(summ), *format_cells(summ), ""]
     if summ.get("levels"):
         lines.append("contour levels: " + ", ".join(f"{v:g}" for v in summ["levels"][:-1])
                      + f"; + at eta {summ['marked']['eta']:g}, lambda "
