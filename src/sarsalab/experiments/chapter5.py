@@ -35,7 +35,7 @@ not printed (text extraction) and are taken as :data:`LOW_LEVELS`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -43,6 +43,7 @@ from sarsalab.experiments import chapter4 as ch4
 from sarsalab.experiments.chapter4 import (
     BEST,
     BLOCK,
+    CONTOUR_LEVELS,  # figs. 5.5 and 5.7: 'the same as used in chapter 4'
     CRASH_MODES,
     ETAS,
     EXPLORATION,
@@ -96,8 +97,6 @@ FIXED = "modified-q"  # chapter 4's six fixed actions (vector task's reference)
 FIXED3 = "modified-q3"  # three steering actions at speed d (steering task's reference)
 FIXED_LEARNERS = (FIXED, FIXED3)
 
-#: chapter 4's contour levels (figs. 5.5 and 5.7 use them: 'the same as used in chapter 4')
-CONTOUR_LEVELS = (0.95, 0.96, 0.97, 0.98, 0.99, 1.0001)
 #: the 'considerably lower' levels of figs. 5.4 and 5.6 (reading: not printed; they span
 #: the thesis's real-valued AHC plateau of about 0.88 up to Q-learning's 0.95)
 LOW_LEVELS = (0.80, 0.84, 0.88, 0.91, 0.93, 0.95, 1.0001)
@@ -137,8 +136,8 @@ AC_DEFAULTS = {
 @dataclass(frozen=True)
 class RunSpec5:
     """One training run of chapter 5: a learner on a task at one (eta, lambda) cell, with
-    extra learner options (the remedies).  ``rule``/``gamma``/``damaged`` let the chapter-4
-    report functions read it like a :class:`sarsalab.experiments.chapter4.RunSpec`."""
+    extra learner options (the remedies).  ``label``, ``group``, ``eta`` and ``lam`` are
+    what the shared robot report reads (:class:`sarsalab.report.robot_runs.RobotRun`)."""
 
     label: str
     group: str
@@ -148,27 +147,17 @@ class RunSpec5:
     options: tuple[tuple[str, object], ...] = ()
     gamma: float = 0.99
     thesis_trials: int = THESIS_TRIALS
-    damaged: bool = False
-    corrected: bool = False
 
     @property
     def task(self) -> str:
         return "steering" if self.learner in STEERING_LEARNERS + (FIXED3,) else "vector"
 
-    @property
-    def rule(self) -> str:
-        return self.learner
-
-    @property
-    def method(self) -> str:
-        return "online"
-
 
 @dataclass(frozen=True)
 class Experiment5:
-    """A chapter-5 figure or table: a grid of groups (36 cells each), with the fields the
-    chapter-4 report functions read (``thesis_table`` rows ``(group, successful, updates
-    (millions), trial length)``).
+    """A chapter-5 figure or table: a grid of groups (36 cells each); ``thesis_table`` rows
+    are ``(group, successful, updates (millions), trial length)``, as the shared robot
+    report reads them (:class:`sarsalab.report.robot_runs.RobotExperiment`).
 
     ``levels``: the contour levels (None: no contours); ``marked``: the '+' cell, or
     "best" / "best-other-eta" (chosen from the data, see the module docstring);
@@ -187,14 +176,6 @@ class Experiment5:
     compare: tuple[tuple[str, str], ...] = ()
     thesis_best: tuple[tuple[str, float], ...] = ()
     kind: str = "grid"
-    # chapter-4 Experiment fields the shared report code reads
-    thesis_after: tuple = ()
-    after_updates: int | None = None
-    evaluation: None = None
-    pictures: tuple = ()
-    contours: bool = True
-    curves_by_updates: bool = False
-    panels: tuple = field(default=())
 
     def run(self, label: str) -> RunSpec5:
         for r in self.runs:
