@@ -72,6 +72,48 @@ def test_list_json(capsys):
     assert "chapter2" in ids
 
 
+def test_chapter_table_holds_each_chapter_once_with_its_modules():
+    """The one chapter table: every experiment id belongs to one chapter, whose experiments
+    and report modules are named after it and have what `run` and `report` call; its run
+    function pickles by module path (worker processes and Ray import it from there)."""
+    import pickle
+
+    from sarsalab.chapters import CHAPTERS, resolve
+
+    ids = [i for c in CHAPTERS.values() for i in c.ids]
+    assert len(ids) == len(set(ids)) == 38
+    assert list(CHAPTERS) == ["chapter2", "chapter4", "chapter5"]
+    for group, c in CHAPTERS.items():
+        assert c.experiments.__name__ == f"sarsalab.experiments.{group}"
+        assert c.report.__name__ == f"sarsalab.report.{group}"
+        for name in ("get_experiment", "resolve_scale", "experiment_configs", "run_config",
+                     "cost"):  # fmt: skip
+            assert callable(getattr(c.experiments, name)), (group, name)
+        for name in ("collect", "summary", "write_report", "format_table"):
+            assert callable(getattr(c.report, name)), (group, name)
+        run = c.experiments.run_config
+        assert run.__module__ == c.experiments.__name__
+        assert pickle.loads(pickle.dumps(run)) is run
+        assert resolve(group) == (c, c.ids)
+        assert all(resolve(i) == (c, (i,)) for i in c.ids)
+        assert set(c.scale()) == set(c.options) and c.options[1] == c.length
+    assert CHAPTERS["chapter2"].scale("quick") == {"runs": 5, "epochs": 50}
+    assert CHAPTERS["chapter5"].scale("quick", trials=60, crash="proximity") == {
+        "runs": 1, "trials": 60, "crash": "proximity",
+    }  # fmt: skip
+
+
+def test_race_track_cost_puts_the_large_track_and_slow_rules_first():
+    from sarsalab.experiments import chapter2
+
+    cfgs = chapter2.experiment_configs(
+        chapter2.get_experiment("fig2.7"), runs=1, epochs=1, base_seed=0
+    )
+    cost = {label: chapter2.cost(cs[0]) for label, cs in cfgs.items()}
+    assert cost["one-step (large)"] == 3 * cost["one-step (small)"]
+    assert cost["one-step (small)"] > cost["modified (small)"] > cost["rtdp (small)"]
+
+
 def test_run_then_report_small_sweep(tmp_path, capsys, monkeypatch):
     """A tiny fig2.1 sweep runs, is not re-run, and reports PNG/CSV/JSON with the floor."""
     monkeypatch.chdir(tmp_path)

@@ -24,6 +24,7 @@ import pytest
 import ray
 
 from sarsalab import cli
+from sarsalab.chapters import resolve
 from sarsalab.experiments import sweep as sweep_module
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.experiments.sweep import ExecutorUnavailable, SweepError, run_sweep
@@ -75,8 +76,8 @@ def _logged(log: Path) -> Counter:
 def _experiment_configs(eid: str, scale: dict, prefix: str = "") -> tuple[list[dict], object]:
     """The configurations of an experiment's runs (of its curves whose label starts with
     ``prefix``) and the run function of its chapter."""
-    group, (exp_id,) = cli._resolve_ids(eid)
-    mod = cli._chapters()[group]
+    chapter, (exp_id,) = resolve(eid)
+    mod = chapter.experiments
     cfgs = mod.experiment_configs(mod.get_experiment(exp_id), base_seed=3, **scale)
     configs = [c for label, cs in cfgs.items() if label.startswith(prefix) for c in cs]
     assert configs

@@ -1,6 +1,8 @@
 """The ``sarsalab`` command: a thin layer over the library.
 
-Every command that prints a table also takes ``--json``.  Errors in the input (unknown
+The experiments that ``list``, ``run`` and ``report`` know, and how each chapter's scale
+options and stored sets of runs read, are :data:`sarsalab.chapters.CHAPTERS`.  Every
+command that prints a table also takes ``--json``.  Errors in the input (unknown
 names, out-of-range parameters, bad files) print one line naming the problem and exit 2.
 """
 
@@ -20,65 +22,10 @@ from sarsalab.experiments.store import DEFAULT_STORE
 EXIT_BAD_INPUT = 2
 
 
-def _chapters() -> dict:
-    """Group id -> the experiments module of that chapter (each has the same shape:
-    EXPERIMENTS, get_experiment, resolve_scale, experiment_configs, run_config)."""
-    from sarsalab.experiments import chapter2, chapter4, chapter5
-
-    return {"chapter2": chapter2, "chapter4": chapter4, "chapter5": chapter5}
-
-
-def _groups() -> dict[str, tuple[str, ...]]:
-    """Ids that name several experiments at once: one per chapter."""
-    return {g: tuple(m.EXPERIMENTS) for g, m in _chapters().items()}
-
-
-def _resolve_ids(eid: str) -> tuple[str, tuple[str, ...]]:
-    """``(chapter group, experiment ids)`` of an experiment or group id."""
-    chapters = _chapters()
-    if eid in chapters:
-        return eid, tuple(chapters[eid].EXPERIMENTS)
-    for group, mod in chapters.items():
-        if eid in mod.EXPERIMENTS:
-            return group, (eid,)
-    from sarsalab.validation import ConfigError
-
-    valid = [i for m in chapters.values() for i in m.EXPERIMENTS] + list(chapters)
-    raise ConfigError(f"unknown experiment {eid!r}; valid experiments are: {', '.join(valid)}")
-
-
-def _scale(group: str, args) -> dict:
-    """The scale options of a chapter, validated; options of another chapter are refused.
-
-    ``--scale`` not given (None) is paper; the base seed is not part of the dict (see
-    :func:`_base_seed`)."""
-    from sarsalab.validation import ConfigError
-
-    mod = _chapters()[group]
-    if group == "chapter2":
-        for opt, val in (("--trials", args.trials), ("--crash", args.crash)):
-            if val is not None:
-                raise ConfigError(
-                    f"{opt} applies to the robot experiments (chapters 4-5); the race-track "
-                    "experiments take --epochs"
-                )
-        runs, epochs = mod.resolve_scale(args.scale or "paper", args.runs, args.epochs)
-        return {"runs": runs, "epochs": epochs}
-    if args.epochs is not None:
-        raise ConfigError(
-            "--epochs applies to the race-track experiments (chapter 2); the robot "
-            "experiments take --trials"
-        )
-    runs, trials = mod.resolve_scale(args.scale or "paper", args.runs, args.trials)
-    return {"runs": runs, "trials": trials, "crash": args.crash or "forward"}
-
-
-def _scale_text(scale: dict) -> str:
-    if "epochs" in scale:
-        return f"{scale['runs']} per curve, {scale['epochs']} epochs of 20 trials"
-    return (
-        f"{scale['runs']} per cell, {scale['trials']:,} trials per 30,000-trial run, "
-        f"crash test {scale['crash']}"
+def _scale(chapter, args) -> dict:
+    """The chapter's scale dict from the scale options given (see Chapter.scale)."""
+    return chapter.scale(
+        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials, crash=args.crash
     )
 
 
@@ -133,12 +80,14 @@ def _emit(args, obj, render) -> int:
 
 
 def cmd_list(args) -> int:
+    from sarsalab.chapters import CHAPTERS
+
     rows = [
         {"id": e.id, "what": e.title, "chapter": g}
-        for g, mod in _chapters().items()
-        for e in mod.EXPERIMENTS.values()
+        for g, ch in CHAPTERS.items()
+        for e in ch.experiments.EXPERIMENTS.values()
     ]
-    rows += [{"id": g, "what": "all of " + ", ".join(ids)} for g, ids in _groups().items()]
+    rows += [{"id": g, "what": "all of " + ", ".join(ch.ids)} for g, ch in CHAPTERS.items()]
     if args.json:
         _dump(rows)
     else:
@@ -148,33 +97,23 @@ def cmd_list(args) -> int:
     return 0
 
 
-def _configs_for(group: str, ids, base_seed: int, scale: dict) -> dict[str, list[dict]]:
-    """Experiment id -> the configurations of all its runs."""
-    mod = _chapters()[group]
-    per_exp = {}
-    for i in ids:
-        cfgs = mod.experiment_configs(mod.get_experiment(i), base_seed=base_seed, **scale)
-        per_exp[i] = [c for cs in cfgs.values() for c in cs]
-    return per_exp
-
-
 def cmd_run(args) -> int:
+    from sarsalab.chapters import resolve
     from sarsalab.experiments.store import ResultStore, config_key
     from sarsalab.experiments.sweep import check_executor, run_sweep
 
     check_executor(args.executor, args.address)  # before the store is opened or made
-    group, ids = _resolve_ids(args.experiment)
-    mod = _chapters()[group]
-    scale = _scale(group, args)
+    chapter, ids = resolve(args.experiment)
+    scale = _scale(chapter, args)
     seed = _base_seed(args)
-    per_exp = _configs_for(group, ids, seed, scale)
+    per_exp = chapter.configs(ids, seed, scale)
     unique = {config_key(c): c for cs in per_exp.values() for c in cs}
-    configs = sorted(unique.values(), key=mod.cost, reverse=True)
+    configs = sorted(unique.values(), key=chapter.experiments.cost, reverse=True)
     t0 = time.perf_counter()
     with ResultStore(args.store) as store:
         summary = run_sweep(
             configs,
-            mod.run_config,
+            chapter.experiments.run_config,
             store,
             workers=args.workers,
             executor=args.executor,
@@ -185,7 +124,7 @@ def cmd_run(args) -> int:
         )
         for i, cs in per_exp.items():
             store.tag_many([config_key(c) for c in cs], i)
-        # what `report` without options looks for (see _select_set); written once the sweep
+        # what `report` without options looks for (chapters.select_set); written once the sweep
         # is done, like the tags, and checked for completeness when it is read
         store.add_sweep([args.experiment, *ids], {**scale, "seed": seed})
     out = {
@@ -204,123 +143,13 @@ def cmd_run(args) -> int:
         _dump(out)
     else:
         print(
-            f"{args.experiment}: {summary.total} distinct runs ({_scale_text(scale)}): "
+            f"{args.experiment}: {summary.total} distinct runs ({chapter.scale_text(scale)}): "
             f"{summary.already_done} already in {args.store}, {summary.ran} run now "
             f"({summary.diverged} diverged) in {out['wall_seconds']:.1f} s"
             + (" on Ray" if args.executor == "ray" else "")
         )
         print(f"next: {out['next']}")
     return 0
-
-
-def _report_module(group: str):
-    if group == "chapter2":
-        from sarsalab.report import chapter2
-
-        return chapter2
-    if group == "chapter5":
-        from sarsalab.report import chapter5
-
-        return chapter5
-    from sarsalab.report import chapter4
-
-    return chapter4
-
-
-def _no_options(scale: str | None = None, **given) -> argparse.Namespace:
-    return argparse.Namespace(**{**dict.fromkeys(_SCALE_OPTIONS), "scale": scale, **given})
-
-
-def _set_scale(group: str, opts) -> dict | None:
-    """The scale dict of a recorded option set (a scale dict plus ``seed``), or None if the
-    record is not one of this chapter's (other keys, or values the options refuse)."""
-    from sarsalab.validation import ConfigError
-
-    if not isinstance(opts, dict):
-        return None
-    names = set(_scale(group, _no_options())) | {"seed"}
-    seed = opts.get("seed")
-    if set(opts) != names or not isinstance(seed, int) or isinstance(seed, bool):
-        return None
-    given = {k: v for k, v in opts.items() if k != "seed"}
-    if given.get("crash", "forward") not in ("forward", "proximity"):  # --crash's choices
-        return None
-    try:
-        scale = _scale(group, _no_options("paper", **given))
-    except (ConfigError, TypeError):
-        return None
-    return scale if scale == given else None
-
-
-def _set_options(group: str, opts: dict) -> str:
-    """The options that select exactly the set ``opts`` (a scale dict plus ``seed``): the
-    named scale needing the fewest overrides (on a tie, the nearest in size), then the
-    overrides.  It always starts with ``--scale``, so it is never the bare form that picks a
-    set by itself."""
-    import math
-
-    mod = _chapters()[group]
-    length = "epochs" if group == "chapter2" else "trials"
-
-    def overrides(name: str) -> list[str]:
-        named = mod.SCALES[name]
-        return [f"--{k} {opts[k]}" for k in ("runs", length) if opts[k] != named[k]]
-
-    def distance(name: str) -> tuple[int, float]:
-        named = mod.SCALES[name]
-        return len(overrides(name)), sum(abs(math.log(opts[k] / named[k])) for k in named)
-
-    name = min(mod.SCALES, key=distance)
-    parts = [f"--scale {name}", *overrides(name)]
-    if opts.get("crash", "forward") != "forward":
-        parts.append(f"--crash {opts['crash']}")
-    if opts["seed"]:
-        parts.append(f"--seed {opts['seed']}")
-    return " ".join(parts)
-
-
-def _stored_sets(group: str, ids, store) -> tuple[list[dict], list[dict]]:
-    """``(complete, unfinished)`` sets of runs of the experiments ``ids`` in ``store``, each
-    a scale dict plus ``seed``, in a fixed order.
-
-    The candidates are the option sets ``sarsalab run`` recorded (``ResultStore.sweeps``)
-    for any of ``ids`` or their chapter group, and the named scales (paper, quick) at seed 0,
-    which also finds the sets of stores written before runs were recorded.  A candidate is
-    complete when every configuration ``experiment_configs`` gives for it, for every one of
-    ``ids``, is stored.  A named scale that was never recorded and whose runs all belong to
-    a larger complete set (say quick's 5 runs inside a recorded ``--runs 10 --epochs 50``)
-    is part of that set, not one of its own.  ``unfinished`` are the recorded candidates that
-    are not complete.
-    """
-    from sarsalab.experiments.store import config_key
-
-    mod = _chapters()[group]
-    cands: dict[str, tuple[dict, bool]] = {}
-    for opts in store.sweeps([group, *ids]):
-        if _set_scale(group, opts) is not None:
-            cands.setdefault(json.dumps(opts, sort_keys=True), (opts, True))
-    for name in mod.SCALES:
-        opts = {**_scale(group, _no_options(name)), "seed": 0}
-        cands.setdefault(json.dumps(opts, sort_keys=True), (opts, False))
-    complete, unfinished = [], []
-    for opts, recorded in cands.values():
-        scale = {k: v for k, v in opts.items() if k != "seed"}
-        per_exp = _configs_for(group, ids, opts["seed"], scale)
-        keys = frozenset(config_key(c) for cs in per_exp.values() for c in cs)
-        if len(store.done_keys(keys)) == len(keys):
-            complete.append((opts, recorded, keys))
-        elif recorded:
-            unfinished.append(opts)
-    sets = [
-        opts
-        for opts, recorded, keys in complete
-        if recorded or not any(keys < other for _, _, other in complete)
-    ]
-
-    def order(o: dict):
-        return (o["seed"], o.get("crash", ""), o["runs"], o.get("epochs", o.get("trials")))
-
-    return sorted(sets, key=order), sorted(unfinished, key=order)
 
 
 def _store_option(args) -> str:
@@ -330,26 +159,6 @@ def _store_option(args) -> str:
     return f" --store {shlex.quote(str(args.store))}"
 
 
-def _select_set(group: str, ids, args, store) -> dict | None:
-    """The set of runs ``report`` without scale options reports: the store's only complete
-    set (see :func:`_stored_sets`), None if there is none (the caller reports paper at seed
-    0, as before, and its MissingRuns says what to run); several are refused with a
-    ConfigError listing a command that selects each."""
-    from sarsalab.validation import ConfigError
-
-    sets, _ = _stored_sets(group, ids, store)
-    if len(sets) <= 1:
-        return sets[0] if sets else None
-    tail = _store_option(args)
-    if str(args.out) != _DEFAULT_OUT:
-        tail += f" --out {shlex.quote(str(args.out))}"
-    cmds = [f"  sarsalab report {args.experiment} {_set_options(group, o)}{tail}" for o in sets]
-    raise ConfigError(
-        f"the store {args.store} holds {len(sets)} complete sets of {args.experiment} runs; "
-        "say which to report:\n" + "\n".join(cmds)
-    )
-
-
 def cmd_report(args) -> int:
     """Report the runs selected by the scale options, as ``run`` made them.
 
@@ -357,14 +166,14 @@ def cmd_report(args) -> int:
     ``--crash``, ``--seed``), report the store's only complete set of runs of the experiment
     and say which (a line before the tables; ``selected`` in each ``--json`` summary); with
     several, exit 2 listing a command for each; with none, the paper scale at seed 0 as
-    before, whose error names the ``run`` to do.  See :func:`_stored_sets` for which sets
-    are found."""
+    before, whose error names the ``run`` to do.  See :func:`sarsalab.chapters.stored_sets`
+    for which sets are found."""
+    from sarsalab.chapters import resolve, select_set, set_options, stored_sets
     from sarsalab.experiments.store import MissingRuns, ResultStore
 
-    group, ids = _resolve_ids(args.experiment)
-    mod = _chapters()[group]
-    rep = _report_module(group)
-    scale = _scale(group, args)
+    chapter, ids = resolve(args.experiment)
+    mod, rep = chapter.experiments, chapter.report
+    scale = _scale(chapter, args)
     seed = _base_seed(args)
     if not Path(args.store).exists():
         raise FileNotFoundError(
@@ -375,21 +184,26 @@ def cmd_report(args) -> int:
     selected = None
     with ResultStore(args.store) as store:
         if not _scale_given(args):
-            chosen = _select_set(group, ids, args, store)
+            tail = _store_option(args)
+            if str(args.out) != _DEFAULT_OUT:
+                tail += f" --out {shlex.quote(str(args.out))}"
+            chosen = select_set(
+                chapter, args.experiment, ids, store, where=str(args.store), tail=tail
+            )
             if chosen is not None:
                 seed = chosen["seed"]
                 scale = {k: v for k, v in chosen.items() if k != "seed"}
-                selected = {"options": _set_options(group, chosen), **chosen}
+                selected = {"options": set_options(chapter, chosen), **chosen}
         for i in ids:
             exp = mod.get_experiment(i)
             try:
                 data = rep.collect(exp, store, base_seed=seed, **scale)
             except MissingRuns as e:
-                unfinished = [] if _scale_given(args) else _stored_sets(group, ids, store)[1]
+                unfinished = [] if _scale_given(args) else stored_sets(chapter, ids, store)[1]
                 if not unfinished:
                     raise
                 todo = "".join(
-                    f"\n  sarsalab run {args.experiment} {_set_options(group, o)}"
+                    f"\n  sarsalab run {args.experiment} {set_options(chapter, o)}"
                     f"{_store_option(args)}"
                     for o in unfinished
                 )

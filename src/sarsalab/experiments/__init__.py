@@ -1,1 +1,3 @@
-"""Experiment infrastructure: a resumable results store, parallel sweeps and progress output."""
+"""The thesis's experiments, one module per chapter (chapter2, chapter4, chapter5: which runs
+each table or figure needs, and one run), and what runs them: a resumable results store,
+parallel sweeps and progress output."""

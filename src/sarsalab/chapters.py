@@ -1,0 +1,255 @@
+"""The thesis's chapters in one table: what ``sarsalab list``, ``run`` and ``report`` read.
+
+Chapter 2 (the race track), chapter 4 (the robot's six fixed actions, MLP Q-learners) and
+chapter 5 (real-valued actions) each have an experiments module (``EXPERIMENTS``,
+``get_experiment``, ``SCALES``, ``resolve_scale``, ``experiment_configs``, ``run_config``,
+``cost``) and a report module (``collect``, ``summary``, ``write_report``,
+``format_table``).  A :class:`Chapter` names both, with what differs between the chapters
+on the command line: the option that sets a run's length (``--epochs`` of 20 race-track
+trials, or ``--trials`` of a run the thesis trains for 30,000 trials) and whether runs
+take a crash test (``--crash``, the robot's).
+
+A *scale* is the dict of a chapter's scale options as ``run`` and ``report`` pass them on
+(:meth:`Chapter.scale`): ``{"runs", "epochs"}`` for chapter 2, ``{"runs", "trials",
+"crash"}`` for chapters 4 and 5; the base seed is kept apart.  A *set* of runs is a scale
+plus ``"seed"``: what ``sarsalab run`` records in the store (``ResultStore.add_sweep``) and
+what :func:`stored_sets` finds there, so that ``sarsalab report`` without options can
+report the store's one complete set.
+
+Imports run down only: this module reads ``experiments/`` and ``report/``, and is read by
+the command line alone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from types import ModuleType
+
+from sarsalab.experiments import chapter2, chapter4, chapter5
+from sarsalab.experiments.chapter4 import CRASH_MODES
+from sarsalab.experiments.store import ResultStore, config_key
+from sarsalab.report import chapter2 as report2
+from sarsalab.report import chapter4 as report4
+from sarsalab.report import chapter5 as report5
+from sarsalab.validation import ConfigError
+
+__all__ = [
+    "CHAPTERS",
+    "Chapter",
+    "resolve",
+    "select_set",
+    "set_options",
+    "set_scale",
+    "stored_sets",
+]
+
+#: the experiments each length or crash option belongs to, for the message that refuses it
+_OWNERS = {
+    "epochs": "the race-track experiments (chapter 2)",
+    "trials": "the robot experiments (chapters 4-5)",
+    "crash": "the robot experiments (chapters 4-5)",
+}
+
+
+@dataclass(frozen=True)
+class Chapter:
+    """One chapter of the thesis as the command line sees it.
+
+    ``group`` is the id that names all its experiments at once (``chapter2``, ...);
+    ``experiments`` and ``report`` its two modules; ``length`` the scale option that sets
+    a run's length (``epochs`` or ``trials``); ``crash`` whether its runs take a crash test;
+    ``what`` how messages name its experiments."""
+
+    group: str
+    experiments: ModuleType
+    report: ModuleType
+    length: str
+    crash: bool
+    what: str
+
+    @property
+    def ids(self) -> tuple[str, ...]:
+        """Its experiment ids, in the thesis's order."""
+        return tuple(self.experiments.EXPERIMENTS)
+
+    @property
+    def options(self) -> tuple[str, ...]:
+        """The keys of its scale dicts."""
+        return ("runs", self.length, "crash") if self.crash else ("runs", self.length)
+
+    def scale(
+        self,
+        name: str | None = None,
+        *,
+        runs: int | None = None,
+        epochs: int | None = None,
+        trials: int | None = None,
+        crash: str | None = None,
+    ) -> dict:
+        """The scale dict of the named scale (None: paper) with the options given, validated;
+        an option of another chapter (``--trials`` for the race track, ``--epochs`` for the
+        robot) is refused with a ConfigError saying which option this chapter takes."""
+        for opt, val in (("epochs", epochs), ("trials", trials), ("crash", crash)):
+            if val is not None and opt not in self.options:
+                raise ConfigError(
+                    f"--{opt} applies to {_OWNERS[opt]}; {self.what} take --{self.length}"
+                )
+        length = epochs if self.length == "epochs" else trials
+        r, n = self.experiments.resolve_scale(name or "paper", runs, length)
+        out = {"runs": r, self.length: n}
+        if self.crash:
+            out["crash"] = crash or "forward"
+        return out
+
+    def scale_text(self, scale: dict) -> str:
+        """A scale dict in words (``sarsalab run``'s summary line)."""
+        if self.length == "epochs":
+            return f"{scale['runs']} per curve, {scale['epochs']} epochs of 20 trials"
+        return (
+            f"{scale['runs']} per cell, {scale['trials']:,} trials per 30,000-trial run, "
+            f"crash test {scale['crash']}"
+        )
+
+    def configs(self, ids: Sequence[str], base_seed: int, scale: dict) -> dict[str, list[dict]]:
+        """Experiment id -> the configurations of all its runs at ``scale``."""
+        mod = self.experiments
+        per_exp = {}
+        for i in ids:
+            cfgs = mod.experiment_configs(mod.get_experiment(i), base_seed=base_seed, **scale)
+            per_exp[i] = [c for cs in cfgs.values() for c in cs]
+        return per_exp
+
+
+CHAPTERS: dict[str, Chapter] = {
+    c.group: c
+    for c in (
+        Chapter("chapter2", chapter2, report2, "epochs", False, "the race-track experiments"),
+        Chapter("chapter4", chapter4, report4, "trials", True, "the robot experiments"),
+        Chapter("chapter5", chapter5, report5, "trials", True, "the robot experiments"),
+    )
+}
+
+
+def resolve(eid: str) -> tuple[Chapter, tuple[str, ...]]:
+    """``(chapter, experiment ids)`` of an experiment id or a chapter's group id, or a
+    ConfigError listing every valid id."""
+    if eid in CHAPTERS:
+        return CHAPTERS[eid], CHAPTERS[eid].ids
+    for chapter in CHAPTERS.values():
+        if eid in chapter.experiments.EXPERIMENTS:
+            return chapter, (eid,)
+    valid = [i for c in CHAPTERS.values() for i in c.ids] + list(CHAPTERS)
+    raise ConfigError(f"unknown experiment {eid!r}; valid experiments are: {', '.join(valid)}")
+
+
+# --------------------------------------------------------------------------------------------
+# sets of runs in a store
+
+
+def set_scale(chapter: Chapter, opts) -> dict | None:
+    """The scale dict of a recorded set (a scale dict plus ``seed``), or None if the record
+    is not one of this chapter's (other keys, or values the options refuse)."""
+    if not isinstance(opts, dict):
+        return None
+    names = set(chapter.options) | {"seed"}
+    seed = opts.get("seed")
+    if set(opts) != names or not isinstance(seed, int) or isinstance(seed, bool):
+        return None
+    given = {k: v for k, v in opts.items() if k != "seed"}
+    if given.get("crash", "forward") not in CRASH_MODES:  # --crash's choices
+        return None
+    try:
+        scale = chapter.scale("paper", **given)
+    except (ConfigError, TypeError):
+        return None
+    return scale if scale == given else None
+
+
+def set_options(chapter: Chapter, opts: dict) -> str:
+    """The options that select exactly the set ``opts`` (a scale dict plus ``seed``): the
+    named scale needing the fewest overrides (on a tie, the nearest in size), then the
+    overrides.  It always starts with ``--scale``, so it is never the bare form that picks a
+    set by itself."""
+    scales = chapter.experiments.SCALES
+    length = chapter.length
+
+    def overrides(name: str) -> list[str]:
+        named = scales[name]
+        return [f"--{k} {opts[k]}" for k in ("runs", length) if opts[k] != named[k]]
+
+    def distance(name: str) -> tuple[int, float]:
+        named = scales[name]
+        return len(overrides(name)), sum(abs(math.log(opts[k] / named[k])) for k in named)
+
+    name = min(scales, key=distance)
+    parts = [f"--scale {name}", *overrides(name)]
+    if opts.get("crash", "forward") != "forward":
+        parts.append(f"--crash {opts['crash']}")
+    if opts["seed"]:
+        parts.append(f"--seed {opts['seed']}")
+    return " ".join(parts)
+
+
+def stored_sets(
+    chapter: Chapter, ids: Sequence[str], store: ResultStore
+) -> tuple[list[dict], list[dict]]:
+    """``(complete, unfinished)`` sets of runs of the experiments ``ids`` in ``store``, each
+    a scale dict plus ``seed``, in a fixed order.
+
+    The candidates are the option sets ``sarsalab run`` recorded (``ResultStore.sweeps``)
+    for any of ``ids`` or their chapter group, and the named scales (paper, quick) at seed 0,
+    which also finds the sets of stores written before runs were recorded.  A candidate is
+    complete when every configuration ``experiment_configs`` gives for it, for every one of
+    ``ids``, is stored.  A named scale that was never recorded and whose runs all belong to
+    a larger complete set (say quick's 5 runs inside a recorded ``--runs 10 --epochs 50``)
+    is part of that set, not one of its own.  ``unfinished`` are the recorded candidates that
+    are not complete.
+    """
+    cands: dict[str, tuple[dict, bool]] = {}
+    for opts in store.sweeps([chapter.group, *ids]):
+        if set_scale(chapter, opts) is not None:
+            cands.setdefault(json.dumps(opts, sort_keys=True), (opts, True))
+    for name in chapter.experiments.SCALES:
+        opts = {**chapter.scale(name), "seed": 0}
+        cands.setdefault(json.dumps(opts, sort_keys=True), (opts, False))
+    complete, unfinished = [], []
+    for opts, recorded in cands.values():
+        scale = {k: v for k, v in opts.items() if k != "seed"}
+        per_exp = chapter.configs(ids, opts["seed"], scale)
+        keys = frozenset(config_key(c) for cs in per_exp.values() for c in cs)
+        if len(store.done_keys(keys)) == len(keys):
+            complete.append((opts, recorded, keys))
+        elif recorded:
+            unfinished.append(opts)
+    sets = [
+        opts
+        for opts, recorded, keys in complete
+        if recorded or not any(keys < other for _, _, other in complete)
+    ]
+
+    def order(o: dict):
+        return (o["seed"], o.get("crash", ""), o["runs"], o.get("epochs", o.get("trials")))
+
+    return sorted(sets, key=order), sorted(unfinished, key=order)
+
+
+def select_set(
+    chapter: Chapter, eid: str, ids: Sequence[str], store: ResultStore, *, where: str, tail: str
+) -> dict | None:
+    """The set of runs ``report`` without scale options reports: the store's only complete
+    set (see :func:`stored_sets`), None if there is none (the caller reports paper at seed
+    0, as before, and its MissingRuns says what to run); several are refused with a
+    ConfigError listing a ``sarsalab report eid ...`` command that selects each (``where``
+    names the store as the user gave it, ``tail`` ends each command: the store and output
+    options that are not the defaults)."""
+    sets, _ = stored_sets(chapter, ids, store)
+    if len(sets) <= 1:
+        return sets[0] if sets else None
+    cmds = [f"  sarsalab report {eid} {set_options(chapter, o)}{tail}" for o in sets]
+    raise ConfigError(
+        f"the store {where} holds {len(sets)} complete sets of {eid} runs; "
+        "say which to report:\n" + "\n".join(cmds)
+    )
