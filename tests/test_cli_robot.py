@@ -41,6 +41,27 @@ def test_train_robot_prints_the_summary_and_saves(controller, tmp_path, capsys):
     assert "average final payoff, last 300 trials" in text and "updates taken" in text
 
 
+def test_train_robot_without_save_trains_prints_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    """--save is optional, as for the race track: without it the robot trains and prints the
+    same numbers as with it, says it saved nothing ("saved": null) and writes no file."""
+    monkeypatch.chdir(tmp_path)
+    args = ["train", "robot", "--trials", "50", "--seed", "3"]
+    assert main([*args, "--json"]) == 0
+    unsaved = json.loads(capsys.readouterr().out)
+    assert unsaved["saved"] is None and unsaved["trials"] == 50
+    assert main([*args]) == 0
+    text = capsys.readouterr().out
+    assert "not saved" in text and "saved:" not in text and "average final payoff" in text
+    assert list(tmp_path.iterdir()) == []
+    assert main([*args, "--save", str(tmp_path / "c.npz"), "--json"]) == 0
+    saved = json.loads(capsys.readouterr().out)
+    assert saved["saved"] == str(tmp_path / "c.npz") and (tmp_path / "c.npz").exists()
+    same = ("seconds", "saved")
+    assert {k: v for k, v in saved.items() if k not in same} == {
+        k: v for k, v in unsaved.items() if k not in same
+    }
+
+
 def test_controller_file_needs_no_pickle(controller):
     with zipfile.ZipFile(controller) as z:
         assert sorted(z.namelist()) == ["config.npy", "weights.npy"]
@@ -84,7 +105,6 @@ def test_show_writes_a_png(controller, tmp_path, capsys):
         (["train", "robot", "--rule", "sarsa-max", "--save", "x.npz"], "valid rules are"),
         (["train", "robot", "--method", "replay", "--rule", "summation", "--save", "x.npz"],
          "replay"),
-        (["train", "robot", "--trials", "10"], "needs --save FILE"),
         (["train", "robot", "--track", "large", "--save", "x.npz"], "--track applies to"),
         (["train", "--method", "replay"], "--method applies to `sarsalab train robot`"),
         (["evaluate", "no-such-file.npz"], "no controller file"),

@@ -345,8 +345,6 @@ def cmd_train_robot(args) -> int:
     from sarsalab.validation import ConfigError
 
     _refuse_other_world(args, _RACETRACK_ONLY, "the robot", "racetrack")
-    if not args.save:
-        raise ConfigError("sarsalab train robot needs --save FILE (where the controller goes)")
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.experiments.chapter4 import compact_result
     from sarsalab.experiments.progress import Progress
@@ -417,17 +415,18 @@ def cmd_train_robot(args) -> int:
         "updates": r["updates"],
         "mean_steps": r["mean_steps"],
         "seconds": seconds,
-        "saved": str(args.save),
+        "saved": str(args.save) if args.save else None,  # without --save, nothing is written
     }
-    save_controller(
-        args.save,
-        weights=res.weights,
-        world=world.to_dict(),
-        params=out["params"],
-        n_trials=n_trials,
-        seed=args.seed,
-        summary=out,
-    )
+    if args.save:
+        save_controller(
+            args.save,
+            weights=res.weights,
+            world=world.to_dict(),
+            params=out["params"],
+            n_trials=n_trials,
+            seed=args.seed,
+            summary=out,
+        )
     return _emit(args, out, format_robot_training)
 
 
@@ -451,7 +450,9 @@ def format_robot_training(o: dict) -> str:
             f"{o['timeout']}",
             f"  updates taken: {o['updates']:,}",
             f"  mean trial length, last {w:,} trials: {o['mean_steps']:.1f} steps",
-            f"  saved: {o['saved']}",
+            f"  saved: {o['saved']}"
+            if o["saved"]
+            else "  not saved (--save FILE keeps the controller for evaluate and show)",
         ]
     )
 
@@ -687,8 +688,9 @@ def build_parser() -> argparse.ArgumentParser:
         "train",
         help="train one run: a race-track table (default) or a robot controller",
         description="`sarsalab train [racetrack] --track small ...` trains a lookup table on a "
-        "race track; `sarsalab train robot --save FILE ...` trains an MLP robot controller "
-        "(chapter 4) and saves it for `evaluate` and `show`.",
+        "race track; `sarsalab train robot ...` trains a robot controller (chapter 4's "
+        "Q-learner or, with --learner, a chapter-5 learner), and with --save FILE saves it "
+        "for `evaluate` and `show`.",
     )
     p.add_argument(
         "world", nargs="?", default="racetrack", choices=["racetrack", "robot"],
@@ -714,7 +716,9 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument(
-        "--save", help="race track: write Q and steps to this .npz; robot: the controller file"
+        "--save",
+        help="race track: write Q and steps to this .npz; robot: write the controller file "
+        "(for `evaluate` and `show`); without it nothing is written",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     g = p.add_argument_group("race track only")
