@@ -79,6 +79,27 @@ def test_evaluate_counts_add_up(controller, capsys):
     assert "average payoff" in capsys.readouterr().out
 
 
+EVALUATION_KEYS = {
+    "controller", "world", "n_rooms", "temperature", "target_speed", "seed", "payoff", "goal",
+    "crash", "timeout", "mean_steps", "seconds",
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("extra", [[], ["--target-speed", "0.5"]])
+def test_evaluate_json_names_each_figure_once(controller, capsys, extra):
+    """One name per figure (rooms/n_rooms, steps/mean_steps, goal/caught were doubles): the
+    keys are exactly these, the rooms asked for and the mean trial length among them, and
+    the text shows the same numbers."""
+    args = ["evaluate", str(controller), "--rooms", "12", *extra]
+    assert main([*args, "--json"]) == 0
+    o = json.loads(capsys.readouterr().out)
+    assert set(o) == EVALUATION_KEYS
+    assert o["n_rooms"] == 12 and 1.0 <= o["mean_steps"] <= o["world"]["max_steps"]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "12 new training rooms" in text and f"{o['mean_steps']:.1f}" in text.split()
+
+
 def test_evaluate_catcher_and_circles(controller, capsys):
     assert main(["evaluate", str(controller), "--rooms", "10", "--target-speed", "0.5",
                  "--json"]) == 0  # fmt: skip
@@ -161,7 +182,7 @@ def test_chapter5_learner_trains_saves_evaluates_and_shows(tmp_path, capsys):
     # the catcher task works for chapter-5 controllers too (time-out 500)
     assert main(["evaluate", str(ctrl), "--rooms", "10", "--target-speed", "0.5", "--json"]) == 0
     ev = json.loads(capsys.readouterr().out)
-    assert ev["world"]["max_steps"] == 500 and ev["caught"] + ev["crash"] + ev["timeout"] == 10
+    assert ev["world"]["max_steps"] == 500 and ev["goal"] + ev["crash"] + ev["timeout"] == 10
 
 
 @pytest.mark.parametrize(
@@ -178,3 +199,16 @@ def test_bad_learner_options_exit_2(args, needle, tmp_path, capsys):
     assert main(["train", "robot", *args, "--save", str(tmp_path / "x.npz")]) == 2
     assert needle in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_demo_robot_part_names_each_figure_once(tmp_path):
+    """The demo's robot evaluation uses the same names as `evaluate --json` (n_rooms,
+    mean_steps), each once, and its text reads them."""
+    from sarsalab.demo import format_demo, run_demo
+
+    s = run_demo(tmp_path, n_trials=20, seed=0, robot_trials=60, robot_rooms=15)
+    ev = s["robot"]["evaluation"]
+    assert set(ev) == {"n_rooms", "temperature", "payoff", "goal", "crash", "timeout",
+                       "mean_steps"}  # fmt: skip
+    assert ev["n_rooms"] == 15 and ev["goal"] + ev["crash"] + ev["timeout"] == 15
+    assert "greedy on 15 new rooms" in format_demo(s)

@@ -504,14 +504,21 @@ def cmd_evaluate(args) -> int:
         seed=args.seed,
         **extra,
     )
+    # one name per figure, named here rather than passed on from the library's dict (which
+    # also holds the per-room arrays, and for the catcher counts catches as "goal" and again
+    # as "caught")
     out = {
         "controller": ctrl.path,
         "world": world.to_dict(),
-        "rooms": args.rooms,
+        "n_rooms": ev["n_rooms"],
         "temperature": args.temperature,
         "target_speed": args.target_speed,
         "seed": args.seed,
-        **{k: v for k, v in ev.items() if k not in ("payoffs", "lengths", "outcomes")},
+        "payoff": ev["payoff"],
+        "goal": ev["goal"],
+        "crash": ev["crash"],
+        "timeout": ev["timeout"],
+        "mean_steps": ev["mean_steps"],
         "seconds": time.perf_counter() - t0,
     }
     return _emit(args, out, format_evaluation)
@@ -521,7 +528,7 @@ def format_evaluation(o: dict) -> str:
     w = o["world"]
     reached = "caught" if o["target_speed"] is not None else "goal"
     head = (
-        f"{o['controller']}: {o['rooms']} new {w['kind']} rooms, max {w['max_steps']} steps, "
+        f"{o['controller']}: {o['n_rooms']} new {w['kind']} rooms, max {w['max_steps']} steps, "
         f"T = {o['temperature']}, crash test {w['crash']}"
         + (", damaged goal-angle sensor" if w["damaged"] else "")
         + (f", target speed {o['target_speed']}" if o["target_speed"] is not None else "")
@@ -531,7 +538,7 @@ def format_evaluation(o: dict) -> str:
             head,
             f"{'average payoff':>16}{reached:>8}{'crash':>8}{'timed-out':>11}{'mean steps':>12}",
             f"{o['payoff']:>16.3f}{o['goal']:>8}{o['crash']:>8}{o['timeout']:>11}"
-            f"{o['steps']:>12.1f}",
+            f"{o['mean_steps']:>12.1f}",
         ]
     )
 

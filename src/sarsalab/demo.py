@@ -135,9 +135,9 @@ def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
         "mean_steps": r["mean_steps"],
         "status": r["status"],
         "evaluation": {
-            "rooms": rooms,
+            "n_rooms": ev["n_rooms"],
             "temperature": 0.0,
-            **{k: ev[k] for k in ("payoff", "goal", "crash", "timeout", "steps")},
+            **{k: ev[k] for k in ("payoff", "goal", "crash", "timeout", "mean_steps")},
         },
         "seconds": time.perf_counter() - t0,
         "files": [str(saved), str(pic)],
@@ -190,7 +190,7 @@ def format_demo(s: dict) -> str:
 
 def _format_robot(r: dict) -> list[str]:
     ev = r["evaluation"]
-    n = ev["rooms"]
+    n = ev["n_rooms"]
     return [
         "",
         f"Robot (chapter 4): on-line Modified Q, eta = {r['eta']}, lambda = {r['lambda']}, "
