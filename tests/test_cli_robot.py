@@ -41,6 +41,27 @@ def test_train_robot_prints_the_summary_and_saves(controller, tmp_path, capsys):
     assert "average final payoff, last 300 trials" in text and "updates taken" in text
 
 
+def test_train_robot_without_save_trains_prints_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    """--save is optional, as for the race track: without it the robot trains and prints the
+    same numbers as with it, says it saved nothing ("saved": null) and writes no file."""
+    monkeypatch.chdir(tmp_path)
+    args = ["train", "robot", "--trials", "50", "--seed", "3"]
+    assert main([*args, "--json"]) == 0
+    unsaved = json.loads(capsys.readouterr().out)
+    assert unsaved["saved"] is None and unsaved["trials"] == 50
+    assert main([*args]) == 0
+    text = capsys.readouterr().out
+    assert "not saved" in text and "saved:" not in text and "average final payoff" in text
+    assert list(tmp_path.iterdir()) == []
+    assert main([*args, "--save", str(tmp_path / "c.npz"), "--json"]) == 0
+    saved = json.loads(capsys.readouterr().out)
+    assert saved["saved"] == str(tmp_path / "c.npz") and (tmp_path / "c.npz").exists()
+    same = ("seconds", "saved")
+    assert {k: v for k, v in saved.items() if k not in same} == {
+        k: v for k, v in unsaved.items() if k not in same
+    }
+
+
 def test_controller_file_needs_no_pickle(controller):
     with zipfile.ZipFile(controller) as z:
         assert sorted(z.namelist()) == ["config.npy", "weights.npy"]
@@ -56,6 +77,27 @@ def test_evaluate_counts_add_up(controller, capsys):
     assert 0.0 <= o["payoff"] <= 1.0
     assert main(["evaluate", str(controller), "--rooms", "40"]) == 0
     assert "average payoff" in capsys.readouterr().out
+
+
+EVALUATION_KEYS = {
+    "controller", "world", "n_rooms", "temperature", "target_speed", "seed", "payoff", "goal",
+    "crash", "timeout", "mean_steps", "seconds",
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("extra", [[], ["--target-speed", "0.5"]])
+def test_evaluate_json_names_each_figure_once(controller, capsys, extra):
+    """One name per figure (rooms/n_rooms, steps/mean_steps, goal/caught were doubles): the
+    keys are exactly these, the rooms asked for and the mean trial length among them, and
+    the text shows the same numbers."""
+    args = ["evaluate", str(controller), "--rooms", "12", *extra]
+    assert main([*args, "--json"]) == 0
+    o = json.loads(capsys.readouterr().out)
+    assert set(o) == EVALUATION_KEYS
+    assert o["n_rooms"] == 12 and 1.0 <= o["mean_steps"] <= o["world"]["max_steps"]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "12 new training rooms" in text and f"{o['mean_steps']:.1f}" in text.split()
 
 
 def test_evaluate_catcher_and_circles(controller, capsys):
@@ -84,7 +126,6 @@ def test_show_writes_a_png(controller, tmp_path, capsys):
         (["train", "robot", "--rule", "sarsa-max", "--save", "x.npz"], "valid rules are"),
         (["train", "robot", "--method", "replay", "--rule", "summation", "--save", "x.npz"],
          "replay"),
-        (["train", "robot", "--trials", "10"], "needs --save FILE"),
         (["train", "robot", "--track", "large", "--save", "x.npz"], "--track applies to"),
         (["train", "--method", "replay"], "--method applies to `sarsalab train robot`"),
         (["evaluate", "no-such-file.npz"], "no controller file"),
@@ -141,7 +182,7 @@ def test_chapter5_learner_trains_saves_evaluates_and_shows(tmp_path, capsys):
     # the catcher task works for chapter-5 controllers too (time-out 500)
     assert main(["evaluate", str(ctrl), "--rooms", "10", "--target-speed", "0.5", "--json"]) == 0
     ev = json.loads(capsys.readouterr().out)
-    assert ev["world"]["max_steps"] == 500 and ev["caught"] + ev["crash"] + ev["timeout"] == 10
+    assert ev["world"]["max_steps"] == 500 and ev["goal"] + ev["crash"] + ev["timeout"] == 10
 
 
 @pytest.mark.parametrize(
@@ -158,3 +199,16 @@ def test_bad_learner_options_exit_2(args, needle, tmp_path, capsys):
     assert main(["train", "robot", *args, "--save", str(tmp_path / "x.npz")]) == 2
     assert needle in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_demo_robot_part_names_each_figure_once(tmp_path):
+    """The demo's robot evaluation uses the same names as `evaluate --json` (n_rooms,
+    mean_steps), each once, and its text reads them."""
+    from sarsalab.demo import format_demo, run_demo
+
+    s = run_demo(tmp_path, n_trials=20, seed=0, robot_trials=60, robot_rooms=15)
+    ev = s["robot"]["evaluation"]
+    assert set(ev) == {"n_rooms", "temperature", "payoff", "goal", "crash", "timeout",
+                       "mean_steps"}  # fmt: skip
+    assert ev["n_rooms"] == 15 and ev["goal"] + ev["crash"] + ev["timeout"] == 15
+    assert "greedy on 15 new rooms" in format_demo(s)

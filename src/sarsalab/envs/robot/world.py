@@ -91,7 +91,7 @@ class RobotWorld:
     4), ``"steering"`` or ``"vector"`` (chapter 5, :func:`move_real`, :func:`action_bounds`);
     the jump is a discrete action, so ``jump`` needs the discrete task.  ``to_dict()``
     always lists ``task``: the stored runs' configuration hashes do not come from
-    ``to_dict()`` (:mod:`sarsalab.experiments.robot` writes each run's world out
+    ``to_dict()`` (:mod:`sarsalab.experiments.chapter4` writes each run's world out
     explicitly), and older saved controllers without it load as ``"discrete"``.
     """
 

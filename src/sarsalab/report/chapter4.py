@@ -1,0 +1,577 @@
+"""Reports for chapter 4: success tables, contour plots, training curves, evaluations of the
+trained controllers on new rooms, and trajectory pictures, each beside the thesis.
+
+Built on :mod:`sarsalab.report.robot_runs` (reading the stored runs, the success grid,
+curves, contours and the text of a success table, shared with chapter 5).  Evaluations
+(tables 4.6-4.9) and trajectories (figs. 4.9-4.14) are computed here from the stored final
+weights; they are deterministic (their own random streams, seeded by the training run's
+seed).  Fig. 4.4's payoff after one million updates is chapter 4's alone, too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sarsalab.experiments.chapter4 import (
+    BLOCK,
+    CONTOUR_LEVELS,
+    TRAINING_ROOM,
+    EvalSpec,
+    Experiment,
+    Picture,
+    experiment_configs,
+    make_controller,
+    scaled,
+)
+from sarsalab.experiments.store import MissingRuns, ResultStore
+from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.plots import robot_trajectories
+from sarsalab.report.robot_runs import (
+    RobotData,
+    RunData,
+    contour_files,
+    curves_csv,
+    format_cells,
+    format_count,
+    format_head,
+    format_success,
+    format_value,
+    grid_csv,
+    grid_groups,
+    mean_sd,
+    nan_none,
+    picture_record,
+    read_runs,
+    scale_note,
+    summary_head,
+    training_curves,
+)
+
+__all__ = [
+    "AFTER_LEVEL",
+    "CONTOUR_LEVELS",
+    "Chapter4Data",
+    "MissingRuns",
+    "collect",
+    "format_table",
+    "payoff_after_updates",
+    "summary",
+    "write_report",
+]
+
+AFTER_LEVEL = 0.95  # fig. 4.4 counts robots above the lowest contour
+
+
+@dataclass
+class Chapter4Data(RobotData):
+    """A chapter-4 experiment's stored runs and what was computed from their weights:
+    evaluation rows (tables 4.6-4.9) and trajectory pictures (figs. 4.9-4.14)."""
+
+    evaluations: list[dict] = field(default_factory=list)
+    pictures: list[dict] = field(default_factory=list)
+
+
+def collect(
+    exp: Experiment,
+    store: ResultStore,
+    *,
+    runs: int,
+    trials: int,
+    base_seed: int = 0,
+    crash: str = "forward",
+) -> Chapter4Data:
+    """Read every run of the experiment from the store (MissingRuns naming the ``sarsalab
+    run`` command if any is absent) and compute its evaluations and trajectories from the
+    stored weights."""
+    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
+    out = read_runs(
+        exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
+        crash=crash,
+    )  # fmt: skip
+    seeds = [c["seed"] for c in configs[exp.runs[0].label]]
+    data = Chapter4Data(out, runs, trials, base_seed, crash, seeds)
+    if exp.evaluation is not None:
+        data.evaluations = _evaluate(exp.evaluation, out[exp.evaluation.run])
+    for pic in exp.pictures:
+        data.pictures.append(_picture(pic, out[pic.run]))
+    return data
+
+
+# --------------------------------------------------------------------------------------------
+# evaluations and trajectories from stored weights
+
+
+def _eval_world(config: dict, kind: str, max_steps: int):
+    """The world of an evaluation or picture: the training run's crash test and sensor in a
+    room of ``kind`` (each kind with its own A.2 geometry)."""
+    from sarsalab.envs.robot import RobotWorld
+
+    w = {k: v for k, v in config["world"].items() if k not in TRAINING_ROOM}
+    w.update(kind=kind, max_steps=int(max_steps))
+    if kind == "training":
+        w.update(TRAINING_ROOM)
+    return RobotWorld(**w)
+
+
+def _evaluate(ev: EvalSpec, rd: RunData) -> list[dict]:
+    """One row per (max steps, T, target speed): per-seed results of evaluate_robot."""
+    from sarsalab.learners.connectionist import evaluate_robot
+
+    rows = []
+    speeds = ev.target_speeds or (None,)
+    for max_steps in ev.max_steps:
+        for temp in ev.temperatures:
+            for speed in speeds:
+                per_seed = []
+                for cfg, res in zip(rd.configs, rd.results, strict=True):
+                    world = _eval_world(cfg, ev.world, max_steps)
+                    _, params = make_controller(cfg)
+                    d = evaluate_robot(
+                        world,
+                        np.asarray(res["weights"]),
+                        params,
+                        n_rooms=ev.n_rooms,
+                        max_steps=max_steps,
+                        temperature=temp,
+                        seed=cfg["seed"],
+                        target_speed=speed,
+                    )
+                    per_seed.append(
+                        {
+                            "payoff": float(d["payoff"]),
+                            "goal": int(d["goal"]),
+                            "crash": int(d["crash"]),
+                            "timeout": int(d["timeout"]),
+                            "mean_steps": float(d["mean_steps"]),
+                            "goal_steps": _goal_steps(d),
+                        }
+                    )
+                rows.append(
+                    {"max_steps": max_steps, "T": temp, "target_speed": speed, "seeds": per_seed}
+                )
+    return rows
+
+
+def _goal_steps(d: dict) -> float | None:
+    """Mean length of the trials that reached the goal (the thesis's '25 steps against
+    40', section 4.4.3), if the evaluation returned its per-room arrays."""
+    from sarsalab.envs.robot import GOAL
+
+    if "lengths" not in d or "outcomes" not in d:
+        return None
+    hit = np.asarray(d["outcomes"]) == GOAL
+    return float(np.asarray(d["lengths"])[hit].mean()) if hit.any() else None
+
+
+def _initial_weights(cfg: dict) -> np.ndarray:
+    """The run's weights before its first trial: what train_robot draws from the INIT
+    stream of the run's seed."""
+    from sarsalab import _rng
+    from sarsalab.approx.mlp import init_weights
+    from sarsalab.envs.robot import INIT
+
+    world, params = make_controller(cfg)
+    lay = params.layout(world.n_actions)
+    return init_weights(lay, _rng.make_stream(cfg["seed"], INIT), params.init_scale)
+
+
+def _one_start(world, pose) -> tuple:
+    """The room arrays of a fixed room with ``pose`` as its only start pose."""
+    from sarsalab.envs.robot import M_NSTARTS, M_STARTS
+
+    meta, segs, circs, bounds = world.new_room()
+    meta[M_NSTARTS] = 1
+    meta[M_STARTS : M_STARTS + 3] = pose
+    return meta, segs, circs, bounds
+
+
+def _picture(pic: Picture, rd: RunData) -> dict:
+    """The trajectories of one picture from seed 0's controller: one room (the first room
+    of the evaluation stream of seed + room_index, so equal indices give the same room to
+    different controllers), or one per built-in room for world "file" (from each of the
+    file's start poses once; ``starts`` drawn ones if it lists none)."""
+    from sarsalab.learners.connectionist import trajectories
+
+    cfg, res = rd.configs[0], rd.results[0]
+    weights = _initial_weights(cfg) if pic.before else np.asarray(res["weights"])
+    _, params = make_controller(cfg)
+    if pic.world == "file":
+        out = []
+        for name in pic.rooms:
+            world = _eval_world({**cfg, "world": {**cfg["world"], "room_file": name}},
+                                "file", pic.max_steps)  # fmt: skip
+            starts = world.room.starts
+            if len(starts) == 0:
+                tr = trajectories(world, weights, params, starts=pic.starts,
+                                  max_steps=pic.max_steps)  # fmt: skip
+            else:  # every start pose of the file once, in order
+                tr = None
+                for pose in starts:
+                    one = trajectories(world, weights, params, room=_one_start(world, pose),
+                                       max_steps=pic.max_steps)  # fmt: skip
+                    if tr is None:
+                        tr = one
+                    else:
+                        tr["paths"] += one["paths"]
+                        tr["outcomes"] += one["outcomes"]
+            out.append(picture_record(name, tr, world.room.polygons))
+        return {"picture": pic, "rooms": out}
+    world = _eval_world(cfg, pic.world, pic.max_steps)
+    best = None
+    for i in range(pic.room_index, pic.room_index + (50 if pic.min_steps else 1)):
+        tr = trajectories(
+            world,
+            weights,
+            params,
+            seed=(cfg["seed"] + i) % 2**63,
+            starts=pic.starts,
+            max_steps=pic.max_steps,
+            target_speed=pic.target_speed,
+        )
+        if best is None or len(tr["paths"][0]) > len(best["paths"][0]):
+            best = tr
+        if len(tr["paths"][0]) - 1 >= pic.min_steps:
+            best = tr
+            break
+    return {"picture": pic, "rooms": [picture_record("", best)]}
+
+
+# --------------------------------------------------------------------------------------------
+# summaries
+
+
+def payoff_after_updates(result: dict, threshold: float, window: int) -> tuple[float, bool]:
+    """Mean payoff over the ``window`` trials (in whole blocks) ending with the first block
+    whose cumulative updates reach ``threshold``; a run that never got there (it finished
+    in fewer updates) gives its final-window mean.  Returns (payoff, reached)."""
+    upd = np.asarray(result["block_updates"])
+    pay = np.asarray(result["block_payoff"], dtype=np.float64)
+    if not len(pay):
+        return float("nan"), False
+    wb = max(1, -(-int(window) // BLOCK))
+    hit = np.nonzero(upd >= threshold)[0]
+    if not len(hit):
+        mp = result.get("mean_payoff")
+        return (float("nan") if mp is None else float(mp)), False
+    b = int(hit[0])
+    return float(pay[max(0, b - wb + 1) : b + 1].mean()), True
+
+
+def _grid_summary(exp: Experiment, data: RobotData) -> dict:
+    """The shared success grid, plus for fig. 4.4 each cell's payoff after
+    ``exp.after_updates`` updates (scaled with the run) and the robots above 0.95 then."""
+    groups = grid_groups(exp, data)
+    out = {"groups": groups, "marked": {"eta": exp.marked[0], "lambda": exp.marked[1]}}
+    if not exp.after_updates:
+        return out
+    thr = scaled(exp.after_updates, data.trials)
+    thesis_after = dict(exp.thesis_after)
+    for row in groups:
+        cells = row["cells"]
+        for spec, cell in zip(exp.group_runs(row["group"]), cells, strict=True):
+            rd = data.runs[spec.label]
+            after = [
+                payoff_after_updates(r, thr, c["window"])
+                for r, c in zip(rd.results, rd.configs, strict=True)
+            ]
+            cell["payoff_after_updates_per_seed"] = [nan_none(p) for p, _ in after]
+            cell["updates_reached_per_seed"] = [bool(h) for _, h in after]
+            cell["payoff_after_updates"] = nan_none(float(np.nanmean([p for p, _ in after])))
+        above = [
+            sum((c["payoff_after_updates_per_seed"][i] or 0.0) > AFTER_LEVEL for c in cells)
+            for i in range(data.n_runs)
+        ]
+        row["above_095_after_updates_per_seed"] = above
+        row["above_095_after_updates"] = mean_sd(above)
+        row["thesis_above_095_after_updates"] = thesis_after.get(row["group"])
+    out["after_updates"] = thr
+    return out
+
+
+def _curves_summary(exp: Experiment, data: RobotData) -> dict:
+    rows = []
+    for spec in exp.runs:
+        rd = data.runs[spec.label]
+        rows.append(
+            {
+                "label": spec.label,
+                "rule": spec.rule,
+                "eta": spec.eta,
+                "lambda": spec.lam,
+                "gamma": spec.gamma,
+                "mean_payoff": mean_sd(rd.scalar("mean_payoff")),
+                "mean_steps": mean_sd(rd.scalar("mean_steps")),
+                "updates_millions": mean_sd(rd.scalar("updates") / 1e6),
+                "successful": int(rd.successful.sum()),
+                "runs": len(rd.results),
+                "diverged": sum(s != "ok" for s in rd.statuses),
+            }
+        )
+    return {"runs": rows}
+
+
+def _eval_summary(exp: Experiment, data: RobotData) -> dict:
+    ev = exp.evaluation
+    catcher = ev.target_speeds is not None
+    thesis = {}
+    for row in exp.thesis_table:
+        if catcher:
+            thesis[(None, None, row[0])] = row[1:]
+        else:
+            thesis[(row[0], row[1], None)] = row[2:]
+    rows = []
+    for r in data.evaluations:
+        key = (None, None, r["target_speed"]) if catcher else (r["max_steps"], r["T"], None)
+        th = thesis.get(key)
+        rows.append(
+            {
+                "max_steps": r["max_steps"],
+                "T": r["T"],
+                "target_speed": r["target_speed"],
+                **{n: mean_sd([s[n] for s in r["seeds"]])
+                   for n in ("payoff", "goal", "crash", "timeout", "mean_steps",
+                             "goal_steps")},
+                "per_seed": r["seeds"],
+                "thesis": dict(zip(("payoff", "goal", "crash", "timeout"), th, strict=True))
+                if th else None,
+            }
+        )  # fmt: skip
+    return {
+        "world": ev.world,
+        "controller": ev.run,
+        "n_rooms": ev.n_rooms,
+        "catcher": catcher,
+        "rows": rows,
+    }
+
+
+def _pictures_summary(exp: Experiment, data: RobotData) -> dict:
+    out = []
+    for p in data.pictures:
+        pic = p["picture"]
+        for room in p["rooms"]:
+            out.append(
+                {
+                    "picture": pic.name,
+                    "title": pic.title,
+                    "room": room["room"],
+                    "controller": pic.run,
+                    "before_training": pic.before,
+                    "paths": len(room["paths"]),
+                    "path_steps": [max(0, len(a) - 1) for a in room["paths"]],
+                    "outcomes": [str(o) for o in room["outcomes"]],
+                }
+            )
+    return {"pictures": out}
+
+
+def summary(exp: Experiment, data: Chapter4Data) -> dict:
+    """The numbers of the report, as a JSON-able dict."""
+    head = summary_head(exp, data)
+    body = {
+        "grid": _grid_summary,
+        "curves": _curves_summary,
+        "evaluation": _eval_summary,
+        "pictures": _pictures_summary,
+    }[exp.kind](exp, data)
+    return {**head, **body}
+
+
+# --------------------------------------------------------------------------------------------
+# figures and files
+
+
+def _picture_files(exp, data, out: Path) -> list[Path]:
+    written = []
+    for p in data.pictures:
+        pic = p["picture"]
+        for room in p["rooms"]:
+            catcher = pic.target_speed is not None
+            title = f"{exp.id}: {pic.title}" + (f" ({room['room']})" if room["room"] else "")
+            fig = robot_trajectories(
+                room["size"],
+                room["paths"],
+                title=f"{title}\n({scale_note(data)})",
+                polygons=room["polygons"],
+                circles=room["circles"],
+                goals=room["goals"],
+                labels=room["labels"],
+                markers=["+", "x"] if catcher and len(room["paths"]) == 2 else None,
+            )
+            suffix = pic.name + (f"_{room['room']}" if room["room"] else "")
+            written.append(save_figure(fig, out / f"{exp.id}_{suffix}.png"))
+            rows = [[i, j, *pose] for i, a in enumerate(room["paths"]) for j, pose in enumerate(a)]
+            width = max((np.asarray(a).shape[1] for a in room["paths"]), default=3)
+            written.append(
+                write_csv(
+                    out / f"{exp.id}_{suffix}.csv",
+                    ["path", "step", "x", "y", "heading"][: 2 + width],
+                    rows,
+                )
+            )
+    return written
+
+
+def write_report(exp: Experiment, data: Chapter4Data, out: Path) -> list[Path]:
+    """Write PNG figures, CSV data and the JSON summary into ``out``; return the paths."""
+    out = Path(out)
+    summ = summary(exp, data)
+    written: list[Path] = []
+    note = scale_note(data)
+    if exp.kind == "grid":
+        marked = [s for s in exp.runs if (s.eta, s.lam) == exp.marked]
+        if exp.contours:
+            written += contour_files(
+                exp.id, summ["groups"], data, out, levels=CONTOUR_LEVELS, marked=exp.marked
+            )
+        if exp.after_updates:
+            n = summ["after_updates"]
+            written += contour_files(
+                exp.id, summ["groups"], data, out, levels=CONTOUR_LEVELS, marked=exp.marked,
+                name=f"{exp.id}_after_updates", key="payoff_after_updates",
+                title=f"payoff after {n:,} updates",
+            )  # fmt: skip
+        if exp.contours or exp.curves_by_updates:
+            for by_updates in (False, True) if exp.curves_by_updates else (False,):
+                fig = training_curves(
+                    data, marked,
+                    f"{exp.id}: eta {exp.marked[0]}, lambda {exp.marked[1]}\n({note})",
+                    by_updates=by_updates,
+                )  # fmt: skip
+                suffix = "_curves_by_updates" if by_updates else "_curves"
+                written.append(save_figure(fig, out / f"{exp.id}{suffix}.png"))
+            written.append(curves_csv(data, marked, out / f"{exp.id}_curves.csv"))
+        extra = ("payoff_after_updates",) if exp.after_updates else ()
+        written.append(grid_csv(out / f"{exp.id}.csv", summ["groups"], data, extra))
+    elif exp.kind == "curves":
+        fig = training_curves(
+            data, exp.runs, f"{exp.id}: {exp.title}\n({note})", by_updates=False,
+            panels=exp.panels or None,
+        )  # fmt: skip
+        written.append(save_figure(fig, out / f"{exp.id}.png"))
+        written.append(curves_csv(data, exp.runs, out / f"{exp.id}.csv"))
+    elif exp.kind == "evaluation":
+        rows = [
+            [r["max_steps"], r["T"], r["target_speed"], i, data.seeds[i], *s.values()]
+            for r in data.evaluations
+            for i, s in enumerate(r["seeds"])
+        ]
+        written.append(
+            write_csv(
+                out / f"{exp.id}.csv",
+                ["max_steps", "T", "target_speed", "run", "seed", "payoff", "goal", "crash",
+                 "timeout", "mean_steps", "goal_steps"],
+                rows,
+            )
+        )  # fmt: skip
+    else:
+        written += _picture_files(exp, data, out)
+    written.append(write_json(out / f"{exp.id}.json", summ))
+    return written
+
+
+# --------------------------------------------------------------------------------------------
+# text
+
+
+def _format_grid(summ: dict) -> list[str]:
+    """The success table, then (fig. 4.4) the robots above 0.95 after the updates mark,
+    then the payoff per cell."""
+    lines = format_success(summ)
+    if "after_updates" in summ:
+        k = summ["scale"]["robots_per_cell"]
+        lines.append("")
+        lines.append(f"robots averaging over 0.95 after {summ['after_updates']:,} updates:")
+        for g in summ["groups"]:
+            th = g["thesis_above_095_after_updates"]
+            lines.append(
+                f"  {g['group']:<12}{format_count(g['above_095_after_updates'], k):>10}"
+                + (f"   (thesis {th})" if th is not None else "")
+            )
+    return lines + format_cells(summ)
+
+
+def _format_curves(summ: dict) -> list[str]:
+    head = f"{'run':<28}{'mean payoff':>16}{'mean steps':>14}{'updates (M)':>13}{'successful':>12}"
+    lines = [head, "-" * len(head)]
+    for r in summ["runs"]:
+        mp, ms, up = r["mean_payoff"], r["mean_steps"], r["updates_millions"]
+        lines.append(
+            f"{r['label']:<28}"
+            + (f"{mp['mean']:>10.3f}±{mp['sd']:<5.3f}" if mp["mean"] is not None else f"{'-':>16}")
+            + format_value(ms["mean"], ".1f", 14)
+            + format_value(up["mean"], ".2f", 13)
+            + f"{r['successful']:>8}/{r['runs']}"
+        )
+    lines.append("")
+    lines.append(
+        f"over the last {summ['scale']['window']:,} training trials; mean ± sd over seeds; "
+        "curves: payoff and steps/200 per block of 100 trials"
+    )
+    return lines
+
+
+def _format_eval(summ: dict) -> list[str]:
+    catcher = summ["catcher"]
+    first = "target speed" if catcher else "max steps      T"
+    goal = "caught" if catcher else "goal"
+    head = (
+        f"{first:<18}{'payoff':>9}{'thesis':>8}{goal:>8}{'thesis':>8}{'crash':>8}{'thesis':>8}"
+        f"{'timeout':>9}{'thesis':>8}{'steps':>8}{'to goal':>9}"
+    )
+    lines = [head, "-" * len(head)]
+    f = format_value
+    for r in summ["rows"]:
+        th = r["thesis"] or {}
+        key = f"{r['target_speed']:<18g}" if catcher else f"{r['max_steps']:<9}{r['T']:>5g}    "
+        lines.append(
+            key
+            + f(r["payoff"]["mean"], ".3f", 9)
+            + f(th.get("payoff"), ".3f", 8)
+            + f(r["goal"]["mean"], ".0f", 8)
+            + f(th.get("goal"), "d", 8)
+            + f(r["crash"]["mean"], ".0f", 8)
+            + f(th.get("crash"), "d", 8)
+            + f(r["timeout"]["mean"], ".0f", 9)
+            + f(th.get("timeout"), "d", 8)
+            + f(r["mean_steps"]["mean"], ".1f", 8)
+            + f(r["goal_steps"]["mean"], ".1f", 9)
+        )
+    lines.append("")
+    k = summ["scale"]["robots_per_cell"]
+    lines.append(
+        f"{summ['n_rooms']} new {summ['world']} rooms (evaluation streams, seeded by the "
+        f"training run), controller '{summ['controller']}', crash test "
+        f"{summ['scale']['crash']}; T = 0 is greedy (ties at random)"
+        + (f"; means over {k} controllers" if k > 1 else "")
+        + "; steps = mean steps per trial, to goal = over the trials that reached it"
+    )
+    return lines
+
+
+def _format_pictures(summ: dict) -> list[str]:
+    lines = []
+    for p in summ["pictures"]:
+        where = f" [{p['room']}]" if p["room"] else ""
+        lines.append(
+            f"{p['picture']}{where}: {p['title']}; controller '{p['controller']}'"
+            + (" before training" if p["before_training"] else "")
+            + f"; {p['paths']} path(s) of {', '.join(map(str, p['path_steps']))} steps"
+            + (f" ({', '.join(p['outcomes'])})" if p["outcomes"] else "")
+        )
+    return lines
+
+
+def format_table(summ: dict) -> str:
+    """The summary as text: the thesis's statement, the scale, then ours beside theirs."""
+    lines = format_head(summ)
+    lines += {
+        "grid": _format_grid,
+        "curves": _format_curves,
+        "evaluation": _format_eval,
+        "pictures": _format_pictures,
+    }[summ["kind"]](summ)
+    return "\n".join(lines)
