@@ -1202,7 +1202,7 @@ def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, 
     return core.end_episode(rec, record, max_steps, body, target, TIMEOUT)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher, out, rec):
     """``len(out.payoff)`` trials, each in a new room (rooms stream), into ``out``."""
     for k in range(out.payoff.shape[0]):
@@ -1212,7 +1212,7 @@ def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher,
         core.log_outcome(out, k, world, body, o, steps)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _record(world, body, target, streams, policy, scratch, max_steps, catcher, rec):
     """A recorded trial from ``body``'s pose; returns ``(outcome, steps)``."""
     return _episode(world, body, target, streams, policy, scratch, max_steps, catcher, True,

@@ -681,7 +681,7 @@ def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, 
     return end_episode(rec, record, max_steps, body, target, TIMEOUT)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher, out, rec):
     """One trial in each of ``len(out.payoff)`` new rooms (rooms stream), into ``out``
     (``rec``: the arrays of a recording that is not made)."""
@@ -692,7 +692,7 @@ def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher,
         log_outcome(out, k, world, body, outcome, steps)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _record(world, body, target, streams, policy, scratch, max_steps, catcher, rec):
     """One recorded trial from ``body``'s pose; returns ``(outcome, steps)``."""
     return _episode(world, body, target, streams, policy, scratch, max_steps, catcher, True,

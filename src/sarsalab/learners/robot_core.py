@@ -325,7 +325,7 @@ def log_outcome(out, k, world, body, outcome, steps):
     out.outcome[k] = outcome
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def start_pose(world, rng, body, catcher, target):
     """A further start in the same room: a fixed room's start rule (generate_room draws
     only the start there), else a free place with a uniform heading; with ``catcher`` the
@@ -339,7 +339,7 @@ def start_pose(world, rng, body, catcher, target):
         place_target(world, rng, target)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def first_room(world, rng, body, catcher, target):
     """A new room and start pose (and, with ``catcher``, the target)."""
     generate_room(world, rng, body)

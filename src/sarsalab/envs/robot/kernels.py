@@ -96,7 +96,7 @@ def _wrap_angle(h):
     return h
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ray(size, meta, segs, circs, x, y, dx, dy):
     """Distance from ``(x, y)`` along the unit direction ``(dx, dy)`` to the first polygon
     edge, circle or wall.  Polygons whose bounding circle the ray misses, or reaches only
@@ -162,7 +162,7 @@ def ray(size, meta, segs, circs, x, y, dx, dy):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def clearance(size, meta, segs, circs, x, y):
     """Distance from ``(x, y)`` to the nearest polygon edge, circle or wall (negative
     outside the room or inside a circle)."""
@@ -218,7 +218,7 @@ def _place_margin(size, gap, meta, bounds, px, py):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def free_place(world, rng, pose):
     """The start rule (A.2.1): uniform points in the room until one is more than ``gap``
     from every bounding circle and from the walls; written to ``pose[0:2]``, heading
@@ -250,7 +250,7 @@ def free_place(world, rng, pose):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def new_goal(world, rng):
     """A fresh goal uniform in the room and not inside any bounding circle (the catcher's
     target); written to ``meta[M_GOAL_X], meta[M_GOAL_Y]``.  Capped like free_place."""
@@ -285,7 +285,7 @@ def new_goal(world, rng):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def generate_room(world, rng, body):
     """A new room in ``world`` and a start pose for ``body`` (A.2.1, see the package
     docstring), drawn from ``rng`` (the ROOMS stream) only.  Fixed rooms keep their goal
@@ -405,7 +405,7 @@ def generate_room(world, rng, body):
 # compiled sensors and coding
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def sense(world, x, y, heading, raw):
     """The seven raw sensor values of pose ``(x, y, heading)`` into ``raw`` (section 4.2):
     five exact ranges, the goal distance and the goal angle psi (see the package docstring;
@@ -447,7 +447,7 @@ def _units3(x, w, inputs, at):
     inputs[at + 2] = 1.0 / (1.0 + e * _C3)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def encode(raw, inputs):
     """Coarse-code ``raw[7]`` into ``inputs[26]`` (eqs. A.4-A.6, NOTES.md reading: units
     ``1 / (1 + exp(w (x - b_n)))`` come on as the value gets small; order in the module
@@ -467,7 +467,7 @@ def encode(raw, inputs):
     _units3(u, _W_ANGLE, inputs, 23)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def observe(world, body, inputs):
     """sense + encode: ``body.raw`` and the 26 ``inputs`` at ``body.pose``."""
     pose = body.pose
@@ -528,7 +528,7 @@ def _turn_and_go(world, pose, turn, speed):
     return _land(world, pose, x, y, nx, ny, speed)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def move(world, body, action, rng):
     """One step of ``action`` from ``body.pose`` (changed in place); returns RUNNING, GOAL
     or CRASH.  Turn, then move; goal test before crash test; crash per ``wp[W_CRASH]``
@@ -549,7 +549,7 @@ def move(world, body, action, rng):
     return _turn_and_go(world, pose, TURN * (1 - action % 3), speed)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def move_real(world, body, turn, speed, rng):
     """One step of the real-valued action ``(turn, speed)`` from ``body.pose`` (changed in
     place); returns RUNNING, GOAL or CRASH.  Turn by ``turn`` radians (clipped to
@@ -571,7 +571,7 @@ def move_real(world, body, turn, speed, rng):
     return _turn_and_go(world, body.pose, turn, speed)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def final_payoff(world, body, outcome):
     """The end-of-trial payoff (section 4.3): GOAL 1, CRASH ``0.5 exp(-2 d_goal/size)``,
     TIMEOUT that + 0.3, anything else 0."""
