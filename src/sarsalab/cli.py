@@ -330,17 +330,6 @@ def _ac():
     return actor_critic
 
 
-def _learner_of(params: dict):
-    """``(params object, evaluate, trajectories)`` of a saved controller's parameters."""
-    if params.get("learner", "q") != "q":
-        ac = _ac()
-        return ac.ACParams(**params), ac.evaluate_ac, ac.trajectories_ac
-    from sarsalab.learners.connectionist import MLPParams, evaluate_robot, trajectories
-
-    q = {k: v for k, v in params.items() if k != "learner"}
-    return MLPParams(**q), evaluate_robot, trajectories
-
-
 def cmd_train_robot(args) -> int:
     from sarsalab.validation import ConfigError
 
@@ -479,10 +468,10 @@ def _world_for_evaluation(ctrl, args):
 def _controller_and_world(args):
     """The saved controller, its parameters, the functions that evaluate and draw it, and
     the world to put it in (evaluate, show)."""
-    from sarsalab.learners.controller import load_controller
+    from sarsalab.learners.controller import learner_of, load_controller
 
     ctrl = load_controller(args.file)
-    params, evaluate, trajectories = _learner_of(ctrl.params)
+    params, evaluate, trajectories = learner_of(ctrl.params)
     extra = {}
     if args.target_speed is not None:
         extra["target_speed"] = args.target_speed

@@ -19,6 +19,7 @@ import io
 import json
 import os
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -118,3 +119,19 @@ def load_controller(path: str | os.PathLike[str]) -> Controller:
         summary=config.get("summary") or {},
         path=str(p),
     )
+
+
+def learner_of(params: dict[str, Any]) -> tuple[Any, Callable, Callable]:
+    """``(parameters, evaluate, trajectories)`` of a saved controller's ``params``: chapter
+    4's :class:`~sarsalab.learners.connectionist.MLPParams` with ``evaluate_robot`` and
+    ``trajectories`` (``learner`` "q" or absent, as in files written before chapter 5), or
+    chapter 5's :class:`~sarsalab.learners.actor_critic.ACParams` with ``evaluate_ac`` and
+    ``trajectories_ac``."""
+    if params.get("learner", "q") != "q":
+        from sarsalab.learners import actor_critic as ac
+
+        return ac.ACParams(**params), ac.evaluate_ac, ac.trajectories_ac
+    from sarsalab.learners.connectionist import MLPParams, evaluate_robot, trajectories
+
+    q = {k: v for k, v in params.items() if k != "learner"}
+    return MLPParams(**q), evaluate_robot, trajectories
