@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,14 +34,46 @@ def _log(config: dict[str, Any]) -> None:
             os.close(fd)
 
 
-SLOW_FROM_ENV = "SWEEP_WORKERS_SLOW_FROM"
-"""If set to an int, runs with a seed at least that large sleep 30 s more (interruption tests).
+SLOW_SECONDS = 120.0
+"""How much longer a slow run takes (interruption tests): far longer than stopping workers
+takes even on a busy machine, so a sweep that waited for its runs in flight instead of
+stopping its workers is caught by :func:`slow_runs_finished`, not by a clock."""
 
-Set only in the environment of the subprocess that gets interrupted: the runs still in flight at
-the interruption are then certainly long, so a sweep that waited for them instead of stopping
-its workers would be caught, while the resumed sweep (without the variable) stays fast. The
-configuration, hence the key, does not change.
-"""
+
+def write_slow_switch(path: str | os.PathLike, slow_from: int) -> None:
+    """Make the runs of configurations whose ``"slow"`` names ``path`` and whose seed is at
+    least ``slow_from`` take :data:`SLOW_SECONDS` more, until the file is removed.
+
+    A file named in the configuration, not an environment variable: multiprocessing's
+    forkserver is started once per process, so a variable set after it started never
+    reaches the workers it forks.  The configuration (hence the run key) is the same with
+    the switch on and off, so a sweep interrupted while it is on resumes, fast, after
+    :func:`remove_slow_switch`.
+    """
+    Path(path).write_text(str(slow_from))
+
+
+def remove_slow_switch(path: str | os.PathLike) -> None:
+    Path(path).unlink()
+
+
+def slow_runs_finished(path: str | os.PathLike) -> list[int]:
+    """The seeds of the slow runs that ran to the end of their :data:`SLOW_SECONDS`."""
+    done = Path(f"{path}.finished")
+    return [int(line) for line in done.read_text().split()] if done.exists() else []
+
+
+def _slow(config: dict[str, Any]) -> None:
+    path = config.get("slow")
+    if not path:
+        return
+    try:
+        slow_from = int(Path(path).read_text())
+    except FileNotFoundError:
+        return
+    if config["seed"] >= slow_from:
+        time.sleep(SLOW_SECONDS)
+        _log({"log": f"{path}.finished", "seed": config["seed"]})
 
 
 def seeded_sum(config: dict[str, Any]) -> dict[str, Any]:
@@ -48,9 +81,7 @@ def seeded_sum(config: dict[str, Any]) -> dict[str, Any]:
     _log(config)
     if config.get("sleep"):
         time.sleep(config["sleep"])
-    slow_from = os.environ.get(SLOW_FROM_ENV)
-    if slow_from is not None and config["seed"] >= int(slow_from):
-        time.sleep(30)
+    _slow(config)
     n = config.get("n", 50)
     values = np.random.default_rng(config["seed"]).standard_normal(n)
     return {

@@ -32,6 +32,22 @@ if str(TESTS_DIR) not in sys.path:
 
 import sweep_workers  # noqa: E402  (needs TESTS_DIR on sys.path, for workers too)
 
+HANG_GUARD = 60.0
+"""Seconds to wait for something that takes well under a second on an idle machine (a
+process to start, exit or be reaped, a run to be stored).  Only a bound that keeps a broken
+behaviour from hanging the suite: no test's verdict depends on how fast a busy machine is;
+where speed is the property ("stopped, not waited for"), the runs waited for are made
+longer than this (:data:`sweep_workers.SLOW_SECONDS`) and the test checks that none ran
+to its end."""
+
+
+def _wait_until(condition, timeout: float = HANG_GUARD, what: str = "the condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f"{what} did not happen within {timeout:.0f} s")
+        time.sleep(0.02)
+
 
 @pytest.fixture
 def store(tmp_path: Path):
@@ -90,10 +106,13 @@ def test_sweep_stores_every_run_once_with_correct_results(store, tmp_path, worke
 
 
 def test_wall_time_measured_per_run(store):
+    """Each run's own time, measured where it ran: at least its 0.05 s sleep, and within the
+    sweep's time (not the sweep's total, a timestamp or another unit); no bound that a busy
+    machine could break."""
     configs = [{"seed": s, "sleep": 0.05} for s in range(2)]
-    run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
+    summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
     for run in store.runs():
-        assert 0.05 <= run.wall_time < 5
+        assert 0.05 <= run.wall_time <= summary.wall_time
 
 
 def test_duplicate_configs_run_once(store, tmp_path):
@@ -269,8 +288,9 @@ def test_keyboard_interrupt_in_serial_run_propagates(store):
     assert sorted(r.result["seed"] for r in store.runs()) == [0, 1]
 
 
-def test_keyboard_interrupt_in_parent_stops_pool_workers(store, monkeypatch):
-    """Ctrl-C while the parent stores a result: KeyboardInterrupt, no worker left, store intact."""
+def test_keyboard_interrupt_in_parent_stops_pool_workers(store, monkeypatch, tmp_path):
+    """Ctrl-C while the parent stores a result: KeyboardInterrupt, no worker left, store intact,
+    and the runs in flight (slow ones) were stopped, not waited for: none ran to its end."""
     original = sweep_module._Recorder.record
     pids: list[int] = []
 
@@ -281,16 +301,17 @@ def test_keyboard_interrupt_in_parent_stops_pool_workers(store, monkeypatch):
             raise KeyboardInterrupt
 
     monkeypatch.setattr(sweep_module._Recorder, "record", record_then_interrupt)
-    monkeypatch.setenv(sweep_workers.SLOW_FROM_ENV, "2")  # runs in flight at the interrupt: 30 s
-    configs = [{"seed": s, "sleep": 0.05} for s in range(10)]
-    start = time.monotonic()
+    slow = tmp_path / "slow"
+    sweep_workers.write_slow_switch(slow, 2)  # the runs in flight at the interrupt are slow
+    configs = [{"seed": s, "sleep": 0.05, "slow": str(slow)} for s in range(10)]
     with pytest.raises(KeyboardInterrupt):
         run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
-    assert time.monotonic() - start < 4.0  # the in-flight (30 s) runs were not waited for
+    assert sweep_workers.slow_runs_finished(slow) == []  # stopped, not waited for
     assert pids  # the pool had live workers ...
     assert multiprocessing.active_children() == []  # ... and none survived
     assert store.count() == 2
     monkeypatch.undo()
+    sweep_workers.remove_slow_switch(slow)
     summary = run_sweep(configs, sweep_workers.seeded_sum, store, workers=2, progress=False)
     assert (summary.already_done, summary.ran, store.count()) == (2, 8, 10)
 
@@ -349,7 +370,7 @@ def test_pool_runs_warning_free(tmp_path):
         env=env,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=5 * HANG_GUARD,
     )
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "done"
@@ -381,8 +402,10 @@ def test_pool_uses_no_private_api():
 
 
 def test_lifeline_stops_a_busy_worker_when_the_parent_goes(tmp_path):
-    """The portable parent-death fallback: a worker in the middle of a (30 s) run exits once
-    the lifeline's writer is closed, though its task pipe is still open."""
+    """The portable parent-death fallback: a worker in the middle of a (slow) run exits once
+    the lifeline's writer is closed, though its task pipe is still open.  Exit code 1 is the
+    lifeline's; without it the worker would finish its run and then wait on its task pipe for
+    ever, so the join's bound (far shorter than the run) only keeps a failure from hanging."""
     ctx = multiprocessing.get_context(sweep_module._start_method())
     conn, child_conn = ctx.Pipe()
     lifeline_r, lifeline_w = ctx.Pipe(duplex=False)
@@ -395,17 +418,15 @@ def test_lifeline_stops_a_busy_worker_when_the_parent_goes(tmp_path):
     try:
         child_conn.close()
         lifeline_r.close()
-        conn.send(("k", {"seed": 1, "sleep": 30, "log": str(log)}))
-        deadline = time.monotonic() + 30
-        while not log.exists() and time.monotonic() < deadline:  # the run has started
-            time.sleep(0.02)
-        assert log.exists()
+        conn.send(("k", {"seed": 1, "sleep": 4 * HANG_GUARD, "log": str(log)}))
+        _wait_until(lambda: log.exists() or not proc.is_alive())  # the run has started
+        assert log.exists() and proc.is_alive()
         lifeline_w.close()
-        proc.join(5)
+        proc.join(HANG_GUARD)
         assert proc.exitcode == 1
     finally:
         proc.kill()
-        proc.join(5)
+        proc.join(HANG_GUARD)
         conn.close()
 
 
@@ -423,8 +444,8 @@ SWEEP_SCRIPT = textwrap.dedent(
     from sarsalab.experiments.store import ResultStore
     from sarsalab.experiments.sweep import run_sweep
 
-    store_path, log_path, executor = sys.argv[1], sys.argv[2], sys.argv[3]
-    configs = [{"seed": s, "sleep": 0.3, "log": log_path} for s in range(12)]
+    store_path, log_path, slow_path, executor = sys.argv[1:5]
+    configs = [{"seed": s, "sleep": 0.3, "log": log_path, "slow": slow_path} for s in range(12)]
     with ResultStore(store_path) as store:
         run_sweep(
             configs, sweep_workers.seeded_sum, store, workers=2, executor=executor,
@@ -435,7 +456,8 @@ SWEEP_SCRIPT = textwrap.dedent(
 
 
 def _configs(log: Path) -> list[dict]:
-    return [{"seed": s, "sleep": 0.3, "log": str(log)} for s in range(12)]
+    slow = log.parent / "slow"
+    return [{"seed": s, "sleep": 0.3, "log": str(log), "slow": str(slow)} for s in range(12)]
 
 
 # The interruption tests run on both executors; Ray's share one pytest-xdist worker.
@@ -450,13 +472,15 @@ def sweep_proc(tmp_path: Path, request):
     Parametrised indirectly with the executor (default local); yields it too.
     """
     executor = getattr(request, "param", "local")
-    db, log = tmp_path / "results.db", tmp_path / "log.txt"
+    db, log, slow = tmp_path / "results.db", tmp_path / "log.txt", tmp_path / "slow"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC_DIR), str(TESTS_DIR)]))
-    # Seeds 0-3 take 0.3 s, later ones 30 s more: the runs in flight when we interrupt (after
-    # >= 3 are stored) are long, so waiting for them rather than stopping workers would show.
-    env[sweep_workers.SLOW_FROM_ENV] = "4"
+    # Seeds 0-3 take 0.3 s, later ones SLOW_SECONDS more: the runs in flight when we interrupt
+    # (after >= 3 are stored) are long, so waiting for them rather than stopping workers would
+    # show, as a slow run that finished (sweep_workers.slow_runs_finished).  The resumed sweep
+    # runs after the switch is removed, fast.
+    sweep_workers.write_slow_switch(slow, 4)
     proc = subprocess.Popen(
-        [sys.executable, "-c", SWEEP_SCRIPT, str(db), str(log), executor],
+        [sys.executable, "-c", SWEEP_SCRIPT, str(db), str(log), str(slow), executor],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -481,8 +505,10 @@ def _stored_keys(db: Path) -> set[str]:
         return set()
 
 
-def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int, timeout: float = 40.0) -> None:
-    deadline = time.monotonic() + timeout
+def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int) -> None:
+    """Until ``n`` runs are stored: as long as the sweep takes to start (a cold start of Ray
+    on a busy machine can take a minute), bounded only against a hang."""
+    deadline = time.monotonic() + 5 * HANG_GUARD
     while time.monotonic() < deadline:
         if db.exists() and len(_stored_keys(db)) >= n:
             return
@@ -490,12 +516,8 @@ def _wait_for_runs(proc: subprocess.Popen, db: Path, n: int, timeout: float = 40
             _, err = proc.communicate()
             pytest.fail(f"sweep subprocess exited early ({proc.returncode}): {err.decode()}")
         time.sleep(0.03)
-    pytest.fail(f"store did not reach {n} runs within {timeout}s")
+    pytest.fail(f"store did not reach {n} runs within {5 * HANG_GUARD:.0f} s")
 
-
-LINGER = {"local": 3.0, "ray": 10.0}
-"""Seconds the processes of an interrupted sweep may take to be gone (Ray's local instance
-has more processes to stop)."""
 
 RAY_AGENTS = ("ray::DashboardAgent", "ray::RuntimeEnvAgent")
 """Idle helpers of a Ray node. After a SIGKILL of the driver that started the local instance,
@@ -530,16 +552,22 @@ def _session_processes(sid: int) -> list[int]:
     return pids
 
 
-def _wait_no_session_processes(sid: int, timeout: float = 3.0) -> list[int]:
-    deadline = time.monotonic() + timeout
+def _wait_no_session_processes(sid: int) -> list[int]:
+    """The processes of session ``sid`` still alive after they were given HANG_GUARD seconds
+    to go: a worker that lingered would still be in its slow run (SLOW_SECONDS, longer)."""
+    deadline = time.monotonic() + HANG_GUARD
     while (alive := _session_processes(sid)) and time.monotonic() < deadline:
         time.sleep(0.05)
     return alive
 
 
 def _resume_and_check(db: Path, log: Path, stored_before: set[str]) -> None:
-    """Resume on the local pool, whichever executor was interrupted (resuming on Ray is
-    tested in test_sweep_ray.py, on a Ray instance the tests share)."""
+    """Check that no run in flight at the interruption ran to its end, then resume on the
+    local pool, whichever executor was interrupted (resuming on Ray is tested in
+    test_sweep_ray.py, on a Ray instance the tests share)."""
+    slow = log.parent / "slow"
+    assert sweep_workers.slow_runs_finished(slow) == []  # stopped, not waited for or left
+    sweep_workers.remove_slow_switch(slow)
     configs = _configs(log)
     assert 3 <= len(stored_before) <= 4, "seeds 0-3 are the only quick runs"
     logged_before = _logged_seeds(log)
@@ -580,9 +608,9 @@ def test_resume_after_sigkill(sweep_proc, target):
         os.kill(proc.pid, signal.SIGKILL)
     else:
         os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=10)
+    proc.wait(timeout=HANG_GUARD)
     assert proc.returncode == -signal.SIGKILL
-    assert _wait_no_session_processes(proc.pid, timeout=LINGER[executor]) == []
+    assert _wait_no_session_processes(proc.pid) == []
     _resume_and_check(db, log, _stored_keys(db))
 
 
@@ -593,7 +621,10 @@ def test_resume_after_sigkill(sweep_proc, target):
     indirect=["sweep_proc"],
 )
 def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
-    """SIGINT to the parent alone, or to the whole group as a terminal's Ctrl-C does."""
+    """SIGINT to the parent alone, or to the whole group as a terminal's Ctrl-C does.  The
+    runs in flight are slow (SLOW_SECONDS): a parent that waited for them instead of
+    stopping its workers would not exit within the hang guard, nor would any of them
+    finish (checked in _resume_and_check)."""
     proc, db, log, executor = sweep_proc
     _wait_for_runs(proc, db, 3)
     with ResultStore(db) as s:
@@ -604,14 +635,11 @@ def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
         os.kill(proc.pid, signal.SIGINT)
     else:
         os.killpg(proc.pid, signal.SIGINT)
-    start = time.monotonic()
-    _, err = proc.communicate(timeout=5)
-    took = time.monotonic() - start
+    _, err = proc.communicate(timeout=HANG_GUARD)
     assert proc.returncode != 0
     assert b"KeyboardInterrupt" in err, err.decode()
     assert b"SweepError" not in err, err.decode()
-    assert took < 4.0 + LINGER[executor]  # workers stopped, not waited for (runs take 30 s)
-    assert _wait_no_session_processes(proc.pid, timeout=LINGER[executor]) == []
+    assert _wait_no_session_processes(proc.pid) == []
     _resume_and_check(db, log, _stored_keys(db))
 
 
