@@ -4,12 +4,10 @@ resuming an interrupted sweep through `sarsalab run`."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -19,8 +17,15 @@ from sarsalab.cli import main
 SARSALAB = [sys.executable, "-m", "sarsalab"]
 
 
+TIMEOUT = 900
+"""Seconds a command may take before it counts as hung: several times what it takes on a
+cold cache on a busy machine; no test's verdict depends on the machine's speed."""
+
+
 def run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([*SARSALAB, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [*SARSALAB, *args], cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT
+    )
 
 
 @pytest.mark.parametrize(
@@ -151,9 +156,30 @@ def _count_runs(db: Path) -> tuple[int, int]:
     return n, distinct
 
 
+# `sarsalab run` in a subprocess that SIGKILLs its own process group (itself, the
+# forkserver, the workers: as a kill from outside would) the moment its third run is stored.
+# The kill comes at a known point whatever the machine's speed: no deadline to miss.
+KILLED_AFTER_3 = """
+import os, signal, sys
+from sarsalab import cli
+from sarsalab.experiments import sweep
+
+record = sweep._Recorder.record
+
+def record_then_die(self, *args):
+    record(self, *args)
+    if self.ran == 3:
+        os.killpg(0, signal.SIGKILL)
+
+sweep._Recorder.record = record_then_die
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
 def test_interrupted_run_resumes_without_loss_or_duplicates(tmp_path):
-    """Kill `sarsalab run` mid-sweep (SIGKILL of its process group), start it again: only
-    the unfinished runs are done, and the store ends with every run exactly once."""
+    """Kill `sarsalab run` mid-sweep (SIGKILL of its process group, after its third stored
+    run), start it again: only the unfinished runs are done, and the store ends with every
+    run exactly once."""
     db = tmp_path / "r.db"
     args = [
         "run",
@@ -169,37 +195,21 @@ def test_interrupted_run_resumes_without_loss_or_duplicates(tmp_path):
         "--no-progress",
         "--json",
     ]
-    proc = subprocess.Popen(
-        [*SARSALAB, *args],
+    proc = subprocess.run(
+        [sys.executable, "-c", KILLED_AFTER_3, *args],
         cwd=tmp_path,
         start_new_session=True,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        capture_output=True,
+        timeout=TIMEOUT,
     )
-    deadline = time.time() + 120
-    done = 0
-    while time.time() < deadline:
-        if db.exists():
-            try:
-                done = _count_runs(db)[0]
-            except sqlite3.Error:
-                done = 0
-            if done >= 3:
-                break
-        if proc.poll() is not None:
-            break
-        time.sleep(0.05)
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
-    before = _count_runs(db)[0]
-    assert before >= 1
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.decode()
+    assert _count_runs(db) == (3, 3)
     res = run_cli(*args, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert out["distinct_runs"] == 27
-    assert out["already_done"] == before
-    assert out["ran"] == 27 - before
+    assert out["already_done"] == 3
+    assert out["ran"] == 24
     assert _count_runs(db) == (27, 27)
 
 
