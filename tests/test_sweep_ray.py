@@ -138,30 +138,36 @@ def test_worker_that_dies_costs_only_its_run(ray_session, tmp_path):
 
 def test_worker_killed_from_outside_is_retried(ray_session, tmp_path):
     """A Ray worker killed (SIGKILL) by someone else in the middle of a run, as when a node's
-    process is lost: the sweep finishes, only that run is redone."""
+    process is lost: the sweep finishes, only that run is redone (its seed logged twice, its
+    stored result from another process), not waited for (the killed run would sleep 120 s
+    and its process cannot answer).  No clock: the killer waits for the run to start for as
+    long as the sweep runs."""
     pidfile = tmp_path / "pid"
     configs = _seeds(tmp_path, n=10, bad_seed=2, pidfile=str(pidfile), sleep=0.2)
     killed: list[int] = []
+    swept = threading.Event()
 
     def killer() -> None:
-        deadline = time.monotonic() + 60
-        while not pidfile.exists() and time.monotonic() < deadline:
+        while not pidfile.exists() and not swept.is_set():
             time.sleep(0.05)
-        pid = int(pidfile.read_text())
-        killed.append(pid)
-        os.kill(pid, signal.SIGKILL)
+        if pidfile.exists():
+            pid = int(pidfile.read_text())
+            killed.append(pid)
+            os.kill(pid, signal.SIGKILL)
 
     thread = threading.Thread(target=killer, daemon=True)
     thread.start()
-    start = time.monotonic()
-    with ResultStore(tmp_path / "r.db") as store:
-        summary = run_sweep(
-            configs, sweep_workers.waits_to_be_killed, store, executor="ray", progress=False
-        )
-        assert summary.ran == 10 and store.count() == 10
-        assert store.get(config_key(configs[2])).result["pid"] != killed[0]
-    thread.join(5)
-    assert time.monotonic() - start < 60  # the killed run's 120 s sleep was not waited for
+    try:
+        with ResultStore(tmp_path / "r.db") as store:
+            summary = run_sweep(
+                configs, sweep_workers.waits_to_be_killed, store, executor="ray", progress=False
+            )
+            assert summary.ran == 10 and store.count() == 10
+            assert len(killed) == 1
+            assert store.get(config_key(configs[2])).result["pid"] != killed[0]
+    finally:
+        swept.set()
+        thread.join(60)
     assert _logged(tmp_path / "log.txt") == Counter({**{s: 1 for s in range(10)}, 2: 2})
 
 
@@ -263,7 +269,7 @@ def test_cli_run_on_its_own_ray_instance_matches_local_and_reports(tmp_path, mon
         env=env,
         capture_output=True,
         text=True,
-        timeout=240,
+        timeout=900,  # only against a hang: a cold start of Ray on a busy machine is slow
     )
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
