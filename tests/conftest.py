@@ -9,8 +9,15 @@ from __future__ import annotations
 from importlib import resources
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from sarsalab.envs.racetrack import Track, load_track
+
+# The property tests must not depend on the machine's speed either: no deadline per example
+# and no health check on how long input generation takes (a busy machine slows both).  Every
+# @settings in the tests inherits the rest from this profile.
+settings.register_profile("sarsalab", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("sarsalab")
 
 #: 3 rows x 6 columns, a start column on the left and a finish column on the right;
 #: with max_speed=2 it has 119 reachable states
