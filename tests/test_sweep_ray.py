@@ -171,6 +171,79 @@ def test_worker_killed_from_outside_is_retried(ray_session, tmp_path):
     assert _logged(tmp_path / "log.txt") == Counter({**{s: 1 for s in range(10)}, 2: 2})
 
 
+INTERRUPTED_TWICE = """
+import logging, sys
+import ray
+import sweep_workers
+from sarsalab.experiments import sweep
+from sarsalab.experiments.store import ResultStore
+
+cancels = []
+cancel = ray.cancel
+def recording_cancel(ref, **kw):
+    cancels.append(ref)
+    return cancel(ref, **kw)
+ray.cancel = recording_cancel
+
+record = sweep._Recorder.record
+def record_then_interrupt(self, *args):
+    record(self, *args)
+    if self.ran == 2:
+        raise KeyboardInterrupt
+sweep._Recorder.record = record_then_interrupt
+
+def cancels_on_ctrl_c(db):
+    # seeds 0 and 1 are quick, 2 and 3 (in flight at the interrupt) slow
+    configs = [{"seed": s, "slow": sys.argv[1]} for s in range(8)]
+    before = len(cancels)
+    with ResultStore(db) as store:
+        try:
+            sweep.run_sweep(configs, sweep_workers.seeded_sum, store, workers=2,
+                            executor="ray", progress=False)
+        except KeyboardInterrupt:
+            return len(cancels) - before
+    raise AssertionError("the sweep was not interrupted")
+
+own = cancels_on_ctrl_c(sys.argv[2])  # on a local Ray instance of its own
+ray.init(address="local", num_cpus=2, include_dashboard=False, configure_logging=False,
+         logging_level=logging.WARNING, runtime_env=sweep._local_ray_env())
+shared = cancels_on_ctrl_c(sys.argv[3])  # on a session it did not start
+ray.shutdown()
+print(own, shared)
+"""
+
+
+def test_ctrl_c_cancels_tasks_only_on_an_instance_not_its_own(tmp_path):
+    """Interrupted on the local Ray instance it started, a sweep leaves stopping its tasks
+    to the ray.shutdown that follows: cancelling each task first raced Ray's driver into
+    an abort ("Check failed: ... Tried to complete task that was not pending") in 5 of 40
+    Ctrl-Cs of test_sweep.py's Ray sweep on a busy machine (0 of 80 without).  On a session
+    it did not start (a cluster, a notebook's), which goes on after the sweep, it cancels
+    its tasks in flight (two here: workers=2).  That they are then stopped, not waited for,
+    is test_sweep.py's test_ctrl_c_stops_workers_and_resume_completes[ray-group]."""
+    slow = tmp_path / "slow"
+    sweep_workers.write_slow_switch(slow, 2)
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(TESTS_DIR.parent / "src"), str(TESTS_DIR)])
+    )
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            INTERRUPTED_TWICE,
+            str(slow),
+            str(tmp_path / "a.db"),
+            str(tmp_path / "b.db"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,  # only against a hang
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["0", "2"]
+
+
 def test_worker_that_always_dies_is_a_sweep_error_after_retries(ray_session, tmp_path):
     configs = [{"seed": s, "bad_seed": 0} for s in range(3)]
     with ResultStore(tmp_path / "r.db") as store:

@@ -581,17 +581,19 @@ def _ray_slots(ray: Any, workers: int | None) -> int:
 
 
 @contextlib.contextmanager
-def _ray_connection(address: str | None) -> Iterator[Any]:
-    """The ``ray`` module, connected for the length of the ``with`` block.
+def _ray_connection(address: str | None) -> Iterator[tuple[Any, bool]]:
+    """The ``ray`` module, connected for the length of the ``with`` block, and whether the
+    Ray instance is this sweep's own.
 
     Connects to the cluster at ``address`` (``"auto"``: the one this machine belongs to, or
     ``RAY_ADDRESS``), or, with no address, starts a new local Ray instance (even if a cluster
-    runs on this machine) and shuts it down at the end. If Ray is already initialised in this
-    process (a notebook, a test), that session is used as it is and left running.
+    runs on this machine; the sweep's own) and shuts it down at the end. If Ray is already
+    initialised in this process (a notebook, a test), that session is used as it is and left
+    running.
     """
     ray = _import_ray()
     if ray.is_initialized():
-        yield ray
+        yield ray, False
         return
     kwargs: dict[str, Any] = {
         "include_dashboard": False,
@@ -610,13 +612,18 @@ def _ray_connection(address: str | None) -> Iterator[Any]:
             f"cannot connect to the Ray cluster at {address}: {exc}"
         ) from None
     try:
-        yield ray
+        yield ray, address == "local"
     finally:
         ray.shutdown()
 
 
 def _run_ray(
-    ray: Any, todo: list[Task], run_fn: RunFn, recorder: _Recorder, workers: int | None
+    ray: Any,
+    todo: list[Task],
+    run_fn: RunFn,
+    recorder: _Recorder,
+    workers: int | None,
+    own_instance: bool,
 ) -> None:
     """Run every task as a Ray task (``ray`` connected) and record each result here.
 
@@ -627,7 +634,11 @@ def _run_ray(
       whose node is lost is rerun by Ray up to :data:`_RAY_RETRIES` times; only that run is
       redone. A run that raises is not retried: it stops the sweep with a :class:`SweepError`
       naming its configuration, as with the local pool.
-    - On any exception (including KeyboardInterrupt) every submitted task is cancelled.
+    - On any exception (including KeyboardInterrupt) every submitted task is cancelled;
+      on a Ray instance of the sweep's own (``own_instance``) the ``ray.shutdown`` that
+      follows stops them all instead.  There, cancelling each task first raced Ray's driver
+      into aborting ("Check failed: ... Tried to complete task that was not pending", in 5
+      of 40 Ctrl-Cs with Ray 2.61) when a task finished as it was cancelled.
     """
     remote = ray.remote(num_cpus=1, max_retries=_RAY_RETRIES, retry_exceptions=False)(_ray_run)
     fn_ref = ray.put(run_fn)  # sent once, not once per task
@@ -676,8 +687,9 @@ def _run_ray(
             for key, config, out, wall_time in done:
                 recorder.record(key, config, out, wall_time)
     except BaseException:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        if not own_instance:
+            for ref in pending:
+                ray.cancel(ref, force=True)
         raise
 
 
@@ -740,11 +752,15 @@ def run_sweep(
 
     with contextlib.ExitStack() as stack:
         # Ray connects (or fails to) before the progress bar starts.
-        ray = stack.enter_context(_ray_connection(address)) if executor == "ray" and todo else None
+        ray, own_instance = (
+            stack.enter_context(_ray_connection(address))
+            if executor == "ray" and todo
+            else (None, False)
+        )
         bar = stack.enter_context(Progress(len(todo), desc=desc, enabled=progress and bool(todo)))
         recorder = _Recorder(store, experiment, bar)
         if ray is not None:
-            _run_ray(ray, todo, run_fn, recorder, ray_workers)
+            _run_ray(ray, todo, run_fn, recorder, ray_workers, own_instance)
         elif todo:
             if workers == 1:
                 _run_serial(todo, run_fn, recorder)
