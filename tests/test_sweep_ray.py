@@ -138,31 +138,110 @@ def test_worker_that_dies_costs_only_its_run(ray_session, tmp_path):
 
 def test_worker_killed_from_outside_is_retried(ray_session, tmp_path):
     """A Ray worker killed (SIGKILL) by someone else in the middle of a run, as when a node's
-    process is lost: the sweep finishes, only that run is redone."""
+    process is lost: the sweep finishes, only that run is redone (its seed logged twice, its
+    stored result from another process), not waited for (the killed run would sleep 120 s
+    and its process cannot answer).  No clock: the killer waits for the run to start for as
+    long as the sweep runs."""
     pidfile = tmp_path / "pid"
     configs = _seeds(tmp_path, n=10, bad_seed=2, pidfile=str(pidfile), sleep=0.2)
     killed: list[int] = []
+    swept = threading.Event()
 
     def killer() -> None:
-        deadline = time.monotonic() + 60
-        while not pidfile.exists() and time.monotonic() < deadline:
+        while not pidfile.exists() and not swept.is_set():
             time.sleep(0.05)
-        pid = int(pidfile.read_text())
-        killed.append(pid)
-        os.kill(pid, signal.SIGKILL)
+        if pidfile.exists():
+            pid = int(pidfile.read_text())
+            killed.append(pid)
+            os.kill(pid, signal.SIGKILL)
 
     thread = threading.Thread(target=killer, daemon=True)
     thread.start()
-    start = time.monotonic()
-    with ResultStore(tmp_path / "r.db") as store:
-        summary = run_sweep(
-            configs, sweep_workers.waits_to_be_killed, store, executor="ray", progress=False
-        )
-        assert summary.ran == 10 and store.count() == 10
-        assert store.get(config_key(configs[2])).result["pid"] != killed[0]
-    thread.join(5)
-    assert time.monotonic() - start < 60  # the killed run's 120 s sleep was not waited for
+    try:
+        with ResultStore(tmp_path / "r.db") as store:
+            summary = run_sweep(
+                configs, sweep_workers.waits_to_be_killed, store, executor="ray", progress=False
+            )
+            assert summary.ran == 10 and store.count() == 10
+            assert len(killed) == 1
+            assert store.get(config_key(configs[2])).result["pid"] != killed[0]
+    finally:
+        swept.set()
+        thread.join(60)
     assert _logged(tmp_path / "log.txt") == Counter({**{s: 1 for s in range(10)}, 2: 2})
+
+
+INTERRUPTED_TWICE = """
+import logging, sys
+import ray
+import sweep_workers
+from sarsalab.experiments import sweep
+from sarsalab.experiments.store import ResultStore
+
+cancels = []
+cancel = ray.cancel
+def recording_cancel(ref, **kw):
+    cancels.append(ref)
+    return cancel(ref, **kw)
+ray.cancel = recording_cancel
+
+record = sweep._Recorder.record
+def record_then_interrupt(self, *args):
+    record(self, *args)
+    if self.ran == 2:
+        raise KeyboardInterrupt
+sweep._Recorder.record = record_then_interrupt
+
+def cancels_on_ctrl_c(db):
+    # seeds 0 and 1 are quick, 2 and 3 (in flight at the interrupt) slow
+    configs = [{"seed": s, "slow": sys.argv[1]} for s in range(8)]
+    before = len(cancels)
+    with ResultStore(db) as store:
+        try:
+            sweep.run_sweep(configs, sweep_workers.seeded_sum, store, workers=2,
+                            executor="ray", progress=False)
+        except KeyboardInterrupt:
+            return len(cancels) - before
+    raise AssertionError("the sweep was not interrupted")
+
+own = cancels_on_ctrl_c(sys.argv[2])  # on a local Ray instance of its own
+ray.init(address="local", num_cpus=2, include_dashboard=False, configure_logging=False,
+         logging_level=logging.WARNING, runtime_env=sweep._local_ray_env())
+shared = cancels_on_ctrl_c(sys.argv[3])  # on a session it did not start
+ray.shutdown()
+print(own, shared)
+"""
+
+
+def test_ctrl_c_cancels_tasks_only_on_an_instance_not_its_own(tmp_path):
+    """Interrupted on the local Ray instance it started, a sweep leaves stopping its tasks
+    to the ray.shutdown that follows: cancelling each task first raced Ray's driver into
+    an abort ("Check failed: ... Tried to complete task that was not pending") in 5 of 40
+    Ctrl-Cs of test_sweep.py's Ray sweep on a busy machine (0 of 80 without).  On a session
+    it did not start (a cluster, a notebook's), which goes on after the sweep, it cancels
+    its tasks in flight (two here: workers=2).  That they are then stopped, not waited for,
+    is test_sweep.py's test_ctrl_c_stops_workers_and_resume_completes[ray-group]."""
+    slow = tmp_path / "slow"
+    sweep_workers.write_slow_switch(slow, 2)
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(TESTS_DIR.parent / "src"), str(TESTS_DIR)])
+    )
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            INTERRUPTED_TWICE,
+            str(slow),
+            str(tmp_path / "a.db"),
+            str(tmp_path / "b.db"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,  # only against a hang
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["0", "2"]
 
 
 def test_worker_that_always_dies_is_a_sweep_error_after_retries(ray_session, tmp_path):
@@ -263,7 +342,7 @@ def test_cli_run_on_its_own_ray_instance_matches_local_and_reports(tmp_path, mon
         env=env,
         capture_output=True,
         text=True,
-        timeout=240,
+        timeout=900,  # only against a hang: a cold start of Ray on a busy machine is slow
     )
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
