@@ -1165,7 +1165,7 @@ def bench_steps_q_ahc(n_trials: int = 2000, seed: int = 0) -> tuple[int, float]:
 # evaluation and trajectories
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _choose(world, body, policy, scratch, rng, ratio):
     """The controller's ``(turn, speed)`` at ``body``'s pose (no learning; ``ratio`` the
     speed factor of the catcher's target, else 1)."""
@@ -1177,7 +1177,7 @@ def _choose(world, body, policy, scratch, rng, ratio):
     return _world_action(world, policy.hyper, ps.u, policy.steering, ratio)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
     """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
     The catcher task and the recording as :func:`sarsalab.learners.connectionist._episode`;

@@ -653,7 +653,7 @@ def train_robot(
 # evaluation and trajectories
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _choose(world, body, policy, scratch, rng):
     """The controller's action at ``body``'s pose (no learning)."""
     w, n_in, n_hid, n_out, multi, temp = policy
@@ -662,7 +662,7 @@ def _choose(world, body, policy, scratch, rng):
     return select(temp, scratch.q, rng, scratch.p, n_out)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
     """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
     ``catcher``: the goal is the target robot's position (:mod:`robot_core`).  With
