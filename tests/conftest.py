@@ -11,7 +11,10 @@ from importlib import resources
 import pytest
 from hypothesis import HealthCheck, settings
 
+import numba_share
 from sarsalab.envs.racetrack import Track, load_track
+
+numba_share.install()  # the xdist workers compile each kernel once between them
 
 # The property tests must not depend on the machine's speed either: no deadline per example
 # and no health check on how long input generation takes (a busy machine slows both).  Every
