@@ -331,7 +331,10 @@ def main(argv: list[str]) -> int:
     # compiling kernels, which two processes do twice as fast.  Arguments given to
     # `dev.py test` replace this default.  `loadgroup` keeps the tests marked
     # xdist_group("ray") on one process, so they share one local Ray instance at a time.
-    default = ["-n", "auto", "--dist", "loadgroup"]
+    # Twice as many workers as cores: tests/numba_share.py makes a worker that reaches a
+    # kernel another one is compiling wait for it (then load it from the cache) rather than
+    # compile it a second time; the extra workers keep the cores busy meanwhile.
+    default = ["-n", str(2 * (os.cpu_count() or 1)), "--dist", "loadgroup"]
     return subprocess.call([str(PY), "-m", "pytest", *(rest or default)], cwd=ROOT)
 
 
