@@ -10,6 +10,11 @@ reduced to ``{name: hash}``; an array hashes its dtype, shape and bytes (so
     python tests/golden.py            # check every case, print the ones that differ
     python tests/golden.py --write    # record them anew (only when a number is meant to change)
 
+The proximity crash test's cases were added with issue 12, their hashes computed with the
+code as it was before issue 11 (``git worktree add /tmp/before 3ea338d``, then
+``PYTHONPATH=/tmp/before/src python tests/golden.py --write proximity``), so they too
+show that nothing changed.
+
 Run keys are covered too: the sha256 of the sorted configuration keys of every experiment
 at both scales, so that stored runs in an existing store still report.
 """
@@ -82,11 +87,11 @@ EVAL_FIELDS = ("payoff", "goal", "crash", "timeout", "payoffs", "lengths", "outc
 # the cases
 
 
-def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0):
+def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0, crash="forward"):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams, train_robot
 
-    world = RobotWorld(damaged=damaged)
+    world = RobotWorld(damaged=damaged, crash=crash)
     params = MLPParams(rule=rule, method=method, corrected=corrected)
     return _fields(train_robot(world, params, n_trials=TRIALS, seed=seed), TRAIN_FIELDS)
 
@@ -120,12 +125,12 @@ def _robot_eval_case(seed):
     return out
 
 
-def _ac_case(learner, seed=0, **kw):
+def _ac_case(learner, seed=0, crash="forward", **kw):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.actor_critic import ACParams, train_ac
 
     params = ACParams(learner=learner, **kw)
-    world = RobotWorld(task=params.task)
+    world = RobotWorld(task=params.task, crash=crash)
     return _fields(train_ac(world, params, n_trials=TRIALS, seed=seed), AC_FIELDS)
 
 
@@ -245,6 +250,10 @@ def cases() -> dict:
                 _robot_case, (rule, method), {"damaged": True, "seed": seed},
             )  # fmt: skip
         c[f"robot.eval.s{seed}"] = (_robot_eval_case, (seed,), {})
+        for rule in ("modified", "q-lambda"):  # the proximity crash test (recorded later)
+            c[f"robot.proximity.{rule}.s{seed}"] = (
+                _robot_case, (rule,), {"crash": "proximity", "seed": seed},
+            )  # fmt: skip
         for learner in AC_LEARNERS:
             c[f"ac.{learner}.s{seed}"] = (_ac_case, (learner,), {"seed": seed})
         for learner in ("q-ahc", "combined-q-ahc"):
@@ -254,6 +263,11 @@ def cases() -> dict:
                     kw["restart_after"] = 60  # over 100 restarts in 300 trials
                 c[f"ac.{learner}.{remedy}.s{seed}"] = (_ac_case, (learner,), kw)
         c[f"ac.eval.q-ahc.s{seed}"] = (_ac_eval_case, ("q-ahc", seed), {})
+        c[f"ac.q-ahc.proximity.s{seed}"] = (
+            _ac_case,
+            ("q-ahc",),
+            {"seed": seed, "crash": "proximity"},
+        )
         c[f"ac.eval.grouped-q-ahc.s{seed}"] = (_ac_eval_case, ("grouped-q-ahc", seed), {})
         for rule in TABULAR_RULES:
             c[f"tabular.{rule}.s{seed}"] = (_tabular_case, (rule, seed), {})

@@ -184,7 +184,7 @@ def _sig(z):
 
 def _encode(raw):
     out = np.zeros(26)
-    R.encode(np.asarray(raw, dtype=float), out)
+    R.encode(np.asarray(raw, dtype=float), out, R.ANGLE_CLAMPED)
     return out
 
 

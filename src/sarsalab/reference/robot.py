@@ -189,16 +189,31 @@ def _units(x: float, n_units: int, r: float) -> list[float]:
     return out
 
 
-def encode_np(raw) -> np.ndarray:
+def angle_halves_py(psi: float, coding: str = "clamped") -> tuple[float, float]:
+    """What the goal angle feeds the left and right halves, by the reading ``coding``
+    (written from the package docstring's table, case by case)."""
+    pi = math.pi
+    in_left = 0.0 <= psi <= pi  # the normal sensor's left half, [0, pi]
+    in_right = pi <= psi < 2 * pi
+    if coding == "clamped":
+        return (pi - psi if in_left else pi), (psi - pi if in_right else pi)
+    if coding == "branch":
+        return (pi - psi if psi <= pi else pi), (psi - pi if in_right else pi)
+    if coding == "unclamped":
+        return (pi - psi if psi <= pi else pi), (psi - pi if in_right or psi < 0.0 else pi)
+    if coding == "literal":
+        return pi - psi, psi - pi
+    raise ValueError(f"unknown angle coding {coding!r}")
+
+
+def encode_np(raw, coding: str = "clamped") -> np.ndarray:
     """The 26 coded inputs of ``raw[7]``: 15 range units (sensor by sensor), 5 goal
     distance units, 3 left-angle units, 3 right-angle units."""
     out: list[float] = []
     for i in range(5):
         out += _units(float(raw[i]), 3, 8.0)
     out += _units(float(raw[5]), 5, 25.0)
-    psi = float(raw[6])
-    left = math.pi - psi if 0.0 <= psi <= math.pi else math.pi
-    right = psi - math.pi if math.pi <= psi < 2 * math.pi else math.pi
+    left, right = angle_halves_py(float(raw[6]), coding)
     out += _units(left, 3, math.pi)
     out += _units(right, 3, math.pi)
     return np.array(out)
@@ -206,7 +221,7 @@ def encode_np(raw) -> np.ndarray:
 
 def observe_np(wp, meta, segs, circs, pose) -> tuple[np.ndarray, np.ndarray]:
     raw = sense_np(wp, meta, segs, circs, pose[0], pose[1], pose[2])
-    return raw, encode_np(raw)
+    return raw, encode_np(raw, R.ANGLE_CODINGS[int(wp[R.W_CODING])])
 
 
 # --------------------------------------------------------------------------------------------
@@ -240,6 +255,66 @@ def free_place_py(wp, rng: PyStream, meta, bounds, pose) -> bool:
     return False
 
 
+def _segment_distances_np(x0, y0, x1, y1, edges: np.ndarray) -> np.ndarray:
+    """Distance from the segment ``(x0, y0)-(x1, y1)`` to each edge (rows x1, y1, x2, y2):
+    0 where they cross, else the least of the four end-point-to-segment distances."""
+    if len(edges) == 0:
+        return np.zeros(0)
+    ax, ay, bx, by = edges.T
+
+    def point_seg(px, py, sx, sy, tx, ty):
+        ex, ey = tx - sx, ty - sy
+        ee = ex * ex + ey * ey
+        dot = (px - sx) * ex + (py - sy) * ey
+        u = np.clip(np.where(ee > 0, dot / np.where(ee > 0, ee, 1), 0), 0, 1)
+        return np.hypot(px - sx - u * ex, py - sy - u * ey)
+
+    def side(sx, sy, tx, ty, px, py):
+        return np.sign((tx - sx) * (py - sy) - (ty - sy) * (px - sx))
+
+    crosses = (side(x0, y0, x1, y1, ax, ay) * side(x0, y0, x1, y1, bx, by) < 0) & (
+        side(ax, ay, bx, by, x0, y0) * side(ax, ay, bx, by, x1, y1) < 0
+    )
+    d = np.minimum.reduce([
+        point_seg(x0, y0, ax, ay, bx, by), point_seg(x1, y1, ax, ay, bx, by),
+        point_seg(ax, ay, x0, y0, x1, y1), point_seg(bx, by, x0, y0, x1, y1),
+    ])  # fmt: skip
+    return np.where(crosses, 0.0, d)
+
+
+def crash_test_np(wp, meta, segs, circs, x, y, nx, ny, heading, moved: float) -> tuple[bool, bool]:
+    """``(crashed, moves)`` of a step from ``(x, y)`` to ``(nx, ny)`` with the new
+    ``heading``, ``moved`` the distance a forward move covers (0 for a turn or a jump), by
+    ``wp[W_CRASH]`` with radius ``wp[W_CRASH_R]`` (the package docstring's readings)."""
+    mode = R.CRASH_MODES[int(wp[R.W_CRASH])]
+    r = wp[R.W_CRASH_R]
+    size = wp[R.W_SIZE]
+    if mode == "forward":
+        if moved > 0.0:
+            ahead = sense_np(wp, meta, segs, circs, x, y, heading)[2]
+            return bool(ahead < moved + r), False
+        return False, True
+    if mode == "proximity":
+        return bool(clearance_np(wp, meta, segs, circs, nx, ny)[0] < r), True
+    if mode == "rays":
+        return bool((sense_np(wp, meta, segs, circs, nx, ny, heading)[:5] < r).any()), True
+    if not (0.0 <= nx <= size and 0.0 <= ny <= size):
+        return True, True
+    edges = room_edges(meta, segs)
+    circles = room_circles(meta, circs)
+    if mode == "obstacles" or moved == 0.0:
+        d = _segment_distances_np(nx, ny, nx, ny, edges)
+        c = np.hypot(circles[:, 0] - nx, circles[:, 1] - ny) - circles[:, 2]
+    else:
+        d = _segment_distances_np(x, y, nx, ny, edges)
+        c = np.array([
+            _segment_distances_np(x, y, nx, ny, np.array([[cx, cy, cx, cy]]))[0] - cr
+            for cx, cy, cr in circles
+        ])  # fmt: skip
+    least = min(d.min(initial=np.inf), c.min(initial=np.inf))
+    return bool(least < r), True
+
+
 def move_np(wp, meta, segs, circs, bounds, pose, action: int, rng: PyStream) -> int:
     """One step (module docstring of sarsalab.envs.robot); pose changed in place."""
     x, y = float(pose[0]), float(pose[1])
@@ -260,24 +335,17 @@ def move_np(wp, meta, segs, circs, bounds, pose, action: int, rng: PyStream) -> 
     if math.hypot(nx - meta[R.M_GOAL_X], ny - meta[R.M_GOAL_Y]) <= wp[R.W_GOAL_R]:
         pose[0], pose[1] = nx, ny
         return R.GOAL
-    if wp[R.W_CRASH] == R.CRASH_FORWARD:
-        if forward:
-            ahead = sense_np(wp, meta, segs, circs, x, y, pose[2])[2]
-            if ahead < wp[R.W_D] + wp[R.W_CRASH_R]:
-                return R.CRASH
-    elif clearance_np(wp, meta, segs, circs, nx, ny)[0] < wp[R.W_CRASH_R]:
+    moved = float(wp[R.W_D]) if forward else 0.0
+    crashed, moves = crash_test_np(wp, meta, segs, circs, x, y, nx, ny, pose[2], moved)
+    if moves or not crashed:
         pose[0], pose[1] = nx, ny
-        return R.CRASH
-    pose[0], pose[1] = nx, ny
-    return R.RUNNING
+    return R.CRASH if crashed else R.RUNNING
 
 
 def move_real_np(wp, meta, segs, circs, bounds, pose, turn: float, speed: float, rng=None) -> int:
     """One real-valued step (chapter 5, module docstring of sarsalab.envs.robot): turn by
     ``turn`` clipped to +-15 degrees, move ``speed`` clipped to ``[0, d]``; goal first,
-    then the crash test (forward: ``speed > 0`` and the range ahead below ``speed`` plus
-    the crash radius, no move; proximity: the end position's clearance below the crash
-    radius).  ``bounds`` and ``rng`` are unused."""
+    then the crash test (:func:`crash_test_np`).  ``bounds`` and ``rng`` are unused."""
     lim = math.radians(15.0)
     turn = min(max(float(turn), -lim), lim)
     speed = min(max(float(speed), 0.0), float(wp[R.W_D]))
@@ -288,16 +356,10 @@ def move_real_np(wp, meta, segs, circs, bounds, pose, turn: float, speed: float,
     if math.hypot(nx - meta[R.M_GOAL_X], ny - meta[R.M_GOAL_Y]) <= wp[R.W_GOAL_R]:
         pose[0], pose[1] = nx, ny
         return R.GOAL
-    if wp[R.W_CRASH] == R.CRASH_FORWARD:
-        if speed > 0.0:
-            ahead = sense_np(wp, meta, segs, circs, x, y, h)[2]
-            if ahead < speed + wp[R.W_CRASH_R]:
-                return R.CRASH
-    elif clearance_np(wp, meta, segs, circs, nx, ny)[0] < wp[R.W_CRASH_R]:
+    crashed, moves = crash_test_np(wp, meta, segs, circs, x, y, nx, ny, h, speed)
+    if moves or not crashed:
         pose[0], pose[1] = nx, ny
-        return R.CRASH
-    pose[0], pose[1] = nx, ny
-    return R.RUNNING
+    return R.CRASH if crashed else R.RUNNING
 
 
 def final_payoff_py(wp, meta, pose, outcome: int) -> float:

@@ -79,13 +79,26 @@ Each value ``x`` feeds ``N`` units ``i_n = 1 / (1 + exp(w (x - b_n)))``, ``w = 4
 * ``inputs[0:15]``: the five ranges (N = 3, r = 8), sensor by sensor (-30 deg first),
   units ``n = 1, 2, 3`` of each;
 * ``inputs[15:20]``: the goal distance (N = 5, r = 25);
-* ``inputs[20:23]``: the left half of the angle, ``u = pi - psi`` for ``psi`` in
-  ``[0, pi]`` and ``u = pi`` otherwise (N = 3, r = pi);
-* ``inputs[23:26]``: the right half, ``u = psi - pi`` for ``psi`` in ``[pi, 2 pi)`` and
-  ``u = pi`` otherwise.
+* ``inputs[20:23]``: the left half of the angle, fed ``u_left`` (N = 3, r = pi);
+* ``inputs[23:26]``: the right half, fed ``u_right``.
 
-Facing the goal gives six angle units near 0, a goal straight behind six near 1, and the
-damaged sensor's ``psi < 0`` reads as facing the goal.
+A.2 says only that "pi - psi was fed into 3 inputs and psi - pi into another 3", and that
+facing the goal switches every angle input off; ``RobotWorld.angle_coding`` names the
+readings (``W_CODING``):
+
+* ``clamped`` (default, NOTES.md): ``u_left = pi - psi`` for ``psi`` in ``[0, pi]``, else
+  ``pi``; ``u_right = psi - pi`` for ``psi`` in ``[pi, 2 pi)``, else ``pi``.  Facing the
+  goal gives six angle units near 0, a goal straight behind six near 1, and the damaged
+  sensor's ``psi < 0`` reads *exactly* as facing the goal;
+* ``branch``: ``u_left = pi - psi`` for every ``psi <= pi``, negative values included (so a
+  damaged ``psi < 0`` gives ``u_left > pi``: "very similar" to facing the goal, not the
+  same); ``u_right`` as clamped.  The normal sensor's inputs are those of ``clamped``;
+* ``unclamped``: both halves unclamped outside ``[0, 2 pi)``: ``u_left`` as branch and
+  ``u_right = psi - pi`` also for ``psi < 0`` (there ``u_right < -pi``: the right half
+  fully on).  The normal sensor's inputs are those of ``clamped``;
+* ``literal``: ``u_left = pi - psi`` and ``u_right = psi - pi`` whatever ``psi``, for both
+  sensors: facing the goal from its left (``psi`` just above 0) switches the right half
+  on, from its right (``psi`` just below 2 pi) the left half.
 
 Dynamics (one step)
 -------------------
@@ -97,7 +110,10 @@ the robot on a free place (the start rule, drawn from the EVENTS stream), headin
 1. Turn, then compute the end position.
 2. Goal test first: an end position within ``W_GOAL_R`` (1) of the goal, distance ``<=``,
    is GOAL and the robot moves there.
-3. Crash test, ``W_CRASH``:
+3. Crash test, ``W_CRASH`` (A.2: "crashed if within 1 unit of an obstacle"; section 4.2: a
+   trial runs "until an action results in a collision"; which test the thesis's simulator
+   made is not said, so ``RobotWorld.crash`` names the readings), radius ``W_CRASH_R``
+   (``RobotWorld.crash_radius``, 1 by default):
 
    * forward (default): a forward move crashes when the range straight ahead along the
      new heading is less than ``d + W_CRASH_R`` (1.9).  The robot then does *not* move
@@ -108,6 +124,16 @@ the robot on a free place (the start rule, drawn from the EVENTS stream), headin
    * proximity: any end position whose clearance (distance to the nearest edge, circle or
      wall) is less than ``W_CRASH_R`` is a crash, whatever the action (side-swipes count);
      the robot moves to the end position and the payoff is taken there.
+   * obstacles: an end position closer than ``W_CRASH_R`` to an obstacle (polygon edge or
+     circle) is a crash; the room's walls count only when the end position is outside
+     the room.  The robot moves there.
+   * swept: as obstacles, for the whole move segment from the start to the end position
+     (a move that passes an obstacle's corner within the radius crashes even if it ends
+     clear of it); a jump or a turn on the spot is tested at its end position.
+   * rays: one of the five range rays at the end pose (position and new heading) reading
+     less than ``W_CRASH_R`` is a crash (so a turn on the spot towards a wall 0.9 ahead
+     crashes: the "wall beside the robot that has fallen behind its forward sensor arc"
+     of section 4.4.5).  The robot moves there.
 
 4. Otherwise the robot moves and the outcome is RUNNING.  TIMEOUT is the caller's
    decision (``max_steps``, 200).

@@ -25,11 +25,17 @@ from numba import njit
 
 from sarsalab import _rng
 from sarsalab.envs.robot.layout import (
+    ANGLE_BRANCH,
+    ANGLE_CLAMPED,
     ANGLE_N,
     ANGLE_R,
+    ANGLE_UNCLAMPED,
     CIRCLES,
     CRASH,
     CRASH_FORWARD,
+    CRASH_OBSTACLES,
+    CRASH_PROXIMITY,
+    CRASH_RAYS,
     FIXED,
     GOAL,
     GOAL_N,
@@ -57,6 +63,7 @@ from sarsalab.envs.robot.layout import (
     TIMEOUT,
     TURN,
     TURN_MAX,
+    W_CODING,
     W_CRASH,
     W_CRASH_R,
     W_D,
@@ -162,11 +169,29 @@ def ray(size, meta, segs, circs, x, y, dx, dy):
     return best
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def clearance(size, meta, segs, circs, x, y):
-    """Distance from ``(x, y)`` to the nearest polygon edge, circle or wall (negative
-    outside the room or inside a circle)."""
-    best = min(x, size - x, y, size - y)
+@njit(cache=True, inline="always", error_model="numpy")
+def _point_segment(px, py, ax, ay, bx, by):
+    """Distance from ``(px, py)`` to the segment ``(ax, ay)-(bx, by)``."""
+    ex = bx - ax
+    ey = by - ay
+    wx = px - ax
+    wy = py - ay
+    ee = ex * ex + ey * ey
+    u = (wx * ex + wy * ey) / ee if ee > 0.0 else 0.0
+    if u < 0.0:
+        u = 0.0
+    elif u > 1.0:
+        u = 1.0
+    qx = wx - u * ex
+    qy = wy - u * ey
+    return math.sqrt(qx * qx + qy * qy)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _nearest_obstacle(meta, segs, circs, x, y, best):
+    """The smaller of ``best`` and the distance from ``(x, y)`` to the nearest polygon edge
+    or circle (negative inside a circle); polygons whose bounding circle lies farther than
+    ``best`` are skipped."""
     first = 0
     for g in range(int(meta[M_NGROUPS])):
         base = M_GROUPS + 4 * g
@@ -177,21 +202,7 @@ def clearance(size, meta, segs, circs, x, y):
             first = end
             continue
         for i in range(first, end):
-            ax = segs[i, 0]
-            ay = segs[i, 1]
-            ex = segs[i, 2] - ax
-            ey = segs[i, 3] - ay
-            wx = x - ax
-            wy = y - ay
-            ee = ex * ex + ey * ey
-            u = (wx * ex + wy * ey) / ee if ee > 0.0 else 0.0
-            if u < 0.0:
-                u = 0.0
-            elif u > 1.0:
-                u = 1.0
-            px = wx - u * ex
-            py = wy - u * ey
-            dist = math.sqrt(px * px + py * py)
+            dist = _point_segment(x, y, segs[i, 0], segs[i, 1], segs[i, 2], segs[i, 3])
             if dist < best:
                 best = dist
         first = end
@@ -199,6 +210,83 @@ def clearance(size, meta, segs, circs, x, y):
         vx = circs[i, 0] - x
         vy = circs[i, 1] - y
         dist = math.sqrt(vx * vx + vy * vy) - circs[i, 2]
+        if dist < best:
+            best = dist
+    return best
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def clearance(size, meta, segs, circs, x, y):
+    """Distance from ``(x, y)`` to the nearest polygon edge, circle or wall (negative
+    outside the room or inside a circle)."""
+    return _nearest_obstacle(meta, segs, circs, x, y, min(x, size - x, y, size - y))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def obstacle_clearance(meta, segs, circs, x, y):
+    """Distance from ``(x, y)`` to the nearest polygon edge or circle, the room's walls
+    left out (infinite in a room without obstacles)."""
+    return _nearest_obstacle(meta, segs, circs, x, y, np.inf)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+    """True if the segments ``a-b`` and ``c-d`` meet (touching included)."""
+    d1 = _cross(bx - ax, by - ay, cx - ax, cy - ay)
+    d2 = _cross(bx - ax, by - ay, dx - ax, dy - ay)
+    d3 = _cross(dx - cx, dy - cy, ax - cx, ay - cy)
+    d4 = _cross(dx - cx, dy - cy, bx - cx, by - cy)
+    if ((d1 > 0.0 and d2 < 0.0) or (d1 < 0.0 and d2 > 0.0)) and (
+        (d3 > 0.0 and d4 < 0.0) or (d3 < 0.0 and d4 > 0.0)
+    ):
+        return True
+    # collinear or touching: an end point lies on the other segment
+    return (
+        _point_segment(cx, cy, ax, ay, bx, by) == 0.0
+        or _point_segment(dx, dy, ax, ay, bx, by) == 0.0
+        or _point_segment(ax, ay, cx, cy, dx, dy) == 0.0
+        or _point_segment(bx, by, cx, cy, dx, dy) == 0.0
+    )
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def swept_clearance(meta, segs, circs, x0, y0, x1, y1):
+    """Distance from the move segment ``(x0, y0)-(x1, y1)`` to the nearest polygon edge or
+    circle (0 where it crosses an edge; negative where it enters a circle), the walls left
+    out; a zero-length move is the point's :func:`obstacle_clearance`."""
+    best = np.inf
+    first = 0
+    for g in range(int(meta[M_NGROUPS])):
+        base = M_GROUPS + 4 * g
+        end = int(meta[base + 3])
+        cx = meta[base]
+        cy = meta[base + 1]
+        if _point_segment(cx, cy, x0, y0, x1, y1) - meta[base + 2] >= best:
+            first = end
+            continue
+        for i in range(first, end):
+            ax = segs[i, 0]
+            ay = segs[i, 1]
+            bx = segs[i, 2]
+            by = segs[i, 3]
+            if _segments_cross(x0, y0, x1, y1, ax, ay, bx, by):
+                return 0.0
+            dist = min(
+                _point_segment(x0, y0, ax, ay, bx, by),
+                _point_segment(x1, y1, ax, ay, bx, by),
+                _point_segment(ax, ay, x0, y0, x1, y1),
+                _point_segment(bx, by, x0, y0, x1, y1),
+            )
+            if dist < best:
+                best = dist
+        first = end
+    for i in range(int(meta[M_NCIRCS])):
+        dist = _point_segment(circs[i, 0], circs[i, 1], x0, y0, x1, y1) - circs[i, 2]
         if dist < best:
             best = dist
     return best
@@ -447,11 +535,31 @@ def _units3(x, w, inputs, at):
     inputs[at + 2] = 1.0 / (1.0 + e * _C3)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _angle_halves(psi, coding):
+    """The values ``(u_left, u_right)`` the goal angle ``psi`` feeds the two halves of its
+    coding, by ``coding`` (ANGLE_CODINGS; the package docstring)."""
+    if coding == ANGLE_CLAMPED:
+        u_left = _PI - psi if 0.0 <= psi <= _PI else _PI
+        u_right = psi - _PI if _PI <= psi < _TWO_PI else _PI
+    elif coding == ANGLE_BRANCH:
+        u_left = _PI - psi if psi <= _PI else _PI
+        u_right = psi - _PI if _PI <= psi < _TWO_PI else _PI
+    elif coding == ANGLE_UNCLAMPED:
+        u_left = _PI - psi if psi <= _PI else _PI
+        u_right = psi - _PI if (psi >= _PI or psi < 0.0) else _PI
+    else:  # literal: pi - psi and psi - pi, whatever psi
+        u_left = _PI - psi
+        u_right = psi - _PI
+    return u_left, u_right
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
-def encode(raw, inputs):
+def encode(raw, inputs, coding):
     """Coarse-code ``raw[7]`` into ``inputs[26]`` (eqs. A.4-A.6, NOTES.md reading: units
-    ``1 / (1 + exp(w (x - b_n)))`` come on as the value gets small; order in the module
-    docstring).  One exp per value."""
+    ``1 / (1 + exp(w (x - b_n)))`` come on as the value gets small; order in the package
+    docstring), the goal angle by ``coding`` (an ANGLE_CODINGS index).  One exp per
+    value."""
     for i in range(N_RANGES):
         _units3(raw[i], _W_RANGE, inputs, 3 * i)
     e = math.exp(min(_W_GOAL * raw[R_GOAL_DIST], _EXP_MAX))
@@ -460,11 +568,9 @@ def encode(raw, inputs):
     inputs[17] = 1.0 / (1.0 + e * _C3)
     inputs[18] = 1.0 / (1.0 + e * _C4)
     inputs[19] = 1.0 / (1.0 + e * _C5)
-    psi = raw[R_GOAL_ANGLE]
-    u = _PI - psi if 0.0 <= psi <= _PI else _PI
-    _units3(u, _W_ANGLE, inputs, 20)
-    u = psi - _PI if _PI <= psi < _TWO_PI else _PI
-    _units3(u, _W_ANGLE, inputs, 23)
+    u_left, u_right = _angle_halves(raw[R_GOAL_ANGLE], coding)
+    _units3(u_left, _W_ANGLE, inputs, 20)
+    _units3(u_right, _W_ANGLE, inputs, 23)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -472,7 +578,7 @@ def observe(world, body, inputs):
     """sense + encode: ``body.raw`` and the 26 ``inputs`` at ``body.pose``."""
     pose = body.pose
     sense(world, pose[0], pose[1], pose[2], body.raw)
-    encode(body.raw, inputs)
+    encode(body.raw, inputs, int(world.wp[W_CODING]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -480,10 +586,36 @@ def observe(world, body, inputs):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _rays_under(world, x, y, heading, radius):
+    """True if one of the five range rays at pose ``(x, y, heading)`` reads less than
+    ``radius`` (the same rays as :func:`sense`)."""
+    wp = world.wp
+    th = _wrap_angle(heading)
+    c0 = math.cos(th)
+    s0 = math.sin(th)
+    for i in range(N_RANGES):
+        ca = _RANGE_COS[i]
+        sa = _RANGE_SIN[i]
+        d = ray(wp[W_SIZE], world.meta, world.segs, world.circs, x, y, c0 * ca - s0 * sa,
+                s0 * ca + c0 * sa)  # fmt: skip
+        if d < radius:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _land(world, pose, x, y, nx, ny, ahead):
     """The end of a step from ``(x, y)`` to ``(nx, ny)``, the heading ``pose[2]`` already
-    set: goal test, then the crash test (forward: only when ``ahead``, the distance moved,
-    is positive, against the range along ``pose[2]``); writes the position that results."""
+    set: the goal test, then the crash test of ``wp[W_CRASH]`` with radius
+    ``wp[W_CRASH_R]`` (the package docstring); writes the position that results.
+
+    forward: only a move (``ahead``, the distance moved, positive) crashes, when the range
+    along ``pose[2]`` from ``(x, y)`` is less than ``ahead + radius``; the robot keeps its
+    place.  The other readings move the robot to ``(nx, ny)`` and test it there:
+    proximity, its clearance (walls included) under the radius; obstacles, its distance to
+    an obstacle under the radius or the room left; swept, the move segment's distance to
+    an obstacle under the radius or the room left; rays, one of the five range rays at the
+    new pose under the radius."""
     wp = world.wp
     meta = world.meta
     segs = world.segs
@@ -496,21 +628,29 @@ def _land(world, pose, x, y, nx, ny, ahead):
         pose[1] = ny
         return GOAL
     size = wp[W_SIZE]
-    if wp[W_CRASH] == CRASH_FORWARD:
+    mode = wp[W_CRASH]
+    radius = wp[W_CRASH_R]
+    if mode == CRASH_FORWARD:
         if ahead > 0.0:
             h = pose[2]
-            if ray(size, meta, segs, circs, x, y, math.cos(h), math.sin(h)) < (
-                ahead + wp[W_CRASH_R]
-            ):
+            if ray(size, meta, segs, circs, x, y, math.cos(h), math.sin(h)) < ahead + radius:
                 return CRASH
-    else:
-        if clearance(size, meta, segs, circs, nx, ny) < wp[W_CRASH_R]:
-            pose[0] = nx
-            pose[1] = ny
-            return CRASH
+        pose[0] = nx
+        pose[1] = ny
+        return RUNNING
     pose[0] = nx
     pose[1] = ny
-    return RUNNING
+    if mode == CRASH_PROXIMITY:
+        crashed = clearance(size, meta, segs, circs, nx, ny) < radius
+    elif mode == CRASH_RAYS:
+        crashed = _rays_under(world, nx, ny, pose[2], radius)
+    elif nx < 0.0 or nx > size or ny < 0.0 or ny > size:
+        crashed = True  # obstacles, swept: the walls count when the robot leaves the room
+    elif mode == CRASH_OBSTACLES or ahead == 0.0:  # a jump or a turn: no segment swept
+        crashed = obstacle_clearance(meta, segs, circs, nx, ny) < radius
+    else:
+        crashed = swept_clearance(meta, segs, circs, x, y, nx, ny) < radius
+    return CRASH if crashed else RUNNING
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -40,8 +40,12 @@ TURN_MAX = TURN  # real-valued steering: the angle lies in [-TURN_MAX, TURN_MAX]
 
 RUNNING, GOAL, CRASH, TIMEOUT = 0, 1, 2, 3
 OUTCOME_NAMES = ("running", "goal", "crash", "timeout")
-CRASH_FORWARD, CRASH_PROXIMITY = 0, 1
-CRASH_MODES = ("forward", "proximity")
+CRASH_FORWARD, CRASH_PROXIMITY, CRASH_OBSTACLES, CRASH_SWEPT, CRASH_RAYS = 0, 1, 2, 3, 4
+#: the readings of "crashed if within 1 unit of an obstacle" (A.2; the package docstring)
+CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
+ANGLE_CLAMPED, ANGLE_BRANCH, ANGLE_UNCLAMPED, ANGLE_LITERAL = 0, 1, 2, 3
+#: the readings of the goal angle's coding (A.2, section 4.4.1; the package docstring)
+ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
 TRAINING, CIRCLES, BIG, FIXED = 0, 1, 2, 3
 KINDS = ("training", "circles", "big", "file")
 TASK_DISCRETE, TASK_STEERING, TASK_VECTOR = 0, 1, 2
@@ -71,7 +75,8 @@ W_NSTARTS = 12
 W_MAXSTEPS = 13
 W_TRIES = 14
 W_TASK = 15  # TASKS index (appended: the indices before it keep chapter 4's meaning)
-WP_LEN = 16
+W_CODING = 16  # ANGLE_CODINGS index
+WP_LEN = 17
 
 D_MOVE = 0.9  # A.2.2
 GOAL_RADIUS = 1.0

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from sarsalab.envs.robot.layout import (
+    ANGLE_CODINGS,
     CRASH_MODES,
     CRASH_RADIUS,
     D_MOVE,
@@ -30,6 +31,7 @@ from sarsalab.envs.robot.layout import (
     N_MOVES,
     TASKS,
     TURN_MAX,
+    W_CODING,
     W_CRASH,
     W_CRASH_R,
     W_D,
@@ -93,6 +95,13 @@ class RobotWorld:
     always lists ``task``: the stored runs' configuration hashes do not come from
     ``to_dict()`` (:mod:`sarsalab.experiments.chapter4` writes each run's world out
     explicitly), and older saved controllers without it load as ``"discrete"``.
+
+    ``crash`` is the crash test (:data:`CRASH_MODES`: forward, proximity, obstacles,
+    swept, rays) and ``crash_radius`` its radius (A.2's 1 unit by default); ``damaged`` the
+    goal-angle sensor without the mod (section 4.4.1) and ``angle_coding`` how the angle
+    feeds its six inputs (:data:`ANGLE_CODINGS`: clamped, branch, unclamped, literal); the
+    package docstring defines each.  Files and stored runs made before these options
+    existed load with the defaults.
     """
 
     kind: str = "training"
@@ -107,12 +116,17 @@ class RobotWorld:
     r_min: float | None = None
     n_obstacles: int | None = None
     task: str = "discrete"
+    crash_radius: float = CRASH_RADIUS
+    angle_coding: str = "clamped"
     _room: object = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         check_choice("kind", self.kind, KINDS, "world kinds")
         check_choice("crash", self.crash, CRASH_MODES, "crash modes")
+        check_choice("angle_coding", self.angle_coding, ANGLE_CODINGS, "angle codings")
+        set_(self, "crash_radius", check_range("crash_radius", self.crash_radius, 0.0, 5.0,
+                                               lo_open=True))  # fmt: skip
         check_choice("task", self.task, TASKS, "tasks")
         for name in ("damaged", "jump"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
@@ -202,12 +216,13 @@ class RobotWorld:
         wp[W_DAMAGED] = float(self.damaged)
         wp[W_D] = D_MOVE
         wp[W_GOAL_R] = GOAL_RADIUS
-        wp[W_CRASH_R] = CRASH_RADIUS
+        wp[W_CRASH_R] = self.crash_radius
         wp[W_JUMP] = float(self.jump)
         wp[W_NSTARTS] = 0 if self._room is None else len(self._room.starts)
         wp[W_MAXSTEPS] = self.max_steps
         wp[W_TRIES] = MAX_TRIES
         wp[W_TASK] = TASKS.index(self.task)
+        wp[W_CODING] = ANGLE_CODINGS.index(self.angle_coding)
         return wp
 
     def arrays(self) -> World:
