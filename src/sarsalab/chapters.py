@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from types import ModuleType
 
 from sarsalab.experiments import chapter2, chapter4, chapter5
-from sarsalab.experiments.chapter4 import CRASH_MODES
+from sarsalab.experiments.chapter4 import READINGS
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.report import chapter2 as report2
 from sarsalab.report import chapter4 as report4
@@ -51,7 +51,12 @@ _OWNERS = {
     "epochs": "the race-track experiments (chapter 2)",
     "trials": "the robot experiments (chapters 4-5)",
     "crash": "the robot experiments (chapters 4-5)",
+    "crash_radius": "the robot experiments (chapters 4-5)",
+    "angle_coding": "the robot experiments (chapters 4-5)",
 }
+#: the readings a robot scale lists only when they are not the default (issue 12), so the
+#: sets recorded before they existed are still the same sets
+OPTIONAL = ("crash_radius", "angle_coding")
 
 
 @dataclass(frozen=True)
@@ -77,7 +82,8 @@ class Chapter:
 
     @property
     def options(self) -> tuple[str, ...]:
-        """The keys of its scale dicts."""
+        """The keys every one of its scale dicts has (the robot's may add :data:`OPTIONAL`
+        readings that are not the default)."""
         return ("runs", self.length, "crash") if self.crash else ("runs", self.length)
 
     def scale(
@@ -88,29 +94,42 @@ class Chapter:
         epochs: int | None = None,
         trials: int | None = None,
         crash: str | None = None,
+        crash_radius: float | None = None,
+        angle_coding: str | None = None,
     ) -> dict:
         """The scale dict of the named scale (None: paper) with the options given, validated;
-        an option of another chapter (``--trials`` for the race track, ``--epochs`` for the
-        robot) is refused with a ConfigError saying which option this chapter takes."""
-        for opt, val in (("epochs", epochs), ("trials", trials), ("crash", crash)):
-            if val is not None and opt not in self.options:
+        an option of another chapter (``--trials`` for the race track, ``--epochs`` or
+        ``--crash`` ... for the robot) is refused with a ConfigError saying which option this
+        chapter takes.  The robot's readings other than ``crash`` are in the dict only when
+        they are not the default."""
+        given = (("epochs", epochs), ("trials", trials), ("crash", crash),
+                 ("crash_radius", crash_radius), ("angle_coding", angle_coding))  # fmt: skip
+        for opt, val in given:
+            if val is not None and opt not in self.options and not (self.crash and opt in OPTIONAL):
+                flag = "--" + opt.replace("_", "-")
                 raise ConfigError(
-                    f"--{opt} applies to {_OWNERS[opt]}; {self.what} take --{self.length}"
+                    f"{flag} applies to {_OWNERS[opt]}; {self.what} take --{self.length}"
                 )
         length = epochs if self.length == "epochs" else trials
         r, n = self.experiments.resolve_scale(name or "paper", runs, length)
         out = {"runs": r, self.length: n}
         if self.crash:
-            out["crash"] = crash or "forward"
+            readings = {
+                "crash": crash or READINGS["crash"],
+                "crash_radius": READINGS["crash_radius"] if crash_radius is None else crash_radius,
+                "angle_coding": angle_coding or READINGS["angle_coding"],
+            }
+            out.update(self.experiments.world_readings(**readings))
         return out
 
     def scale_text(self, scale: dict) -> str:
         """A scale dict in words (``sarsalab run``'s summary line)."""
         if self.length == "epochs":
             return f"{scale['runs']} per curve, {scale['epochs']} epochs of 20 trials"
+        extra = "".join(f", {k.replace('_', ' ')} {scale[k]}" for k in OPTIONAL if k in scale)
         return (
             f"{scale['runs']} per cell, {scale['trials']:,} trials per 30,000-trial run, "
-            f"crash test {scale['crash']}"
+            f"crash test {scale['crash']}{extra}"
         )
 
     def configs(self, ids: Sequence[str], base_seed: int, scale: dict) -> dict[str, list[dict]]:
@@ -156,11 +175,15 @@ def set_scale(chapter: Chapter, opts) -> dict | None:
         return None
     names = set(chapter.options) | {"seed"}
     seed = opts.get("seed")
-    if set(opts) != names or not isinstance(seed, int) or isinstance(seed, bool):
+    extra = set(opts) - names
+    if (
+        not names <= set(opts)
+        or (extra and not (chapter.crash and extra <= set(OPTIONAL)))
+        or not isinstance(seed, int)
+        or isinstance(seed, bool)
+    ):
         return None
     given = {k: v for k, v in opts.items() if k != "seed"}
-    if given.get("crash", "forward") not in CRASH_MODES:  # --crash's choices
-        return None
     try:
         scale = chapter.scale("paper", **given)
     except (ConfigError, TypeError):
@@ -188,6 +211,9 @@ def set_options(chapter: Chapter, opts: dict) -> str:
     parts = [f"--scale {name}", *overrides(name)]
     if opts.get("crash", "forward") != "forward":
         parts.append(f"--crash {opts['crash']}")
+    for k in OPTIONAL:
+        if k in opts:
+            parts.append(f"--{k.replace('_', '-')} {opts[k]}")
     if opts["seed"]:
         parts.append(f"--seed {opts['seed']}")
     return " ".join(parts)
@@ -231,7 +257,8 @@ def stored_sets(
     ]
 
     def order(o: dict):
-        return (o["seed"], o.get("crash", ""), o["runs"], o.get("epochs", o.get("trials")))
+        readings = (o.get("crash", ""), o.get("crash_radius", 1.0), o.get("angle_coding", ""))
+        return (o["seed"], *readings, o["runs"], o.get("epochs", o.get("trials")))
 
     return sorted(sets, key=order), sorted(unfinished, key=order)
 

@@ -25,17 +25,20 @@ EXIT_BAD_INPUT = 2
 def _scale(chapter, args) -> dict:
     """The chapter's scale dict from the scale options given (see Chapter.scale)."""
     return chapter.scale(
-        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials, crash=args.crash
-    )
+        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials, crash=args.crash,
+        crash_radius=args.crash_radius, angle_coding=args.angle_coding,
+    )  # fmt: skip
 
 
-_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "seed")
+_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "crash_radius", "angle_coding",
+                  "seed")  # fmt: skip
 _DEFAULT_OUT = "sarsalab-report"
 
 
 def _scale_given(args) -> bool:
     """True if any option that selects a set of runs (``--scale``, ``--runs``, ``--epochs``,
-    ``--trials``, ``--crash``, ``--seed``) was given; their defaults are None for this."""
+    ``--trials``, ``--crash``, ``--crash-radius``, ``--angle-coding``, ``--seed``) was
+    given; their defaults are None for this."""
     return any(getattr(args, opt, None) is not None for opt in _SCALE_OPTIONS)
 
 
@@ -51,10 +54,10 @@ def _same_options(args) -> str:
     parts = []
     if args.scale not in (None, "paper"):
         parts.append(f"--scale {args.scale}")
-    for opt in ("runs", "epochs", "trials", "crash"):
+    for opt in ("runs", "epochs", "trials", "crash", "crash_radius", "angle_coding"):
         val = getattr(args, opt, None)
         if val is not None:
-            parts.append(f"--{opt} {val}")
+            parts.append(f"--{opt.replace('_', '-')} {val}")
     if args.seed:
         parts.append(f"--seed {args.seed}")
     if not parts:
@@ -265,8 +268,9 @@ def cmd_demo(args) -> int:
 
 
 _RACETRACK_ONLY = ("track", "tau", "threshold", "policy")
-_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "jump", "hidden", "architecture",
-               "max_steps", "world_kind", "learner", "task")  # fmt: skip
+_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "crash_radius", "angle_coding",
+               "jump", "hidden", "architecture", "max_steps", "world_kind", "learner",
+               "task")  # fmt: skip
 
 
 def _refuse_other_world(args, names: tuple[str, ...], world: str, other: str) -> None:
@@ -345,6 +349,8 @@ def cmd_train_robot(args) -> int:
     world = RobotWorld(
         kind=args.world_kind or "training",
         crash=args.crash or "forward",
+        crash_radius=1.0 if args.crash_radius is None else args.crash_radius,
+        angle_coding=args.angle_coding or "clamped",
         damaged=bool(args.damaged_sensor),
         max_steps=200 if args.max_steps is None else args.max_steps,
         jump=bool(args.jump),
@@ -456,10 +462,12 @@ def _world_for_evaluation(ctrl, args):
     if args.room_file:
         kind = "file"
     defaults = RobotWorld(kind=kind, room_file=args.room_file).to_dict()
-    keep = {"crash", "damaged", "jump", "task"}  # the robot's make-up; the room is `kind`'s
+    # the robot's make-up; the room is `kind`'s
+    keep = {"crash", "crash_radius", "angle_coding", "damaged", "jump", "task"}
     w = {**defaults, **{k: v for k, v in w.items() if k in keep}}
-    if args.crash:
-        w["crash"] = args.crash
+    for name in ("crash", "crash_radius", "angle_coding"):
+        if getattr(args, name) is not None:
+            w[name] = getattr(args, name)
     if args.max_steps is not None:
         w["max_steps"] = args.max_steps
     return RobotWorld(**w)
@@ -519,6 +527,12 @@ def format_evaluation(o: dict) -> str:
     head = (
         f"{o['controller']}: {o['n_rooms']} new {w['kind']} rooms, max {w['max_steps']} steps, "
         f"T = {o['temperature']}, crash test {w['crash']}"
+        + (f" (radius {w['crash_radius']:g})" if w.get("crash_radius", 1.0) != 1.0 else "")
+        + (
+            f", angle coding {w['angle_coding']}"
+            if w.get("angle_coding", "clamped") != "clamped"
+            else ""
+        )
         + (", damaged goal-angle sensor" if w["damaged"] else "")
         + (f", target speed {o['target_speed']}" if o["target_speed"] is not None else "")
     )
@@ -578,17 +592,32 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
         help="robot: trials of a run the thesis trains for 30,000 (overrides the scale; "
         "schedule, window and the 50,000-trial runs scale with it)",
     )
-    p.add_argument(
-        "--crash",
-        choices=["forward", "proximity"],
-        help="robot: the crash test (NOTES.md's two readings; default forward)",
-    )
+    _add_readings(p, "robot: ", "forward")
     p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
         default=DEFAULT_STORE,
         help="SQLite results store (default ./sarsalab-results.db)",
     )
+
+
+def _add_readings(p, prefix: str, default: str) -> None:
+    """--crash, --crash-radius and --angle-coding: the readings of the robot world that
+    the thesis leaves open (src/sarsalab/envs/robot/__init__.py defines each)."""
+    from sarsalab.envs.robot import ANGLE_CODINGS, CRASH_MODES
+
+    p.add_argument(
+        "--crash", default=None, choices=CRASH_MODES,
+        help=f"{prefix}the crash test (default {default})",
+    )  # fmt: skip
+    p.add_argument(
+        "--crash-radius", type=float, default=None,
+        help=f"{prefix}the crash test's radius (default 1, A.2's 'within 1 unit')",
+    )  # fmt: skip
+    p.add_argument(
+        "--angle-coding", default=None, choices=ANGLE_CODINGS,
+        help=f"{prefix}how the goal angle feeds its six inputs (default clamped)",
+    )  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -742,10 +771,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--damaged-sensor", action="store_true",
         help="goal angle without the mod (section 4.4.1)",
     )  # fmt: skip
-    g.add_argument(
-        "--crash", default=None, choices=["forward", "proximity"],
-        help="crash test (default forward; see NOTES.md)",
-    )  # fmt: skip
+    _add_readings(g, "", "forward")
     g.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
     g.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
     g.add_argument(
@@ -780,10 +806,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--target-speed", type=float, default=None,
             help="catcher task: the target robot's speed as a fraction of d",
         )  # fmt: skip
-        p.add_argument(
-            "--crash", default=None, choices=["forward", "proximity"],
-            help="crash test (default: the controller's)",
-        )  # fmt: skip
+        _add_readings(p, "", "the controller's")
         p.add_argument("--seed", type=int, default=0, help="seed of the rooms (default 0)")
         p.add_argument("--json", action="store_true", help="print JSON")
 

@@ -31,15 +31,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sarsalab.experiments.chapter2 import run_seed
-from sarsalab.validation import ConfigError, check_choice, check_int
+from sarsalab.validation import ConfigError, check_choice, check_int, check_range
 
 __all__ = [
     "BLOCK",
+    "ANGLE_CODINGS",
     "CONTOUR_LEVELS",
     "CRASH_MODES",
     "ETAS",
     "EXPERIMENTS",
     "LAMBDAS",
+    "READINGS",
     "RULES",
     "SCALES",
     "SUCCESS",
@@ -57,6 +59,7 @@ __all__ = [
     "run_config_for",
     "run_seed",
     "scaled",
+    "world_readings",
 ]
 
 CONFIG_VERSION = 1  # bump when a change to the code changes what a stored run means
@@ -64,7 +67,14 @@ CONFIG_VERSION = 1  # bump when a change to the code changes what a stored run m
 ETAS = (0.1, 0.5, 1.0, 2.0, 3.0, 4.0)
 LAMBDAS = (0.0, 0.25, 0.5, 0.75, 0.85, 1.0)
 RULES = ("standard", "q-lambda", "modified")
-CRASH_MODES = ("forward", "proximity")
+#: the crash test's readings (:data:`sarsalab.envs.robot.CRASH_MODES`)
+CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
+#: the goal angle's codings (:data:`sarsalab.envs.robot.ANGLE_CODINGS`)
+ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
+#: the readings of the simulation a robot sweep may change (issue 12), with their defaults.
+#: A run's world lists crash_radius and angle_coding only when they are not the default,
+#: so that every run stored before they existed keeps its configuration and its key.
+READINGS = {"crash": "forward", "crash_radius": 1.0, "angle_coding": "clamped"}
 
 #: the thesis's counts, which every scale divides in proportion
 THESIS_TRIALS = 30_000
@@ -610,13 +620,30 @@ def scaled(count: int, trials: int) -> int:
     return max(1, round(count * trials / THESIS_TRIALS))
 
 
-def run_config_for(spec: RunSpec, *, trials: int, seed: int, crash: str = "forward") -> dict:
+def world_readings(
+    crash: str = "forward", crash_radius: float = 1.0, angle_coding: str = "clamped"
+) -> dict:
+    """The world-dict entries of a sweep's readings, validated: ``crash`` always, the
+    radius and the angle coding only when not the default (:data:`READINGS`)."""
+    check_choice("crash", crash, CRASH_MODES, "crash modes")
+    check_choice("angle_coding", angle_coding, ANGLE_CODINGS, "angle codings")
+    out = {"crash": crash}
+    radius = check_range("crash_radius", crash_radius, 0.0, 5.0, lo_open=True)
+    if radius != READINGS["crash_radius"]:
+        out["crash_radius"] = float(radius)
+    if angle_coding != READINGS["angle_coding"]:
+        out["angle_coding"] = angle_coding
+    return out
+
+
+def run_config_for(spec: RunSpec, *, trials: int, seed: int, crash: str = "forward",
+                   crash_radius: float = 1.0, angle_coding: str = "clamped") -> dict:  # fmt: skip
     """The full configuration of one run of ``spec`` (everything that can change it)."""
-    check_choice("crash", crash, CRASH_MODES)
+    readings = world_readings(crash, crash_radius, angle_coding)
     n = scaled(spec.thesis_trials, trials)
     world = {
         "kind": "training",
-        "crash": crash,
+        **readings,
         "damaged": bool(spec.damaged),
         "max_steps": 200,
         "jump": False,
@@ -652,14 +679,15 @@ def experiment_configs(
     trials: int,
     base_seed: int = 0,
     crash: str = "forward",
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> dict[str, list[dict]]:
     """Run label -> the configurations of its ``runs`` robots (seed i is the same for
-    every label)."""
+    every label) with the world's readings (:data:`READINGS`)."""
     seeds = [run_seed(base_seed, i) for i in range(runs)]
-    return {
-        r.label: [run_config_for(r, trials=trials, seed=s, crash=crash) for s in seeds]
-        for r in exp.runs
-    }
+    kw = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
+    return {r.label: [run_config_for(r, trials=trials, seed=s, **kw) for s in seeds]
+            for r in exp.runs}  # fmt: skip
 
 
 def cost(config: dict) -> float:

@@ -44,7 +44,6 @@ from sarsalab.experiments.chapter4 import (
     BEST,
     BLOCK,
     CONTOUR_LEVELS,  # figs. 5.5 and 5.7: 'the same as used in chapter 4'
-    CRASH_MODES,
     ETAS,
     EXPLORATION,
     LAMBDAS,
@@ -59,6 +58,7 @@ from sarsalab.experiments.chapter4 import (
     resolve_scale,
     run_seed,
     scaled,
+    world_readings,
 )
 from sarsalab.validation import ConfigError, check_choice
 
@@ -356,10 +356,10 @@ def unavailable(spec: RunSpec5) -> str | None:
 # run configurations
 
 
-def _world(task: str, crash: str) -> dict:
+def _world(task: str, readings: dict) -> dict:
     return {
         "kind": "training",
-        "crash": crash,
+        **readings,
         "damaged": False,
         "max_steps": 200,
         "jump": False,
@@ -368,13 +368,16 @@ def _world(task: str, crash: str) -> dict:
     }
 
 
-def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = "forward") -> dict:
-    """The full configuration of one run of ``spec`` (everything that can change it)."""
-    check_choice("crash", crash, CRASH_MODES)
+def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = "forward",
+                   crash_radius: float = 1.0, angle_coding: str = "clamped") -> dict:  # fmt: skip
+    """The full configuration of one run of ``spec`` (everything that can change it), with
+    the world's readings (:data:`sarsalab.experiments.chapter4.READINGS`)."""
+    kw = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
+    readings = world_readings(**kw)
     if spec.learner == FIXED:
         return ch4.run_config_for(
             ch4.RunSpec(spec.label, spec.group, "modified", "online", spec.eta, spec.lam),
-            trials=trials, seed=seed, crash=crash,
+            trials=trials, seed=seed, **kw,
         )  # fmt: skip
     n = scaled(spec.thesis_trials, trials)
     common = {
@@ -386,13 +389,13 @@ def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = "forw
     if spec.learner == FIXED3:
         four = ch4.run_config_for(
             ch4.RunSpec(spec.label, spec.group, "modified", "online", spec.eta, spec.lam),
-            trials=trials, seed=seed, crash=crash,
+            trials=trials, seed=seed, **kw,
         )  # fmt: skip
         return {
             "kind": "robot-fixed",
             "version": CONFIG_VERSION,
             "learner": FIXED3,
-            "world": _world("steering", crash),
+            "world": _world("steering", readings),
             "params": four["params"],
             "actions": [0, 1, 2],  # chapter 4's moves 0-2: -15, 0, +15 deg at speed d
             **common,
@@ -410,7 +413,7 @@ def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = "forw
         "kind": "robot-ac",
         "version": CONFIG_VERSION,
         "learner": spec.learner,
-        "world": _world(spec.task, crash),
+        "world": _world(spec.task, readings),
         "params": params,
         **common,
         "selection_block": scaled(SELECTION_BLOCK, trials),
@@ -424,14 +427,17 @@ def experiment_configs(
     trials: int,
     base_seed: int = 0,
     crash: str = "forward",
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
     include_unavailable: bool = False,
 ) -> dict[str, list[dict]]:
     """Run label -> the configurations of its ``runs`` robots (seed i is the same for
     every label); runs that :func:`unavailable` refuses are left out unless
     ``include_unavailable``."""
     seeds = [run_seed(base_seed, i) for i in range(runs)]
+    kw = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
     return {
-        r.label: [run_config_for(r, trials=trials, seed=s, crash=crash) for s in seeds]
+        r.label: [run_config_for(r, trials=trials, seed=s, **kw) for s in seeds]
         for r in exp.runs
         if include_unavailable or unavailable(r) is None
     }

@@ -25,6 +25,7 @@ from sarsalab.experiments.chapter4 import (
     experiment_configs,
     make_controller,
     scaled,
+    world_readings,
 )
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
@@ -82,17 +83,21 @@ def collect(
     trials: int,
     base_seed: int = 0,
     crash: str = "forward",
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> Chapter4Data:
     """Read every run of the experiment from the store (MissingRuns naming the ``sarsalab
     run`` command if any is absent) and compute its evaluations and trajectories from the
     stored weights."""
-    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
+    readings = world_readings(crash, crash_radius, angle_coding)
+    extra = {k: v for k, v in readings.items() if k != "crash"}
+    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, **readings)
     out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
-        crash=crash,
+        crash=crash, readings=extra,
     )  # fmt: skip
     seeds = [c["seed"] for c in configs[exp.runs[0].label]]
-    data = Chapter4Data(out, runs, trials, base_seed, crash, seeds)
+    data = Chapter4Data(out, runs, trials, base_seed, crash, seeds, extra)
     if exp.evaluation is not None:
         data.evaluations = _evaluate(exp.evaluation, out[exp.evaluation.run])
     for pic in exp.pictures:

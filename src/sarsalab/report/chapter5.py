@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sarsalab.experiments.chapter4 import world_readings
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
     Experiment5,
@@ -87,16 +88,20 @@ def collect(
     trials: int,
     base_seed: int = 0,
     crash: str = "forward",
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> RobotData:
     """Read every runnable run of the experiment from the store (MissingRuns naming the
     ``sarsalab run`` command if any is absent)."""
-    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
+    readings = world_readings(crash, crash_radius, angle_coding)
+    extra = {k: v for k, v in readings.items() if k != "crash"}
+    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, **readings)
     out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
-        crash=crash,
+        crash=crash, readings=extra,
     )  # fmt: skip
     first = next(iter(configs.values()))
-    return RobotData(out, runs, trials, base_seed, crash, [c["seed"] for c in first])
+    return RobotData(out, runs, trials, base_seed, crash, [c["seed"] for c in first], extra)
 
 
 # --------------------------------------------------------------------------------------------

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
@@ -156,6 +156,8 @@ class RobotData:
     base_seed: int
     crash: str
     seeds: list[int]
+    #: the world's other readings when they are not the default: crash_radius, angle_coding
+    readings: dict = field(default_factory=dict)
 
     @property
     def scale(self) -> str:
@@ -177,6 +179,8 @@ def run_command(
     trials: int,
     base_seed: int = 0,
     crash: str = "forward",
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs."""
     parts = ["sarsalab", "run", eid]
@@ -199,12 +203,26 @@ def run_command(
         parts += ["--seed", str(base_seed)]
     if crash != "forward":
         parts += ["--crash", crash]
+    if crash_radius != 1.0:
+        parts += ["--crash-radius", f"{crash_radius:g}"]
+    if angle_coding != "clamped":
+        parts += ["--angle-coding", angle_coding]
     return " ".join(parts)
+
+
+def readings_text(crash: str, readings: dict) -> str:
+    """``crash test C`` with the radius and the angle coding when not the default."""
+    text = f"crash test {crash}"
+    if "crash_radius" in readings:
+        text += f" (radius {readings['crash_radius']:g})"
+    if "angle_coding" in readings:
+        text += f", angle coding {readings['angle_coding']}"
+    return text
 
 
 def read_runs(
     eid: str, specs: Sequence[RobotRun], configs: dict[str, list[dict]], store: ResultStore,
-    *, runs: int, trials: int, base_seed: int, crash: str,
+    *, runs: int, trials: int, base_seed: int, crash: str, readings: dict | None = None,
 ) -> dict[str, RunData]:  # fmt: skip
     """The stored runs of every spec whose label ``configs`` holds, or MissingRuns naming
     the command that makes the missing ones."""
@@ -223,13 +241,15 @@ def read_runs(
             spec, cs, [dict(r.result) for r in rows], [r.status for r in rows]
         )
     if missing:
+        extra = readings or {}
         cmd = run_command(
-            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash
-        )
+            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash,
+            **extra,
+        )  # fmt: skip
         raise MissingRuns(
             f"the store {store.path} lacks {missing} of the {total} run(s) of {eid} at "
             f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
-            f"crash test {crash}, base seed {base_seed}); run `{cmd}` first"
+            f"{readings_text(crash, extra)}, base seed {base_seed}); run `{cmd}` first"
         )
     return out
 
@@ -269,6 +289,7 @@ def summary_head(exp: RobotExperiment, data: RobotData) -> dict:
             "base_seed": data.base_seed,
             "seeds": data.seeds,
             "crash": data.crash,
+            **data.readings,
             "window": cfg["window"],
             "t_trials": cfg["params"]["t_trials"],
         },
@@ -328,8 +349,8 @@ def grid_groups(exp: RobotExperiment, data: RobotData) -> list[dict]:
 def scale_note(data: RobotData) -> str:
     """The scale in a few words, for figure titles."""
     return (
-        f"{data.scale} scale, {data.n_runs} robot(s) per cell, crash test {data.crash}, "
-        f"base seed {data.base_seed}"
+        f"{data.scale} scale, {data.n_runs} robot(s) per cell, "
+        f"{readings_text(data.crash, data.readings)}, base seed {data.base_seed}"
     )
 
 
@@ -534,9 +555,8 @@ def format_head(summ: dict) -> list[str]:
         f"scale {sc['name']}: {sc['robots_per_cell']} robot(s) per cell, trials "
         + ", ".join(f"{n:,}" for n in sorted(set(summ["n_trials"].values())))
         + f" (thesis 30,000 / 50,000), T over {sc['t_trials']:,} trials, success window "
-        f"{sc['window']:,}; crash test {sc['crash']}; base seed {sc['base_seed']} (run seeds "
-        + ", ".join(str(x) for x in sc["seeds"])
-        + ")",
+        f"{sc['window']:,}; {readings_text(sc['crash'], sc)}; base seed {sc['base_seed']} "
+        "(run seeds " + ", ".join(str(x) for x in sc["seeds"]) + ")",
         "",
     ]
 

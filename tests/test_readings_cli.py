@@ -1,0 +1,125 @@
+"""The readings of the robot world (crash test, its radius, the angle coding) through the
+experiments, the store and the command line (issue 12): a run's world lists a reading
+only when it is not the default, so the runs stored before keep their keys; sweeps with
+other readings are sets of their own that `report` finds and names; train, evaluate and
+show take them."""
+
+from __future__ import annotations
+
+import json
+import shlex
+
+import pytest
+
+from sarsalab.chapters import CHAPTERS, set_options, set_scale
+from sarsalab.cli import main
+from sarsalab.experiments import chapter4, chapter5
+from sarsalab.experiments.store import config_key
+from sarsalab.learners.controller import load_controller
+from sarsalab.validation import ConfigError
+
+FAST = ["--workers", "1", "--no-progress"]
+CH4 = CHAPTERS["chapter4"]
+
+
+def test_defaults_leave_the_world_as_before():
+    spec = chapter4.get_experiment("table4.6").runs[0]
+    base = chapter4.run_config_for(spec, trials=60, seed=1)
+    same = chapter4.run_config_for(spec, trials=60, seed=1, crash="forward", crash_radius=1.0,
+                                   angle_coding="clamped")  # fmt: skip
+    assert config_key(base) == config_key(same)
+    assert "crash_radius" not in base["world"] and "angle_coding" not in base["world"]
+    other = chapter4.run_config_for(spec, trials=60, seed=1, crash="swept", crash_radius=0.5,
+                                    angle_coding="branch")  # fmt: skip
+    assert other["world"]["crash"] == "swept" and other["world"]["crash_radius"] == 0.5
+    assert other["world"]["angle_coding"] == "branch"
+    assert config_key(other) != config_key(base)
+    # chapter 5 and chapter 4's runs that chapter 5 reuses take the readings the same way
+    for spec5 in chapter5.get_experiment("fig5.4").runs[:3]:
+        cfg = chapter5.run_config_for(
+            spec5, trials=60, seed=1, crash="rays", angle_coding="literal"
+        )
+        assert cfg["world"]["crash"] == "rays" and cfg["world"]["angle_coding"] == "literal"
+        assert "crash_radius" not in cfg["world"]
+
+
+def test_readings_are_validated_naming_the_field():
+    spec = chapter4.get_experiment("table4.6").runs[0]
+    with pytest.raises(ConfigError, match="crash modes"):
+        chapter4.run_config_for(spec, trials=60, seed=1, crash="sideways")
+    with pytest.raises(ConfigError, match="crash_radius"):
+        chapter4.run_config_for(spec, trials=60, seed=1, crash_radius=-1.0)
+    with pytest.raises(ConfigError, match="angle codings"):
+        chapter4.run_config_for(spec, trials=60, seed=1, angle_coding="mod")
+    with pytest.raises(ConfigError, match="--crash-radius applies to the robot"):
+        CHAPTERS["chapter2"].scale("quick", crash_radius=0.5)
+
+
+def test_scale_lists_readings_only_when_not_the_default():
+    assert CH4.scale("quick") == {"runs": 1, "trials": 3000, "crash": "forward"}
+    assert CH4.scale("quick", crash_radius=1.0, angle_coding="clamped") == CH4.scale("quick")
+    s = CH4.scale("quick", crash="obstacles", crash_radius=0.75, angle_coding="unclamped")
+    assert s == {"runs": 1, "trials": 3000, "crash": "obstacles", "crash_radius": 0.75,
+                 "angle_coding": "unclamped"}  # fmt: skip
+    assert set_scale(CH4, {**s, "seed": 0}) == s
+    assert set_scale(CH4, {**CH4.scale("quick"), "seed": 0}) == CH4.scale("quick")
+    assert set_scale(CH4, {**CH4.scale("quick"), "seed": 0, "bogus": 1}) is None
+    cmd = set_options(CH4, {**s, "seed": 2})
+    assert cmd == ("--scale quick --crash obstacles --crash-radius 0.75 --angle-coding unclamped"
+                   " --seed 2")  # fmt: skip
+
+
+def test_sweeps_with_other_readings_are_sets_of_their_own(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    store = str(tmp_path / "r.db")
+    readings = ["--crash", "swept", "--crash-radius", "0.5"]
+    assert main(["run", "table4.6", "--trials", "40", *readings, "--store", store, *FAST,
+                 "--json"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    assert out["crash"] == "swept" and out["crash_radius"] == 0.5
+    assert out["next"].endswith(f"--trials 40 --crash swept --crash-radius 0.5 --store {store}")
+    assert main(["report", "table4.6", "--store", store]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.endswith(
+        "--scale quick --trials 40 --crash swept --crash-radius 0.5; reporting it"
+    )
+    assert main(["run", "table4.6", "--trials", "40", "--store", store, *FAST, "--json"]) == 0
+    capsys.readouterr()
+    assert main(["report", "table4.6", "--store", store]) == 2
+    cmds = [shlex.split(ln)[1:] for ln in capsys.readouterr().err.splitlines()
+            if ln.startswith("  sarsalab ")]  # fmt: skip
+    assert len(cmds) == 2
+    for argv in cmds:
+        assert main([*argv, "--json"]) == 0
+        summ = json.loads(capsys.readouterr().out)
+        assert summ["experiment"] == "table4.6"
+
+
+def test_train_evaluate_and_show_take_the_readings(tmp_path, capsys):
+    path = tmp_path / "c.npz"
+    assert main(["train", "robot", "--trials", "30", "--crash", "rays", "--crash-radius",
+                 "0.75", "--angle-coding", "branch", "--damaged-sensor", "--save", str(path),
+                 "--json"]) == 0  # fmt: skip
+    o = json.loads(capsys.readouterr().out)
+    assert o["world"]["crash"] == "rays" and o["world"]["crash_radius"] == 0.75
+    assert o["world"]["angle_coding"] == "branch"
+    ctrl = load_controller(path)
+    assert ctrl.world["angle_coding"] == "branch"
+    # evaluation keeps the controller's readings unless told otherwise
+    assert main(["evaluate", str(path), "--rooms", "5", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["world"]["crash"] == "rays" and ev["world"]["crash_radius"] == 0.75
+    assert main(["evaluate", str(path), "--rooms", "5", "--crash", "obstacles",
+                 "--crash-radius", "1", "--angle-coding", "clamped", "--json"]) == 0  # fmt: skip
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["world"]["crash"] == "obstacles" and ev["world"]["crash_radius"] == 1.0
+    assert ev["world"]["angle_coding"] == "clamped"
+    assert main(["evaluate", str(path), "--rooms", "5"]) == 0
+    assert "crash test rays (radius 0.75), angle coding branch" in capsys.readouterr().out
+    assert main(["show", str(path), "--starts", "1", "--out", str(tmp_path / "s.png")]) == 0
+    assert (tmp_path / "s.png").stat().st_size > 0
+
+
+def test_race_track_train_refuses_the_robot_readings(capsys):
+    assert main(["train", "--angle-coding", "branch", "--trials", "2"]) == 2
+    assert "--angle-coding applies to `sarsalab train robot`" in capsys.readouterr().err
