@@ -235,6 +235,34 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_readings(args) -> int:
+    """The crash or angle readings of the robot world scored against the thesis from the
+    stored sweeps of each reading (docs/readings.md); the missing ones' run commands."""
+    from sarsalab.chapters import CHAPTERS
+    from sarsalab.experiments.store import ResultStore
+    from sarsalab.io import write_json
+    from sarsalab.report.readings import format_readings, score_readings
+    from sarsalab.validation import ConfigError
+
+    if args.which == "crash" and (args.crash is not None or args.crash_radius is not None):
+        raise ConfigError("--crash and --crash-radius choose the crash test of `readings angle`")
+    scale = CHAPTERS["chapter4"].scale(
+        args.scale, runs=args.runs, trials=args.trials, crash=args.crash,
+        crash_radius=args.crash_radius,
+    )  # fmt: skip
+    if not Path(args.store).exists():
+        raise FileNotFoundError(f"no results store at {args.store}")
+    with ResultStore(args.store) as store:
+        res = score_readings(
+            args.which, store, runs=scale["runs"], trials=scale["trials"],
+            base_seed=_base_seed(args), crash=scale["crash"],
+            crash_radius=scale.get("crash_radius", 1.0),
+        )  # fmt: skip
+    out = Path(args.out) / f"readings-{args.which}"
+    res["files"] = [str(write_json(out / f"readings-{args.which}.json", res))]
+    return _emit(args, res, format_readings)
+
+
 def cmd_bench(args) -> int:
     from sarsalab.bench import bench_racetrack, format_bench
     from sarsalab.validation import check_int
@@ -679,6 +707,38 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
     p.set_defaults(fn=cmd_report)
+
+    p = sub.add_parser(
+        "readings",
+        help="the robot world's crash or angle readings scored against the thesis",
+        description="Each reading's tables (crash: 4.2, 4.6, 4.8, 4.9; angle: 4.4, 4.7 and, "
+        "for the literal coding, 4.2) from the store, scored against the thesis as "
+        "docs/readings.md fixes; the runs a reading lacks are listed with the command that "
+        "makes them.",
+    )
+    p.add_argument("which", choices=["crash", "angle"], help="which readings")
+    p.add_argument("--scale", default=None, help="paper (default) or quick")
+    p.add_argument("--runs", type=int, help="robots per cell (default the scale's)")
+    p.add_argument("--trials", type=int, help="trials of a 30,000-trial run (default the scale's)")
+    p.add_argument("--seed", type=int, default=None, help="base seed of the sweeps (default 0)")
+    from sarsalab.envs.robot import CRASH_MODES
+
+    p.add_argument(
+        "--crash",
+        default=None,
+        choices=CRASH_MODES,
+        help="angle: the crash test to compare the codings with (default forward)",
+    )
+    p.add_argument(
+        "--crash-radius",
+        type=float,
+        default=None,
+        help="angle: the crash test's radius (default 1)",
+    )
+    p.add_argument("--store", default=DEFAULT_STORE, help="SQLite results store")
+    p.add_argument("--out", default=_DEFAULT_OUT, help="output folder (default ./sarsalab-report)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(fn=cmd_readings)
 
     p = sub.add_parser("bench", help="steps per second, compiled vs plain Python")
     p.add_argument("target", choices=["racetrack", "robot"], help="what to measure")
