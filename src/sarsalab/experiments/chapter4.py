@@ -41,6 +41,7 @@ __all__ = [
     "ETAS",
     "EXPERIMENTS",
     "LAMBDAS",
+    "LEGACY",
     "READINGS",
     "RULES",
     "SCALES",
@@ -71,10 +72,12 @@ RULES = ("standard", "q-lambda", "modified")
 CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
 #: the goal angle's codings (:data:`sarsalab.envs.robot.ANGLE_CODINGS`)
 ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
-#: the readings of the simulation a robot sweep may change (issue 12), with their defaults.
-#: A run's world lists crash_radius and angle_coding only when they are not the default,
-#: so that every run stored before they existed keeps its configuration and its key.
+#: the readings of the simulation a robot sweep may change (issue 12), with their defaults
 READINGS = {"crash": "forward", "crash_radius": 1.0, "angle_coding": "clamped"}
+#: the values at which a run's world leaves crash_radius and angle_coding out: the only
+#: ones there were before issue 12, so every run stored before keeps its configuration and
+#: its key whatever the defaults are now
+LEGACY = {"crash_radius": 1.0, "angle_coding": "clamped"}
 
 #: the thesis's counts, which every scale divides in proportion
 THESIS_TRIALS = 30_000
@@ -624,14 +627,14 @@ def world_readings(
     crash: str = "forward", crash_radius: float = 1.0, angle_coding: str = "clamped"
 ) -> dict:
     """The world-dict entries of a sweep's readings, validated: ``crash`` always, the
-    radius and the angle coding only when not the default (:data:`READINGS`)."""
+    radius and the angle coding only when not the values of :data:`LEGACY`."""
     check_choice("crash", crash, CRASH_MODES, "crash modes")
     check_choice("angle_coding", angle_coding, ANGLE_CODINGS, "angle codings")
     out = {"crash": crash}
     radius = check_range("crash_radius", crash_radius, 0.0, 5.0, lo_open=True)
-    if radius != READINGS["crash_radius"]:
+    if radius != LEGACY["crash_radius"]:
         out["crash_radius"] = float(radius)
-    if angle_coding != READINGS["angle_coding"]:
+    if angle_coding != LEGACY["angle_coding"]:
         out["angle_coding"] = angle_coding
     return out
 
