@@ -30,6 +30,8 @@ import numpy as np
 
 GOLDEN = Path(__file__).parent / "data" / "golden.json"
 TRIALS = 300
+#: the crash test every case was recorded with (the default before issue 12 chose 'rays')
+LEGACY_CRASH = "forward"
 SEEDS = (0, 1)
 
 ROBOT_RULES = (
@@ -87,7 +89,7 @@ EVAL_FIELDS = ("payoff", "goal", "crash", "timeout", "payoffs", "lengths", "outc
 # the cases
 
 
-def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0, crash="forward"):
+def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0, crash=LEGACY_CRASH):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams, train_robot
 
@@ -106,7 +108,7 @@ def _robot_eval_case(seed):
         trajectories,
     )
 
-    world = RobotWorld()
+    world = RobotWorld(crash=LEGACY_CRASH)
     params = MLPParams()
     w = train_robot(world, params, n_trials=TRIALS, seed=seed).weights
     out = {}
@@ -116,16 +118,16 @@ def _robot_eval_case(seed):
         out.update({f"eval.{tag}.{k}": v for k, v in _fields(ev, EVAL_FIELDS).items()})
         tr = trajectories(world, w, params, seed=seed, starts=3, **kw)
         out.update({f"traj.{tag}.{k}": v for k, v in _paths(tr).items()})
-    room_world = RobotWorld(kind="file", room_file="u-trap")
+    room_world = RobotWorld(kind="file", room_file="u-trap", crash=LEGACY_CRASH)
     tr = trajectories(room_world, w, params, seed=seed, starts=2)
     out.update({f"traj.u-trap.{k}": v for k, v in _paths(tr).items()})
-    circles = RobotWorld(kind="circles")
+    circles = RobotWorld(kind="circles", crash=LEGACY_CRASH)
     ev = evaluate_robot(circles, w, params, n_rooms=20, seed=seed)
     out.update({f"eval.circles.{k}": v for k, v in _fields(ev, EVAL_FIELDS).items()})
     return out
 
 
-def _ac_case(learner, seed=0, crash="forward", **kw):
+def _ac_case(learner, seed=0, crash=LEGACY_CRASH, **kw):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.actor_critic import ACParams, train_ac
 
@@ -139,7 +141,7 @@ def _ac_eval_case(learner, seed):
     from sarsalab.learners.actor_critic import ACParams, evaluate_ac, train_ac, trajectories_ac
 
     params = ACParams(learner=learner)
-    world = RobotWorld(task=params.task)
+    world = RobotWorld(task=params.task, crash=LEGACY_CRASH)
     w = train_ac(world, params, n_trials=TRIALS, seed=seed).weights
     out = {}
     for tag, kw in (("greedy", {}), ("stochastic", {"stochastic": True, "temperature": 0.02}),
@@ -172,7 +174,9 @@ def _gym_case(seed):
 
     out = {}
     for name, kw, n_act in (
-        ("robot", {}, 6), ("robot-jump", {"jump": True}, 7), ("racetrack", {"track": "small"}, 9),
+        ("robot", {"crash": LEGACY_CRASH}, 6),
+        ("robot-jump", {"jump": True, "crash": LEGACY_CRASH}, 7),
+        ("racetrack", {"track": "small"}, 9),
     ):  # fmt: skip
         env = gymnasium.make(
             "sarsalab/Robot-v0" if name != "racetrack" else "sarsalab/RaceTrack-v0", **kw
@@ -192,7 +196,7 @@ def _gym_case(seed):
         out[f"{name}.rewards"] = digest(np.array(rewards))
         out[f"{name}.ends"] = digest(tuple(ends))
     for task in ("steering", "vector"):
-        env = gymnasium.make("sarsalab/Robot-v0", task=task)
+        env = gymnasium.make("sarsalab/Robot-v0", task=task, crash=LEGACY_CRASH)
         rng = np.random.default_rng(seed)
         obs, _ = env.reset(seed=seed)
         rows = [obs]

@@ -34,7 +34,7 @@ def test_train_robot_prints_the_summary_and_saves(controller, tmp_path, capsys):
     # the same command, the same controller: a run is a pure function of its config
     a, b = load_controller(controller), load_controller(out_file)
     assert np.array_equal(a.weights, b.weights)
-    assert a.params["eta"] == 2.0 and a.params["lam"] == 0.25 and a.world["crash"] == "forward"
+    assert a.params["eta"] == 2.0 and a.params["lam"] == 0.25 and a.world["crash"] == "rays"
     # the text form names what the issue asks for
     assert main(args) == 0
     text = capsys.readouterr().out

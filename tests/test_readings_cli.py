@@ -25,7 +25,8 @@ CH4 = CHAPTERS["chapter4"]
 def test_defaults_leave_the_world_as_before():
     spec = chapter4.get_experiment("table4.6").runs[0]
     base = chapter4.run_config_for(spec, trials=60, seed=1)
-    same = chapter4.run_config_for(spec, trials=60, seed=1, crash="forward", crash_radius=1.0,
+    assert base["world"]["crash"] == chapter4.CRASH_DEFAULT == "rays"
+    same = chapter4.run_config_for(spec, trials=60, seed=1, crash="rays", crash_radius=1.0,
                                    angle_coding="clamped")  # fmt: skip
     assert config_key(base) == config_key(same)
     assert "crash_radius" not in base["world"] and "angle_coding" not in base["world"]
@@ -56,7 +57,7 @@ def test_readings_are_validated_naming_the_field():
 
 
 def test_scale_lists_readings_only_when_not_the_default():
-    assert CH4.scale("quick") == {"runs": 1, "trials": 3000, "crash": "forward"}
+    assert CH4.scale("quick") == {"runs": 1, "trials": 3000, "crash": "rays"}
     assert CH4.scale("quick", crash_radius=1.0, angle_coding="clamped") == CH4.scale("quick")
     s = CH4.scale("quick", crash="obstacles", crash_radius=0.75, angle_coding="unclamped")
     assert s == {"runs": 1, "trials": 3000, "crash": "obstacles", "crash_radius": 0.75,

@@ -452,7 +452,7 @@ def test_forward_and_proximity_crashes():
 def test_turning_on_the_spot_never_crashes_in_forward_mode():
     """Actions 3-5 never crash in the forward mode, even next to walls and obstacles,
     while forward moves there do; in the proximity mode the same spots are crashes."""
-    world = R.RobotWorld()
+    world = R.RobotWorld(crash="forward")
     crashes = 0
     for seed in range(200):
         wp, meta, segs, circs, bounds, pose, _ = _room(world, seed)

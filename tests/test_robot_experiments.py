@@ -85,7 +85,7 @@ def test_scales_and_config_contents():
     assert normal["n_trials"] == 3000 and damaged["n_trials"] == 5000
     assert normal["params"]["t_trials"] == 2000 and normal["window"] == 500
     assert normal["params"]["corrected"] and damaged["world"]["damaged"]
-    assert normal["world"]["crash"] == "forward"
+    assert normal["world"]["crash"] == "rays"
     # seed i is the same in every cell: the same rooms for all robots of a comparison
     assert {c[1]["seed"] for c in cfgs.values()} == {ex.run_seed(0, 1)}
     paper = ex.experiment_configs(ex.get_experiment("table4.3"), runs=1, trials=30_000)
@@ -191,6 +191,12 @@ def test_grid_report_follows_the_stored_runs(tmp_path: Path):
             assert g["successful_per_seed"][i] == sum(r.result["mean_payoff"] > 0.98 for r in runs)
         counts = g["successful_per_seed"]
         assert g["successful"]["mean"] == pytest.approx(np.mean(counts))
+        # the 95 % prediction interval for one robot per cell: mean -/+ t(1) s sqrt(3/2)
+        iv = g["successful_interval"]
+        half = 12.706 * np.std(counts, ddof=1) * np.sqrt(1.5)
+        assert iv["pi95"] == pytest.approx([np.mean(counts) - half, np.mean(counts) + half])
+        th = {"standard": 23, "q-lambda": 26, "modified": 28}[g["group"]]
+        assert iv["thesis_inside"] == (iv["pi95"][0] <= th <= iv["pi95"][1])
         ok = [r for r in stored.values() if r.config["params"]["rule"] == g["group"]
               and r.result["successful"]]  # fmt: skip
         assert g["updates_millions"] == pytest.approx(
@@ -203,12 +209,12 @@ def test_grid_report_follows_the_stored_runs(tmp_path: Path):
         )
     assert summ["scale"] == {
         "name": "custom", "robots_per_cell": 2, "trials_per_30000": 300, "base_seed": 0,
-        "seeds": [ex.run_seed(0, 0), ex.run_seed(0, 1)], "crash": "forward", "window": 50,
+        "seeds": [ex.run_seed(0, 0), ex.run_seed(0, 1)], "crash": "rays", "window": 50,
         "t_trials": 200,
     }  # fmt: skip
     assert summ["after_updates"] == 10_000
     text = rep.format_table(summ)
-    assert "(thesis 14)" in text and "crash test forward" in text and "± " in text
+    assert "(thesis 14)" in text and "crash test rays" in text and "± " in text and "95 % [" in text
     files = {p.name for p in rep.write_report(exp, data, tmp_path / "out")}
     assert files == {
         "fig4.4.json", "fig4.4.csv", "fig4.4_curves.png", "fig4.4_curves_by_updates.png",
@@ -329,7 +335,7 @@ def test_real_evaluation_and_picture_reports(tmp_path: Path):
         params, n_rooms=1000, max_steps=200, temperature=0.0, seed=stored[False].config["seed"],
     )  # fmt: skip
     assert s6["rows"][0]["goal"]["mean"] == direct["goal"]
-    assert "crash test forward" in rep.format_table(s6)
+    assert "crash test rays" in rep.format_table(s6)
     files = {p.name for p in rep.write_report(ex.get_experiment("table4.8"), d6, tmp_path)}
     assert files == {"table4.8.csv", "table4.8.json"}
     for eid, data in pics.items():

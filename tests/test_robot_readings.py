@@ -282,3 +282,19 @@ def test_damaged_sensor_with_each_coding_through_observe():
         assert np.array_equal(x, want)
         negative += body.raw[R.R_GOAL_ANGLE] < 0
     assert negative > 50
+
+
+def test_the_default_crash_test_is_named_once_per_layer():
+    """The experiment layer's copy of the default crash test (it does not import the
+    compiled world) is the world's own, and a world dict without ``crash`` (every run and
+    file made before the crash test was an option) loads with the reading it was made
+    with, not today's default."""
+    from sarsalab.envs.robot.layout import CRASH_DEFAULT, CRASH_LEGACY
+    from sarsalab.experiments import chapter4
+
+    assert chapter4.CRASH_DEFAULT == CRASH_DEFAULT == R.RobotWorld().crash
+    assert chapter4.READINGS["crash"] == CRASH_DEFAULT
+    old = R.RobotWorld(crash="proximity").to_dict()
+    del old["crash"]
+    assert R.RobotWorld.from_dict(old).crash == CRASH_LEGACY != CRASH_DEFAULT
+    assert R.RobotWorld.from_dict({"crash": "swept"}).crash == "swept"

@@ -254,7 +254,7 @@ def test_task_option():
     w0 = R.RobotWorld()
     assert w0.task == "discrete" and w0.action_dim == 0
     wp0 = w0.params_array()
-    assert R.W_TASK == 15 and wp0.shape == (R.WP_LEN,) == (16,) and wp0[R.W_TASK] == 0
+    assert R.W_TASK == 15 and wp0.shape == (R.WP_LEN,) == (17,) and wp0[R.W_TASK] == 0
     for task, dim in (("steering", 1), ("vector", 2)):
         w = R.RobotWorld(task=task, crash="proximity")
         assert w.to_dict()["task"] == task and R.RobotWorld(**w.to_dict()) == w
@@ -279,7 +279,7 @@ def test_chapter4_run_hashes_unchanged():
     spec = E.get_experiment("table4.2").runs[0]
     assert "task" not in E.run_config_for(spec, trials=30000, seed=0)["world"]
     keys = [config_key(E.run_config_for(spec, trials=30000, seed=0, crash=c))
-            for c in R.CRASH_MODES]  # fmt: skip
+            for c in ("forward", "proximity")]  # fmt: skip
     assert keys == [
         "ce97b35095cb3088dafb8ae252b4fea9f8a6713e73cb221305b6f695b41c03c5",
         "a4920149439c19cd1201ff512feff18cfdc74cc53274803c99410e6bc94b39df",

@@ -209,7 +209,7 @@ def set_options(chapter: Chapter, opts: dict) -> str:
 
     name = min(scales, key=distance)
     parts = [f"--scale {name}", *overrides(name)]
-    if opts.get("crash", "forward") != "forward":
+    if opts.get("crash", READINGS["crash"]) != READINGS["crash"]:
         parts.append(f"--crash {opts['crash']}")
     for k in OPTIONAL:
         if k in opts:

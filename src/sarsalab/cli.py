@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from sarsalab import __version__
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT
 from sarsalab.experiments.store import DEFAULT_STORE
 
 EXIT_BAD_INPUT = 2
@@ -376,7 +377,7 @@ def cmd_train_robot(args) -> int:
     task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
     world = RobotWorld(
         kind=args.world_kind or "training",
-        crash=args.crash or "forward",
+        crash=args.crash or CRASH_DEFAULT,
         crash_radius=1.0 if args.crash_radius is None else args.crash_radius,
         angle_coding=args.angle_coding or "clamped",
         damaged=bool(args.damaged_sensor),
@@ -485,7 +486,7 @@ def _world_for_evaluation(ctrl, args):
     user asks for."""
     from sarsalab.envs.robot import RobotWorld
 
-    w = dict(ctrl.world)
+    w = RobotWorld.from_dict(dict(ctrl.world)).to_dict()
     kind = args.world_kind or "training"
     if args.room_file:
         kind = "file"
@@ -620,7 +621,7 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
         help="robot: trials of a run the thesis trains for 30,000 (overrides the scale; "
         "schedule, window and the 50,000-trial runs scale with it)",
     )
-    _add_readings(p, "robot: ", "forward")
+    _add_readings(p, "robot: ", CRASH_DEFAULT)
     p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
@@ -831,7 +832,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--damaged-sensor", action="store_true",
         help="goal angle without the mod (section 4.4.1)",
     )  # fmt: skip
-    _add_readings(g, "", "forward")
+    _add_readings(g, "", CRASH_DEFAULT)
     g.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
     g.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
     g.add_argument(

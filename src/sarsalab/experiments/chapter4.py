@@ -37,6 +37,7 @@ __all__ = [
     "BLOCK",
     "ANGLE_CODINGS",
     "CONTOUR_LEVELS",
+    "CRASH_DEFAULT",
     "CRASH_MODES",
     "ETAS",
     "EXPERIMENTS",
@@ -70,10 +71,13 @@ LAMBDAS = (0.0, 0.25, 0.5, 0.75, 0.85, 1.0)
 RULES = ("standard", "q-lambda", "modified")
 #: the crash test's readings (:data:`sarsalab.envs.robot.CRASH_MODES`)
 CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
+#: the default crash test (:data:`sarsalab.envs.robot.layout.CRASH_DEFAULT`; the
+#: experiment layer does not import the compiled world to know its names)
+CRASH_DEFAULT = "rays"
 #: the goal angle's codings (:data:`sarsalab.envs.robot.ANGLE_CODINGS`)
 ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
 #: the readings of the simulation a robot sweep may change (issue 12), with their defaults
-READINGS = {"crash": "forward", "crash_radius": 1.0, "angle_coding": "clamped"}
+READINGS = {"crash": CRASH_DEFAULT, "crash_radius": 1.0, "angle_coding": "clamped"}
 #: the values at which a run's world leaves crash_radius and angle_coding out: the only
 #: ones there were before issue 12, so every run stored before keeps its configuration and
 #: its key whatever the defaults are now
@@ -624,7 +628,7 @@ def scaled(count: int, trials: int) -> int:
 
 
 def world_readings(
-    crash: str = "forward", crash_radius: float = 1.0, angle_coding: str = "clamped"
+    crash: str = CRASH_DEFAULT, crash_radius: float = 1.0, angle_coding: str = "clamped"
 ) -> dict:
     """The world-dict entries of a sweep's readings, validated: ``crash`` always, the
     radius and the angle coding only when not the values of :data:`LEGACY`."""
@@ -639,7 +643,7 @@ def world_readings(
     return out
 
 
-def run_config_for(spec: RunSpec, *, trials: int, seed: int, crash: str = "forward",
+def run_config_for(spec: RunSpec, *, trials: int, seed: int, crash: str = CRASH_DEFAULT,
                    crash_radius: float = 1.0, angle_coding: str = "clamped") -> dict:  # fmt: skip
     """The full configuration of one run of ``spec`` (everything that can change it)."""
     readings = world_readings(crash, crash_radius, angle_coding)
@@ -681,7 +685,7 @@ def experiment_configs(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
     crash_radius: float = 1.0,
     angle_coding: str = "clamped",
 ) -> dict[str, list[dict]]:
@@ -715,7 +719,7 @@ def make_controller(config: dict):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams
 
-    return RobotWorld(**config["world"]), MLPParams(**config["params"])
+    return RobotWorld.from_dict(config["world"]), MLPParams(**config["params"])
 
 
 def _block_sums(x: np.ndarray, block: int) -> np.ndarray:

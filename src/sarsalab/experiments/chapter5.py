@@ -44,6 +44,7 @@ from sarsalab.experiments.chapter4 import (
     BEST,
     BLOCK,
     CONTOUR_LEVELS,  # figs. 5.5 and 5.7: 'the same as used in chapter 4'
+    CRASH_DEFAULT,
     ETAS,
     EXPLORATION,
     LAMBDAS,
@@ -368,7 +369,7 @@ def _world(task: str, readings: dict) -> dict:
     }
 
 
-def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = "forward",
+def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = CRASH_DEFAULT,
                    crash_radius: float = 1.0, angle_coding: str = "clamped") -> dict:  # fmt: skip
     """The full configuration of one run of ``spec`` (everything that can change it), with
     the world's readings (:data:`sarsalab.experiments.chapter4.READINGS`)."""
@@ -426,7 +427,7 @@ def experiment_configs(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
     crash_radius: float = 1.0,
     angle_coding: str = "clamped",
     include_unavailable: bool = False,
@@ -524,7 +525,7 @@ def _run_ac(config: dict) -> dict:
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.actor_critic import ACParams, train_ac
 
-    world = RobotWorld(**config["world"])
+    world = RobotWorld.from_dict(config["world"])
     params = ACParams(**config["params"])
     res = train_ac(world, params, n_trials=config["n_trials"], seed=config["seed"])
     result = compact_result(res, block=config["block"], window=config["window"])
@@ -539,7 +540,7 @@ def _run_fixed3(config: dict) -> dict:
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams, train_robot
 
-    world = RobotWorld(**config["world"])
+    world = RobotWorld.from_dict(config["world"])
     if list(config["actions"]) != list(range(world.n_actions)):
         raise ConfigError(f"a steering Q-learner has the actions 0-2, not {config['actions']}")
     params = MLPParams(**config["params"])

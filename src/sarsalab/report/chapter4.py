@@ -18,6 +18,7 @@ import numpy as np
 from sarsalab.experiments.chapter4 import (
     BLOCK,
     CONTOUR_LEVELS,
+    CRASH_DEFAULT,
     TRAINING_ROOM,
     EvalSpec,
     Experiment,
@@ -82,7 +83,7 @@ def collect(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
     crash_radius: float = 1.0,
     angle_coding: str = "clamped",
 ) -> Chapter4Data:
@@ -118,7 +119,7 @@ def _eval_world(config: dict, kind: str, max_steps: int):
     w.update(kind=kind, max_steps=int(max_steps))
     if kind == "training":
         w.update(TRAINING_ROOM)
-    return RobotWorld(**w)
+    return RobotWorld.from_dict(w)
 
 
 def _evaluate(ev: EvalSpec, rd: RunData) -> list[dict]:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarsalab.experiments.chapter4 import world_readings
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT, world_readings
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
     Experiment5,
@@ -87,7 +87,7 @@ def collect(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
     crash_radius: float = 1.0,
     angle_coding: str = "clamped",
 ) -> RobotData:

@@ -30,9 +30,10 @@ from typing import Protocol
 
 import numpy as np
 
-from sarsalab.experiments.chapter4 import ETAS, LAMBDAS, SCALES
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT, ETAS, LAMBDAS, SCALES
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv
+from sarsalab.report.intervals import interval
 from sarsalab.report.plots import Curve, contour_grid, learning_curves, robot_trajectories
 
 __all__ = [
@@ -178,7 +179,7 @@ def run_command(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
     crash_radius: float = 1.0,
     angle_coding: str = "clamped",
 ) -> str:
@@ -201,7 +202,7 @@ def run_command(
             parts += ["--runs", str(runs)]
     if base_seed:
         parts += ["--seed", str(base_seed)]
-    if crash != "forward":
+    if crash != CRASH_DEFAULT:
         parts += ["--crash", crash]
     if crash_radius != 1.0:
         parts += ["--crash-radius", f"{crash_radius:g}"]
@@ -338,6 +339,10 @@ def grid_groups(exp: RobotExperiment, data: RobotData) -> list[dict]:
             "thesis": dict(zip(("successful", "updates_millions", "trial_length"),
                                thesis[g], strict=True)) if g in thesis else None,
         }  # fmt: skip
+        if k > 1:  # 95 % intervals over the seeds (sarsalab.report.intervals)
+            row["successful_interval"] = interval(
+                counts, thesis[g][0] if g in thesis and thesis[g][0] is not None else None
+            )
         groups.append(row)
     return groups
 
@@ -543,6 +548,15 @@ def format_count(ms: dict, k: int) -> str:
     return f"{ms['mean']:.0f}" if k == 1 else f"{ms['mean']:.1f} ± {ms['sd']:.1f}"
 
 
+def format_interval(iv: dict) -> str:
+    """``  95 % [lo, hi] thesis in|OUT`` of an :func:`~sarsalab.report.intervals.interval`."""
+    if iv["pi95"] is None:
+        return ""
+    lo, hi = iv["pi95"]
+    mark = {True: "in", False: "OUT", None: ""}[iv["thesis_inside"]]
+    return f"  95 % [{lo:.1f}, {hi:.1f}] {mark}".rstrip()
+
+
 def format_head(summ: dict) -> list[str]:
     """The first lines of a robot report's text: the experiment, the thesis's statement
     and the scale."""
@@ -578,12 +592,19 @@ def format_success(summ: dict) -> list[str]:
             f"{f(g['updates_millions'], '.2f', 14)}{f(th.get('updates_millions'), '.1f', 8)}"
             f"{f(g['trial_length'], '.1f', 14)}{f(th.get('trial_length'), '.1f', 8)}"
             + (f"  ({g['diverged']} diverged)" if g["diverged"] else "")
+            + (format_interval(g["successful_interval"]) if k > 1 else "")
         )
     lines.append("")
     lines.append(
         "successful: mean payoff > 0.98 over the last "
         f"{summ['scale']['window']:,} training trials"
-        + (" (mean ± sd over seeds of the count)" if k > 1 else "")
+        + (
+            " (mean ± sd over seeds of the count; then the 95 % prediction interval for "
+            "one robot per cell, as the thesis ran, and whether the thesis's count lies in "
+            "it: sarsalab.report.intervals)"
+            if k > 1
+            else ""
+        )
         + "; updates and trial length (mean steps per trial over that window) are means "
         "over the successful robots. Our updates are for our trial counts "
         f"({', '.join(f'{n:,}' for n in sorted(set(summ['n_trials'].values())))} trials)."

@@ -43,6 +43,13 @@ OUTCOME_NAMES = ("running", "goal", "crash", "timeout")
 CRASH_FORWARD, CRASH_PROXIMITY, CRASH_OBSTACLES, CRASH_SWEPT, CRASH_RAYS = 0, 1, 2, 3, 4
 #: the readings of "crashed if within 1 unit of an obstacle" (A.2; the package docstring)
 CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
+#: the default crash test, chosen by the scored experiment of docs/readings.md (issue 12):
+#: of the nine readings run at table 4.2's scale, "rays" came closest to the thesis's
+#: tables 4.2, 4.6, 4.8 and 4.9 (docs/reproduction.md)
+CRASH_DEFAULT = "rays"
+#: the crash test of every run and file made before issue 12 (a world dict without a
+#: ``crash`` entry was made with it)
+CRASH_LEGACY = "forward"
 ANGLE_CLAMPED, ANGLE_BRANCH, ANGLE_UNCLAMPED, ANGLE_LITERAL = 0, 1, 2, 3
 #: the readings of the goal angle's coding (A.2, section 4.4.1; the package docstring)
 ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")

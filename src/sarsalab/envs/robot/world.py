@@ -11,6 +11,8 @@ import numpy as np
 
 from sarsalab.envs.robot.layout import (
     ANGLE_CODINGS,
+    CRASH_DEFAULT,
+    CRASH_LEGACY,
     CRASH_MODES,
     CRASH_RADIUS,
     D_MOVE,
@@ -100,12 +102,13 @@ class RobotWorld:
     swept, rays) and ``crash_radius`` its radius (A.2's 1 unit by default); ``damaged`` the
     goal-angle sensor without the mod (section 4.4.1) and ``angle_coding`` how the angle
     feeds its six inputs (:data:`ANGLE_CODINGS`: clamped, branch, unclamped, literal); the
-    package docstring defines each.  Files and stored runs made before these options
-    existed load with the defaults.
+    package docstring defines each; ``crash`` defaults to :data:`CRASH_DEFAULT`, the
+    reading that docs/readings.md's scored experiment chose.  Files and stored runs made
+    before these options existed load as they were made (:meth:`from_dict`).
     """
 
     kind: str = "training"
-    crash: str = "forward"
+    crash: str = CRASH_DEFAULT
     damaged: bool = False
     max_steps: int = 200
     jump: bool = False
@@ -196,6 +199,14 @@ class RobotWorld:
     def room(self):
         """The fixed room (:class:`sarsalab.envs.robot.rooms.Room`), or None."""
         return self._room
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RobotWorld:
+        """The world of a stored run's or a saved controller's world dict.  A dict without a
+        ``crash`` entry was written before the crash test was an option, with
+        :data:`CRASH_LEGACY` (not today's default); every other missing entry loads with
+        its default, which is also the value those files were made with."""
+        return cls(**{"crash": CRASH_LEGACY, **d})
 
     def to_dict(self) -> dict:
         """Every option, JSON-able; ``RobotWorld(**d)`` rebuilds the world."""
