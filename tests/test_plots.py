@@ -281,6 +281,33 @@ def test_contour_grid_annotations_and_orientation(tmp_path):
     assert data.startswith(PNG_SIGNATURE)
 
 
+ETAS6 = [0.1, 0.5, 1.0, 2.0, 3.0, 4.0]
+LAMBDAS6 = [0.0, 0.25, 0.5, 0.75, 0.85, 1.0]
+PAYOFF_LEVELS = [0.95, 0.96, 0.97, 0.98, 0.99, 1.0001]  # chapter 4's, top just above 1
+
+
+def _payoff_grid() -> np.ndarray:
+    eta, lam = np.meshgrid(ETAS6, LAMBDAS6, indexing="ij")
+    return 0.999 - 0.01 * eta * lam  # varies with eta and lambda, some cells below 0.95
+
+
+@pytest.mark.parametrize(
+    "levels",
+    [PAYOFF_LEVELS, [0.80, 0.84, 0.88, 0.91, 0.93, 0.95, 1.0001]],  # chapter 5's lower ones
+)
+def test_contour_grid_colour_bar_ticks_are_round(levels):
+    fig = contour_grid(_payoff_grid(), ETAS6, LAMBDAS6, title="t", levels=levels)
+    FigureCanvasAgg(fig).draw()
+    bar = fig.axes[1]
+    labels = [t.get_text() for t in bar.get_yticklabels() if t.get_text()]
+    assert len(labels) == len(levels)
+    assert "1.0001" not in labels and labels[-1] == "1.00"
+    for text, level in zip(labels, levels, strict=True):
+        assert len(text) <= 4, labels  # "0.95", "1.00", never "1.0001" or "0.9500"
+        assert float(text) == pytest.approx(level, abs=0.005)
+    np.testing.assert_allclose(bar.get_yticks(), np.round(levels, 2))
+
+
 def test_contour_grid_nan_and_validation():
     values = np.arange(6, dtype=float).reshape(2, 3)
     values[0, 1] = np.nan

@@ -377,6 +377,22 @@ def track_trajectory(
     return fig
 
 
+def _level_ticks(levels: Sequence[float]) -> tuple[list[float], list[str]] | None:
+    """Colour-bar ticks for contour ``levels``: each level rounded to the decimals of the
+    smallest step between levels, with that many decimals, so that a top level set just
+    above a value the data reach (1.0001, to keep a payoff of 1 inside the top band) reads
+    "1.00", not "1.0001".  None for fewer than two levels or a zero step."""
+    lv = np.asarray(levels, dtype=float)
+    if lv.ndim != 1 or lv.size < 2:
+        return None
+    step = float(np.min(np.diff(lv)))
+    if not math.isfinite(step) or step <= 0:
+        return None
+    decimals = max(0, -math.floor(math.log10(step) + 1e-6))
+    ticks = [round(float(v), decimals) for v in lv]
+    return ticks, [f"{t:.{decimals}f}" for t in ticks]
+
+
 def contour_grid(
     values: np.ndarray,
     etas: Sequence[float],
@@ -394,7 +410,9 @@ def contour_grid(
         etas, lambdas: the grid's parameter values (each at least two, strictly increasing).
         title: axes title.
         levels: contour levels, as for :meth:`matplotlib.axes.Axes.contourf` (a count or
-            the boundaries); default: matplotlib's choice.
+            the boundaries); default: matplotlib's choice.  Given boundaries are the colour
+            bar's ticks, labelled at the decimals of the smallest step between them (a top
+            boundary of 1.0001 reads "1.00").
         label: colour-bar label.
 
     Returns:
@@ -423,7 +441,10 @@ def contour_grid(
     if levels is not None:
         kwargs["levels"] = levels
     cs = ax.contourf(xx, yy, zt, **kwargs)
-    fig.colorbar(cs, ax=ax, label=label)
+    bar = fig.colorbar(cs, ax=ax, label=label)
+    ticks = None if levels is None or np.ndim(levels) == 0 else _level_ticks(levels)
+    if ticks is not None:
+        bar.set_ticks(ticks[0], labels=ticks[1])
     ax.plot(xx.ravel(), yy.ravel(), linestyle="", marker=".", markersize=2.0, color="black")
     span = float(x[-1] - x[0])
     for j, eta in enumerate(x):
