@@ -308,6 +308,24 @@ def test_contour_grid_colour_bar_ticks_are_round(levels):
     np.testing.assert_allclose(bar.get_yticks(), np.round(levels, 2))
 
 
+def test_contour_grid_value_texts_clear_of_the_axis_lines():
+    """Every value text (with its box) lies inside the axes, at least 3 points off each
+    axis line: the grid's first and last columns and rows sit on those lines."""
+    fig = contour_grid(_payoff_grid(), ETAS6, LAMBDAS6, title="t", levels=PAYOFF_LEVELS)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    ax = fig.axes[0]
+    frame = ax.get_window_extent(renderer)
+    margin = 3.0 * fig.dpi / 72.0  # 3 points in pixels
+    assert len(ax.texts) == len(ETAS6) * len(LAMBDAS6)
+    for t in ax.texts:
+        box = t.get_bbox_patch().get_window_extent(renderer)
+        where = (t.get_text(), t.xy)
+        assert box.x0 >= frame.x0 + margin and box.x1 <= frame.x1 - margin, where
+        assert box.y0 >= frame.y0 + margin and box.y1 <= frame.y1 - margin, where
+
+
 def test_contour_grid_nan_and_validation():
     values = np.arange(6, dtype=float).reshape(2, 3)
     values[0, 1] = np.nan

@@ -377,6 +377,12 @@ def track_trajectory(
     return fig
 
 
+#: how far (points) a contour plot's value texts stand off the axis lines, and the height of
+#: one such text (x-small) with its box
+_EDGE_PT = 5
+_TEXT_PT = 10
+
+
 def _level_ticks(levels: Sequence[float]) -> tuple[list[float], list[str]] | None:
     """Colour-bar ticks for contour ``levels``: each level rounded to the decimals of the
     smallest step between levels, with that many decimals, so that a top level set just
@@ -417,7 +423,8 @@ def contour_grid(
 
     Returns:
         The figure: the contour axes first, then the colour bar's axes.  The contour axes hold
-        one text per grid point with its value (``"%.3g"``; ``"n/a"`` for non-finite values).
+        one text per grid point with its value (``"%.3g"``; ``"n/a"`` for non-finite values),
+        each inside the axes, clear of the axis lines.
     """
     z = np.asarray(values, dtype=float)
     x = np.asarray(etas, dtype=float)
@@ -453,15 +460,19 @@ def contour_grid(
         crowded = j > 0 and (x[j] - x[j - 1]) < 0.15 * span
         for i, lam in enumerate(y):
             v = z[j, i]
-            # text just above its point, pushed inwards at the edges so it stays inside the axes
+            # text just above its point, pushed inwards at the edges so it stays inside the
+            # axes: the first and last columns and rows sit on the axis lines, so their texts
+            # are moved _EDGE_PT off them (the box of the text clear of the line)
             ha = "left" if j == 0 else "right" if j == x.size - 1 else "center"
             va = "top" if i == y.size - 1 else "bottom"
             if crowded and i > 0:
                 va = "top"
-            dx = {"left": 2, "right": -2, "center": 0}[ha]
-            dy = -2 if va == "top" else 2
+            dx = {"left": _EDGE_PT, "right": -_EDGE_PT, "center": 0}[ha]
+            dy = _EDGE_PT if i in (0, y.size - 1) else 2
             if crowded and i in (0, y.size - 1):
-                dy *= 6  # the first and last rows: one text-height further, clear of the left
+                dy += _TEXT_PT  # one text-height further, clear of the left column's text
+            if va == "top":
+                dy = -dy
             ax.annotate(
                 f"{v:.3g}" if math.isfinite(v) else "n/a",
                 (eta, lam),
