@@ -135,6 +135,57 @@ def test_learning_curves_panels(curves):
     assert styles["one-step"] != "-" and styles["rtdp"] != "-"
 
 
+def _extent(artist, renderer):
+    return artist.get_window_extent(renderer)
+
+
+def _overlaps(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_learning_curves_legends_outside_in_a_grid(curves):
+    """legend="outside": every legend right of its panel, over no panel and no other
+    legend; ncols=2 with three panels: two columns, the empty place left out, and the x
+    axis shown on the lowest panel of each column."""
+    groups = [UPPER[:2], LOWER[:3], ["rtdp"]]
+    names = {"standard": "std"}
+    fig = learning_curves(
+        curves, title="t", floor=FLOOR, panels=groups, panel_titles=["a", "b", "c"],
+        legend="outside", ncols=2, names=names,
+    )  # fmt: skip
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    assert len(fig.axes) == 3
+    frames = [_extent(ax, r) for ax in fig.axes]
+    assert len({round(f.x0) for f in frames}) == 2  # two columns
+    assert len({round(f.y0) for f in frames}) == 2  # two rows
+    legends = [_extent(ax.get_legend(), r) for ax in fig.axes]
+    for i, leg in enumerate(legends):
+        assert leg.x0 >= frames[i].x1  # right of its own panel
+        assert not any(_overlaps(leg, f) for f in frames)
+        assert not any(_overlaps(leg, other) for j, other in enumerate(legends) if j != i)
+        assert leg.x1 <= fig.bbox.x1 and leg.y0 >= 0  # inside the picture
+    # legend texts through `names`; the lines keep the curves' labels
+    assert _legend_texts(fig.axes[0]) == ["one-step", "std", _floor_label()]
+    assert [line.get_label() for line in fig.axes[0].lines[:2]] == ["one-step", "standard"]
+    # the x axis on the lowest panel of each column: panel 2 (below 0) and panel 1 (its
+    # column's last row is empty)
+    assert [ax.get_xlabel() for ax in fig.axes] == ["", "epoch (20 trials)", "epoch (20 trials)"]
+    shown = [any(t.get_visible() and t.get_text() for t in ax.get_xticklabels())
+             for ax in fig.axes]  # fmt: skip
+    assert shown == [False, True, True]
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "mean steps per trial",
+        "",
+        "mean steps per trial",
+    ]
+    with pytest.raises(ValueError, match="legend"):
+        learning_curves(curves, title="t", legend="below")
+    with pytest.raises(ValueError, match="ncols"):
+        learning_curves(curves, title="t", ncols=0)
+
+
 def test_learning_curves_rejects_bad_input(curves):
     with pytest.raises(ValueError, match="no-such-rule"):
         learning_curves(curves, title="t", panels=[["standard", "no-such-rule"]])

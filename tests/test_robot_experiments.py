@@ -15,6 +15,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from sarsalab.envs.robot import CRASH, GOAL, TIMEOUT
 from sarsalab.experiments import chapter4 as ex
@@ -239,6 +240,65 @@ def test_contours_and_curve_reports(tmp_path: Path):
     assert [r["label"] for r in s15["runs"]] == ["gamma=0.99", "gamma=1"]
     files = {p.name for p in rep.write_report(ex.get_experiment("fig4.15"), d15, tmp_path)}
     assert {"fig4.15.png", "fig4.15.csv", "fig4.15.json"} <= files
+
+
+def _capture_figures(monkeypatch, module) -> dict:
+    """The figures ``module`` saves (file name -> figure), still written."""
+    figs = {}
+    real = module.save_figure
+
+    def save(fig, path, *args, **kw):
+        figs[Path(path).name] = fig
+        return real(fig, path, *args, **kw)
+
+    monkeypatch.setattr(module, "save_figure", save)
+    return figs
+
+
+def _frames(fig) -> tuple[list, list, object]:
+    """The panels' and their legends' window extents after drawing, and the renderer."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    return ([ax.get_window_extent(r) for ax in fig.axes],
+            [ax.get_legend().get_window_extent(r) for ax in fig.axes], r)  # fmt: skip
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_curve_figures_put_their_legends_beside_the_panels(tmp_path: Path, monkeypatch):
+    """Every curve figure of chapter 4 (a grid experiment's curves against trials and
+    updates, fig. 4.5's panels, fig. 4.15's runs): each legend right of its panel, over no
+    panel, so no curve is hidden; each panel titled by its run's group."""
+    figs = _capture_figures(monkeypatch, rep)
+    with ResultStore(tmp_path / "r.db") as store:
+        _sweep(store, "fig4.4", 1, 300)  # fig4.5's and fig4.15's gamma=0.99 runs among them
+        _sweep(store, "fig4.15", 1, 300)
+        for eid in ("fig4.4", "fig4.5", "fig4.15"):
+            exp = ex.get_experiment(eid)
+            rep.write_report(exp, rep.collect(exp, store, runs=1, trials=300), tmp_path / eid)
+    curves = {n: f for n, f in figs.items() if n.startswith(("fig4.4_curves", "fig4.5", "fig4.15"))}
+    assert set(curves) == {"fig4.4_curves.png", "fig4.4_curves_by_updates.png", "fig4.5.png",
+                           "fig4.15.png"}  # fmt: skip
+    for name, fig in curves.items():
+        frames, legends, _ = _frames(fig)
+        for leg, frame in zip(legends, frames, strict=True):
+            assert leg.x0 >= frame.x1, name
+            assert not any(_overlap(leg, f) for f in frames), name
+            assert leg.x1 <= fig.bbox.x1, name
+    titles = [ax.get_title() for ax in curves["fig4.4_curves.png"].axes]
+    assert titles == list(ex.RULES)
+    assert [t.get_text() for t in curves["fig4.15.png"].axes[1].get_legend().get_texts()] == [
+        "payoff", "steps/200",
+    ]  # fmt: skip
+    # fig. 4.5: a column per group, payoff above steps
+    f45 = curves["fig4.5.png"]
+    assert [ax.get_title() for ax in f45.axes] == [
+        "modified: payoff", "q-lambda: payoff", "modified: steps/200", "q-lambda: steps/200",
+    ]  # fmt: skip
+    assert len({round(f.x0) for f in _frames(f45)[0]}) == 2
 
 
 def test_missing_runs_names_the_command_that_works(tmp_path: Path):

@@ -125,6 +125,12 @@ def _band_clip(curves: Sequence[Curve], floor: float | None) -> float:
     return 0.5 * float(positive.min()) if positive.size else 1e-3
 
 
+def _legend_inches(texts: Sequence[str]) -> float:
+    """About how wide (inches) a "small" legend of ``texts`` beside an axes is: the
+    longest text (about 0.065 inch a character) plus the line sample and the padding."""
+    return 0.75 + 0.065 * max((len(t) for t in texts), default=0)
+
+
 def learning_curves(
     curves: Sequence[Curve],
     *,
@@ -137,6 +143,9 @@ def learning_curves(
     logx: bool = False,
     panels: Sequence[Sequence[str]] | None = None,
     panel_titles: Sequence[str] | None = None,
+    legend: str = "inside",
+    ncols: int = 1,
+    names: Mapping[str, str] | None = None,
 ) -> Figure:
     """Plot learning curves (mean line and translucent ±1 sd band per curve).
 
@@ -147,18 +156,27 @@ def learning_curves(
         floor: if given, a dotted black horizontal line at this value in every panel, labelled
             ``"<floor_label>: <value>"`` (e.g. the optimal steps per trial from value iteration).
         floor_label: text before the floor value in the legend.
-        xlabel, ylabel: axis labels (x label on the bottom panel only).
+        xlabel, ylabel: axis labels (x label on the bottom panel of each column only; y label
+            on the first column only).
         logx: logarithmic x axis (epochs 1, 10, 100, ...).
         logy: logarithmic y axis (default: early trials take thousands of steps, converged
             ones tens); sd bands are then clipped below at a small positive value.
-        panels: optional groups of labels, one subplot per group, stacked vertically with a
-            shared x axis; a label may appear in several groups.  Default: one panel, all
-            curves.  Unknown labels raise :class:`ValueError`.
+        panels: optional groups of labels, one subplot per group, with a shared x axis; a
+            label may appear in several groups.  Default: one panel, all curves.  Unknown
+            labels raise :class:`ValueError`.
         panel_titles: optional title per panel (same length as ``panels``).
+        legend: ``"inside"``: each panel's legend in its upper right corner (over the axes);
+            ``"outside"``: to the right of the panel, outside the axes, so that it hides no
+            curve (the figure is widened for it).
+        ncols: panels per row: the panels fill a grid of ``ncols`` columns row by row (the
+            last row's empty places are left out); 1 stacks them in one column.
+        names: optional legend text per label (default: the label itself), e.g. a panel titled
+            by a run's name whose legend says only "payoff".
 
     Returns:
         The figure; ``fig.axes[i]`` is panel ``i``, whose ``lines`` are one line per curve (in
-        group order) followed by the floor line, and whose ``collections`` are the sd bands.
+        group order, labelled with the curve's label) followed by the floor line, and whose
+        ``collections`` are the sd bands.
     """
     curves = list(curves)
     if not curves:
@@ -176,13 +194,32 @@ def learning_curves(
         raise ValueError(f"panels name labels with no curve: {missing}")
     if panel_titles is not None and len(panel_titles) != len(groups):
         raise ValueError(f"{len(panel_titles)} panel titles for {len(groups)} panels")
+    if legend not in ("inside", "outside"):
+        raise ValueError(f"legend must be 'inside' or 'outside', got {legend!r}")
+    if isinstance(ncols, bool) or not isinstance(ncols, int) or ncols < 1:
+        raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
+    names = dict(names or {})
+
+    def shown(lab: str) -> str:
+        return names.get(lab, lab)
 
     colours = _label_colours(curves)
     dashes = _reference_dashes(curves)
     clip = _band_clip(curves, floor) if logy else None
 
-    fig = Figure(figsize=(7.5, 1.0 + 3.8 * len(groups)), layout="constrained")
-    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
+    ncols = min(ncols, len(groups))
+    nrows = -(-len(groups) // ncols)
+    floor_text = f"{floor_label}: {floor:.2f}" if floor is not None else None
+    width = {1: 7.5, 2: 5.0}.get(ncols, 4.2) * ncols
+    if legend == "outside":
+        texts = [shown(lab) for g in groups for lab in g] + ([floor_text] if floor_text else [])
+        width += ncols * _legend_inches(texts)
+    height = 1.0 + (3.8 if ncols == 1 else 3.0) * nrows
+    fig = Figure(figsize=(width, height), layout="constrained")
+    grid = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
+    for ax in grid.ravel()[len(groups) :]:
+        fig.delaxes(ax)
+    axes = grid.ravel()[: len(groups)]
     for i, (ax, group) in enumerate(zip(axes, groups, strict=True)):
         for lab in group:
             c = by_label[lab]
@@ -202,25 +239,30 @@ def learning_curves(
                 label=lab,
             )
         if floor is not None:
-            ax.axhline(
-                floor,
-                color="black",
-                linestyle=":",
-                linewidth=1.2,
-                label=f"{floor_label}: {floor:.2f}",
-            )
+            ax.axhline(floor, color="black", linestyle=":", linewidth=1.2, label=floor_text)
         if logy:
             ax.set_yscale("log")
         if logx:
             # the rules differ most in the first tens of epochs; a log axis shows those and
             # the flat tail in one picture
             ax.set_xscale("log")
-        ax.set_ylabel(ylabel)
+        if i % ncols == 0:
+            ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
+        handles = list(ax.lines)
+        texts = [shown(h.get_label()) if h.get_label() in by_label else h.get_label()
+                 for h in handles]  # fmt: skip
+        if legend == "outside":
+            ax.legend(handles, texts, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                      borderaxespad=0.0, fontsize="small")  # fmt: skip
+        else:
+            ax.legend(handles, texts, loc="upper right", fontsize="small", framealpha=0.9)
         if panel_titles is not None:
             _set_title(ax, panel_titles[i])
-    axes[-1].set_xlabel(xlabel)
+    for col in range(ncols):  # the lowest panel of each column shows the x axis
+        bottom = axes[[j for j in range(len(axes)) if j % ncols == col][-1]]
+        bottom.xaxis.set_tick_params(which="both", labelbottom=True)
+        bottom.set_xlabel(xlabel)
     if len(groups) == 1 and panel_titles is None:
         _set_title(axes[0], title)
     else:

@@ -382,28 +382,54 @@ def training_curves(
     *,
     by_updates: bool,
     panels: Sequence[Sequence[str]] | None = None,
+    ncols: int | None = None,
 ):
-    """The training curves of ``specs`` as the thesis draws them: one panel per spec with
-    its payoff and (dashed) steps/200, or for ``panels`` (groups of run labels) one payoff
-    panel and one steps panel per group; against trials or (``by_updates``) updates."""
-    curves, groups = [], []
+    """The training curves of ``specs`` as the thesis draws them: one panel per spec, titled
+    by its group, with its payoff and (dashed) steps/200, or for ``panels`` (groups of run
+    labels) one payoff panel and one steps panel per group; against trials or
+    (``by_updates``) updates.  A spec may be given more than once (a reference drawn
+    beside each run compared with it).
+
+    Every legend stands to the right of its panel, outside the axes, so that no curve is
+    hidden.  The panels fill a grid of ``ncols`` columns (default: one column for up to
+    three panels, else two; with ``panels``, one column per group, payoff in the first
+    row and steps in the second)."""
+    curves, groups, titles, names = [], [], [], {}
+    seen: set[str] = set()
     for spec in specs:
         name = spec.group if panels is None else spec.label
         pair = _curve_pair(data.runs[spec.label], name, by_updates=by_updates,
                            dotted=panels is None)  # fmt: skip
-        curves += pair
+        if pair[0].label not in seen:
+            seen.add(pair[0].label)
+            curves += pair
         if panels is None:
             groups.append([c.label for c in pair])
+            titles.append(spec.group)
+            names.update({pair[0].label: "payoff", pair[1].label: "steps/200"})
     if panels is not None:
-        groups = [[f"{lab} {what}" for lab in p] for what in ("payoff", "steps/200")
-                  for p in panels]  # fmt: skip
+        group_of = {spec.label: spec.group for spec in specs}
+        for what in ("payoff", "steps/200"):
+            for p in panels:
+                groups.append([f"{lab} {what}" for lab in p])
+                owners = list(dict.fromkeys(group_of[lab] for lab in p))
+                titles.append(f"{', '.join(owners)}: {what}")
+                for lab in p:  # the legend names the run within its panel's group
+                    short = lab.removeprefix(f"{group_of[lab]} ") if len(owners) == 1 else lab
+                    names[f"{lab} {what}"] = short or lab
+    if ncols is None:
+        ncols = len(panels) if panels is not None else 1 if len(groups) <= 3 else 2
     fig = learning_curves(
         curves,
         title=title,
         panels=groups,
+        panel_titles=titles,
         logy=False,
         xlabel="updates (millions)" if by_updates else "trials",
         ylabel="payoff; steps/200",
+        legend="outside",
+        ncols=ncols,
+        names=names,
     )
     for ax in fig.axes:
         ax.set_ylim(0.0, 1.05)
