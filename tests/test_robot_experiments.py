@@ -341,6 +341,37 @@ def test_robot_trajectories_figure():
         robot_trajectories(40, paths, title="t", labels=["one"])
 
 
+def test_robot_trajectories_legend_says_what_the_marks_are():
+    """The start circle (and heading arrow) and the end dot are in the legend, the end
+    dot with how the trials ended; the legend stands below the room, the title and the
+    legend inside the picture."""
+    from sarsalab.report.robot_runs import picture_outcomes
+
+    paths = [
+        np.array([[5, 5, 0.0], [10, 12, 0.3], [20, 30, 0.3]]),
+        np.array([[30, 5, 1.0], [35, 35, 1.0]]),
+        np.array([[8, 30, 0.0], [9, 31, 0.0]]),
+    ]
+    title = "fig4.11: hand-built room (cluttered) (quick scale, 1 robot(s) per cell, crash test"
+    fig = robot_trajectories(40, paths, title=title, goals=[(35, 35)],
+                             outcomes=["goal", "timeout", "goal"])  # fmt: skip
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts == ["goal", "start (arrow: heading)", "end of the trial: 2 goal, 1 time-out"]
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    ax, leg = fig.axes[0].get_window_extent(r), fig.legends[0].get_window_extent(r)
+    assert leg.y1 <= ax.y0 and leg.y0 >= 0
+    assert fig.axes[0].title.get_window_extent(r).y1 <= fig.bbox.y1
+    # no outcomes, no headings; the catcher's one trial counts a goal as a catch
+    fig = robot_trajectories(40, [p[:, :2] for p in paths], title="t")
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "start", "end of the trial (goal, crash or time-out)",
+    ]  # fmt: skip
+    assert picture_outcomes({"labels": ["target", "catcher"], "outcomes": ["goal"]}) == ["caught"]
+    assert picture_outcomes({"labels": None, "outcomes": ["goal", "crash"]}) == ["goal", "crash"]
+
+
 # --------------------------------------------------------------------------- the real learner
 
 

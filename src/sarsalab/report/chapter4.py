@@ -44,6 +44,7 @@ from sarsalab.report.robot_runs import (
     grid_groups,
     mean_sd,
     nan_none,
+    picture_outcomes,
     picture_record,
     read_runs,
     scale_note,
@@ -405,6 +406,7 @@ def _picture_files(exp, data, out: Path) -> list[Path]:
                 goals=room["goals"],
                 labels=room["labels"],
                 markers=["+", "x"] if catcher and len(room["paths"]) == 2 else None,
+                outcomes=picture_outcomes(room),
             )
             suffix = pic.name + (f"_{room['room']}" if room["room"] else "")
             written.append(save_figure(fig, out / f"{exp.id}_{suffix}.png"))

@@ -545,6 +545,7 @@ def robot_trajectories(
     goals: Sequence[Sequence[float]] | np.ndarray = (),
     labels: Sequence[str] | None = None,
     markers: Sequence[str | None] | None = None,
+    outcomes: Sequence[str] | None = None,
 ) -> Figure:
     """Draw a square robot room ``[0, size]^2`` with its obstacles, goal(s) and paths.
 
@@ -561,6 +562,14 @@ def robot_trajectories(
         labels: optional legend label per path (e.g. ``"target"``, ``"catcher"``).
         markers: optional marker per path drawn at every pose (e.g. ``"+"`` and ``"x"`` for
             the thesis's target and catcher robots); None draws a plain line.
+        outcomes: optional outcome of each path's trial (``"goal"``, ``"crash"``,
+            ``"timeout"``), counted in the legend's entry for the end dots; fewer than the
+            paths (the catcher: one trial, two robots) are counted as given.
+
+    The legend (``fig.legends[0]``) stands below the room, outside it, and says what the
+    marks are: each labelled path, the goal cross, the start circle (with the arrow of the
+    start heading when the poses have one) and the end dot, the last pose of the trial:
+    where it stopped (goal, crash or time-out).
 
     Returns:
         The figure; ``fig.axes[0].lines`` are the paths, in order (obstacle edges are a
@@ -584,7 +593,7 @@ def robot_trajectories(
         if seq is not None and len(seq) != len(pts):
             raise ValueError(f"{len(seq)} {name} for {len(pts)} paths")
 
-    fig = Figure(figsize=(6.0, 6.0), layout="constrained")
+    fig = Figure(figsize=(6.0, 6.4), layout="constrained")
     ax = fig.add_subplot()
     ax.add_patch(Rectangle((0, 0), size, size, fill=False, edgecolor="black", linewidth=2.0))
     for poly in polygons or ():
@@ -630,6 +639,17 @@ def robot_trajectories(
         handles.append(
             Line2D([], [], linestyle="", marker="x", color="black", markersize=10, label="goal")
         )
+    drawn = [a for a in pts if len(a)]
+    if drawn:
+        heading = any(a.shape[1] == 3 for a in drawn)
+        handles.append(
+            Line2D([], [], linestyle="", marker="o", markersize=6, markerfacecolor="white",
+                   markeredgecolor="0.2", label="start" + (" (arrow: heading)" if heading else ""))
+        )  # fmt: skip
+        handles.append(
+            Line2D([], [], linestyle="", marker="o", markersize=3.5, color="0.2",
+                   label=_end_label(outcomes))
+        )  # fmt: skip
     ax.set_xlim(-0.02 * size, 1.02 * size)
     ax.set_ylim(-0.02 * size, 1.02 * size)
     ax.set_aspect("equal")
@@ -637,5 +657,21 @@ def robot_trajectories(
     ax.set_yticks([])
     _set_title(ax, title)
     if handles:
-        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
+        fig.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)),
+                   fontsize="small", frameon=False)  # fmt: skip
     return fig
+
+
+#: outcomes as the legend names them, in the order it counts them
+_OUTCOME_TEXT = {"goal": "goal", "caught": "caught", "crash": "crash", "timeout": "time-out"}
+
+
+def _end_label(outcomes: Sequence[str] | None) -> str:
+    """The legend text of the end dots: the trial's last pose, and how the trials ended
+    (``"end of the trial: 3 goal, 1 crash"``) when the outcomes are known."""
+    if not outcomes:
+        return "end of the trial (goal, crash or time-out)"
+    names = [str(o) for o in outcomes]
+    order = [*_OUTCOME_TEXT, *sorted(set(names) - _OUTCOME_TEXT.keys())]
+    told = ", ".join(f"{names.count(o)} {_OUTCOME_TEXT.get(o, o)}" for o in order if o in names)
+    return f"end of the trial: {told}"

@@ -53,6 +53,7 @@ __all__ = [
     "grid_groups",
     "mean_sd",
     "nan_none",
+    "picture_outcomes",
     "picture_record",
     "read_runs",
     "run_command",
@@ -533,6 +534,13 @@ def picture_record(room: str, tr: dict, polygons=None) -> dict:
     }
 
 
+def picture_outcomes(room: dict) -> list[str]:
+    """How the trials of a :func:`picture_record` ended, as its legend counts them (the
+    catcher's one trial: a goal is a catch)."""
+    catcher = room["labels"] is not None
+    return [("caught" if catcher and str(o) == "goal" else str(o)) for o in room["outcomes"]]
+
+
 def trajectory_figure(tr: dict, *, title: str):
     """The picture of one trajectories answer (chapter 4's
     :func:`~sarsalab.learners.connectionist.trajectories` or chapter 5's
@@ -550,6 +558,7 @@ def trajectory_figure(tr: dict, *, title: str):
         goals=room["goals"],
         labels=room["labels"],
         markers=["+", "x"] if catcher else None,
+        outcomes=picture_outcomes(room),
     )
 
 
