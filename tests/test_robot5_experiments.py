@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import json
 import shlex
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from sarsalab.envs.robot import CRASH, GOAL, action_bounds
 from sarsalab.experiments import chapter4 as ex4
@@ -278,6 +280,71 @@ def test_sweep_report_numbers_follow_from_the_store(tmp_path):
     assert stored["groups"][0]["successful"] == summ["groups"][0]["successful"]
     text = rep.format_table(summ)
     assert "not run" not in text and "beats" in text and "policy analysis" in text
+
+
+def _capture_figures(monkeypatch) -> dict:
+    """The figures the chapter-5 report saves itself (file name -> figure), still written."""
+    figs = {}
+    real = rep.save_figure
+
+    def save(fig, path, *args, **kw):
+        figs[Path(path).name] = fig
+        return real(fig, path, *args, **kw)
+
+    monkeypatch.setattr(rep, "save_figure", save)
+    return figs
+
+
+def _drawn(fig):
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def _png_size(path) -> tuple[int, int]:
+    head = Path(path).read_bytes()[16:24]
+    return int.from_bytes(head[:4], "big"), int.from_bytes(head[4:], "big")
+
+
+@pytest.fixture(scope="module")
+def partition_report(tmp_path_factory):
+    """rem5.partition's report from the stand-in sweep: (experiment, summary, the figures
+    it saved by file name, the files it wrote)."""
+    tmp = tmp_path_factory.mktemp("partition")
+    scale = {"runs": 1, "trials": TINY}
+    with pytest.MonkeyPatch.context() as mp:
+        figs = _capture_figures(mp)
+        exp, _ = _sweep("rem5.partition", tmp / "p.db", **scale)
+        with ResultStore(tmp / "p.db") as store:
+            data = rep.collect(exp, store, **scale)
+        files = rep.write_report(exp, data, tmp / "out")
+    return exp, rep.summary(exp, data), figs, files
+
+
+def test_remedy_curves_in_a_grid(partition_report):
+    """A remedy's curves: 3 x 3 panels, a row per remedied learner (with the remedy,
+    without, the fixed-action reference, drawn again in each row that compares with it),
+    legends beside the panels; a picture wider than tall."""
+    _, _, figs, files = partition_report
+    curves = figs["rem5.partition_curves.png"]
+    r = _drawn(curves)
+    assert [ax.get_title() for ax in curves.axes] == [
+        "q-ahc partition", "q-ahc", "modified-q3",
+        "grouped-q-ahc partition", "grouped-q-ahc", "modified-q",
+        "combined-q-ahc partition", "combined-q-ahc", "modified-q",
+    ]  # fmt: skip
+    frames = [ax.get_window_extent(r) for ax in curves.axes]
+    assert len({round(f.x0) for f in frames}) == 3 and len({round(f.y0) for f in frames}) == 3
+    for ax in curves.axes:
+        leg = ax.get_legend().get_window_extent(r)
+        assert not any(_overlap(leg, f) for f in frames) and leg.x1 <= curves.bbox.x1
+    png = next(f for f in files if f.name == "rem5.partition_curves.png")
+    width, height = _png_size(png)
+    assert width > height and height < 1600  # was one column of 8: 900 x 3,768
 
 
 def test_table_report_beside_the_thesis(tmp_path):

@@ -298,6 +298,28 @@ def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
     return save_figure(fig, out / f"{exp.id}_{pol['group'].replace(' ', '_')}_policy.png")
 
 
+def _curve_panels(exp: Experiment5, marked: list) -> tuple[list, int | None]:
+    """The runs of the curves figure, one panel each, and its columns: for a remedy, one
+    row per remedied learner (remedied, plain, fixed-action reference: the reference is
+    drawn again in each row that compares with it), three columns; otherwise the runs in
+    order and the default layout."""
+    by_group = {s.group: s for s in marked}
+    rows: dict[str, list[str]] = {}
+    for g, ref in exp.compare:
+        rows.setdefault(g, [g]).append(ref)
+    if not rows:
+        return marked, None
+    ordered = []
+    for first, *refs in rows.values():
+        learner = exp.group_runs(first)[0].learner
+        # the plain learner (the remedied one without the remedy) before the fixed reference
+        refs.sort(key=lambda r: exp.group_runs(r)[0].learner != learner)
+        ordered.append([first, *refs])
+    if not all(len(r) == 3 and all(x in by_group for x in r) for r in ordered):
+        return marked, None  # a group not run: the runs there are, in the default layout
+    return [by_group[x] for r in ordered for x in r], 3
+
+
 def write_report(exp: Experiment5, data: RobotData, out: Path) -> list[Path]:
     """Write PNG figures, CSV data and the JSON summary into ``out``; return the paths."""
     out = Path(out)
@@ -309,10 +331,11 @@ def write_report(exp: Experiment5, data: RobotData, out: Path) -> list[Path]:
         written += contour_files(exp.id, summ["groups"], data, out, levels=exp.levels, marked=mark)
         marked = [s for s in view.runs if (s.eta, s.lam) == mark]
         if marked:
+            panels, ncols = _curve_panels(exp, marked)
             fig = training_curves(
-                data, marked,
+                data, panels,
                 f"{exp.id}: eta {summ['marked']['eta']:g}, lambda {summ['marked']['lambda']:g}"
-                f"\n({scale_note(data)})", by_updates=False,
+                f"\n({scale_note(data)})", by_updates=False, ncols=ncols,
             )  # fmt: skip
             written.append(save_figure(fig, out / f"{exp.id}_curves.png"))
             written.append(curves_csv(data, marked, out / f"{exp.id}_curves.csv"))
