@@ -347,6 +347,38 @@ def test_remedy_curves_in_a_grid(partition_report):
     assert width > height and height < 1600  # was one column of 8: 900 x 3,768
 
 
+def test_policy_pictures_explain_their_points(partition_report):
+    """Each policy picture's legends stand below their axes, and the right one says what
+    each colour of point means."""
+    _, _, figs, _ = partition_report
+    policy = {n: f for n, f in figs.items() if n.endswith("_policy.png")}
+    assert len(policy) == 6
+    for name, fig in policy.items():
+        r = _drawn(fig)
+        frames = [ax.get_window_extent(r) for ax in fig.axes]
+        for ax, frame in zip(fig.axes, frames, strict=True):
+            leg = ax.get_legend().get_window_extent(r)
+            assert leg.y1 <= frame.y0 and not any(_overlap(leg, f) for f in frames), name
+        texts = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+        assert [t.split(":")[0] for t in texts] == ["single element", "Q-like", "neither"]
+        assert "90%" in texts[0] and "10%" in texts[1]
+
+
+def test_one_option_policy_picture_says_nothing_is_selected(tmp_path, monkeypatch):
+    figs = _capture_figures(monkeypatch)
+    scale = {"runs": 1, "trials": TINY}
+    exp, _ = _sweep("fig5.4", tmp_path / "s.db", **scale)
+    with ResultStore(tmp_path / "s.db") as store:
+        rep.write_report(exp, rep.collect(exp, store, **scale), tmp_path / "out")
+    ahc = figs["fig5.4_ahc_policy.png"].axes[1].get_legend().get_texts()
+    assert [t.get_text().split(":")[0] for t in ahc] == ["a robot"]
+    assert "nothing is selected" in " ".join(ahc[0].get_text().split())
+    qahc = figs["fig5.4_q-ahc_policy.png"].axes[1].get_legend().get_texts()
+    assert len(qahc) == 3
+    # three panels of curves: one column
+    assert len({ax.get_position().x0 for ax in figs["fig5.4_curves.png"].axes}) == 1
+
+
 def test_table_report_beside_the_thesis(tmp_path):
     scale = {"runs": 2, "trials": TINY}
     exp, _ = _sweep("table5.1", tmp_path / "t.db", **scale)

@@ -22,6 +22,7 @@ the 36 cells, the best cell and the cells where it is at least as good are given
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -257,12 +258,17 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
 
 
 def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
+    """The policy picture of one group: the selection frequencies of the '+' cell's robot
+    (left) and every robot's final mean action per element (right), coloured by the policy
+    analysis's reading of that robot; both legends stand below their axes, so that they
+    hide no point or curve."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
-    fig = Figure(figsize=(11, 4.2))
+    fig = Figure(figsize=(11, 5.6), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     mk = pol["marked"]
     spec = next(s for s in exp.group_runs(pol["group"])
@@ -277,25 +283,49 @@ def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
     ax1.set_xlabel("trials")
     ax1.set_ylabel("fraction of steps selected")
     ax1.set_title(f"selection, eta {mk['eta']:g}, lambda {mk['lambda']:g}", fontsize=9)
-    ax1.legend(fontsize=7)
+    ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+               ncols=min(2, sel.shape[1]), frameon=False)  # fmt: skip
     comps = ("steering", "speed")
+    multi = pol["single_element"] is not None  # one option (AHC): nothing is selected
+    kinds = _POLICY_KINDS if multi else _ONE_OPTION_KIND
     for r in pol["per_robot"]:
         fr = r["mean_action_fractions"]
+        kind = (
+            "one" if not multi else "single" if r["single"] else "q" if r["q_like"] else "neither"
+        )
         for e, v in enumerate(fr):
             if v is None:
                 continue
-            ax2.plot(e + 0.25 * (r["lambda"] - 0.5), v, "o", ms=3,
-                     color="C3" if r["single"] else "C0" if r["q_like"] else "0.5")  # fmt: skip
+            ax2.plot(e + 0.25 * (r["lambda"] - 0.5), v, "o", ms=3, color=kinds[kind][0])
     ax2.set_xticks(range(len(res["element_component"])))
     ax2.set_xticklabels([f"{e}\n{comps[c]}" for e, c in enumerate(res["element_component"])])
     ax2.set_ylim(-0.03, 1.03)
     ax2.set_ylabel("mean action (fraction of range)")
-    ax2.set_title("final mean action per element, all cells (red: single element, "
-                  "blue: Q-like)", fontsize=9)  # fmt: skip
+    ax2.set_title("final mean action per element, one point per robot of every cell\n"
+                  "(within an element, from left to right: lambda 0 to 1)", fontsize=9)  # fmt: skip
+    handles = [Line2D([], [], linestyle="", marker="o", ms=4, color=colour,
+                      label=textwrap.fill(text, 70, subsequent_indent="  "))
+               for colour, text in kinds.values()]  # fmt: skip
+    ax2.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+               frameon=False)  # fmt: skip
     fig.suptitle(f"{exp.id} {pol['group']}: policy analysis ({scale_note(data)})",
                  fontsize=10)  # fmt: skip
-    fig.tight_layout()
     return save_figure(fig, out / f"{exp.id}_{pol['group'].replace(' ', '_')}_policy.png")
+
+
+#: the policy picture's point colours and what they mean (chapter 5's module docstring)
+_POLICY_KINDS = {
+    "single": ("C3", f"single element: one option took at least {SINGLE:.0%} of the steps "
+                     "of the success window"),
+    "q": ("C0", f"Q-like: no option took {SINGLE:.0%} of the steps, and some component has "
+                f"elements at both ends of its range (one within {LIMIT:.0%} of each end)"),
+    "neither": ("0.5", f"neither: no option took {SINGLE:.0%} of the steps, and no component "
+                       "has elements at both ends"),
+}  # fmt: skip
+_ONE_OPTION_KIND = {
+    "one": ("0.3", "a robot: one option, so nothing is selected (no single-element or "
+                   "Q-like reading)"),
+}  # fmt: skip
 
 
 def _curve_panels(exp: Experiment5, marked: list) -> tuple[list, int | None]:
