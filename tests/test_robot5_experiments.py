@@ -379,6 +379,25 @@ def test_one_option_policy_picture_says_nothing_is_selected(tmp_path, monkeypatc
     assert len({ax.get_position().x0 for ax in figs["fig5.4_curves.png"].axes}) == 1
 
 
+def test_grouped_partition_is_stated_as_our_choice(partition_report):
+    """The grouped partition's pairing, in one sentence: in the text and the JSON once,
+    and as the caption of grouped partition's policy picture only."""
+    exp, summ, figs, _ = partition_report
+    note = rep.GROUPED_PARTITION_NOTE
+    assert "our choice" in note and "(-theta, d) and (+theta, 0)" in note
+    assert summ["notes"] == [note]
+    assert rep.format_table(summ).count(note) == 1
+    for name, fig in figs.items():
+        if name.endswith("_policy.png"):
+            caption = " ".join(" ".join(t.get_text().split()) for t in fig.texts
+                               if t.get_gid() == "caption")  # fmt: skip
+            grouped = name == "rem5.partition_grouped-q-ahc_partition_policy.png"
+            assert caption == (note if grouped else ""), name
+    assert [g for g in exp.groups if rep.partition_note(exp, g)] == ["grouped-q-ahc partition"]
+    spread = ex.get_experiment("rem5.spread")
+    assert all(rep.partition_note(spread, g) is None for g in spread.groups)
+
+
 def test_table_report_beside_the_thesis(tmp_path):
     scale = {"runs": 2, "trials": TINY}
     exp, _ = _sweep("table5.1", tmp_path / "t.db", **scale)

@@ -52,6 +52,7 @@ from sarsalab.report.robot_runs import (
 )
 
 __all__ = [
+    "GROUPED_PARTITION_NOTE",
     "LIMIT",
     "SINGLE",
     "MissingRuns",
@@ -63,6 +64,25 @@ __all__ = [
 
 SINGLE = 0.9
 LIMIT = 0.1
+
+#: how the partition remedy is drawn for grouped Q-AHC: the learner's choice (option i is
+#: steering element i with speed element i, element i of a component confined to the i-th
+#: third of its range), stated wherever the report shows a grouped partition group
+GROUPED_PARTITION_NOTE = (
+    "Grouped Q-AHC partition (our choice; the thesis does not say how): option i pairs "
+    "steering element i, confined to the i-th third of the turn range counted from -15 deg, "
+    "with speed element i, confined to the i-th third of the speed range counted from 0, so "
+    "the thesis's grouped actions (-theta, d) and (+theta, 0) are out of reach."
+)
+
+
+def partition_note(exp: Experiment5, group: str) -> str | None:
+    """:data:`GROUPED_PARTITION_NOTE` if ``group`` is grouped Q-AHC with the partition
+    remedy, else None."""
+    specs = exp.group_runs(group)
+    if not specs or specs[0].learner != "grouped-q-ahc":
+        return None
+    return GROUPED_PARTITION_NOTE if dict(specs[0].options).get("partition") else None
 
 
 def _available_view(exp: Experiment5) -> Experiment5:
@@ -231,7 +251,8 @@ def _comparisons(exp: Experiment5, groups: list[dict]) -> list[dict]:
 def summary(exp: Experiment5, data: RobotData) -> dict:
     """The numbers of the report, as a JSON-able dict: chapter 4's grid summary of the
     runnable groups, plus ``unavailable``, ``levels``, ``marked``, ``policy``,
-    ``comparisons`` and ``thesis_best``."""
+    ``comparisons``, ``thesis_best`` and ``notes`` (the report's own readings, e.g.
+    :data:`GROUPED_PARTITION_NOTE`)."""
     view = _available_view(exp)
     summ = {**summary_head(view, data), "groups": grid_groups(view, data)}
     best = dict(exp.thesis_best)
@@ -245,6 +266,7 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
     summ["levels"] = list(exp.levels) if exp.levels else None
     summ["unavailable"] = _unavailable_groups(exp)
     summ["policy"] = _policy_summary(view, data, marked)
+    summ["notes"] = list(dict.fromkeys(n for g in view.groups if (n := partition_note(exp, g))))
     summ["comparisons"] = _comparisons(exp, summ["groups"])
     summ["scale"]["selection_block"] = next(
         (c[0].get("selection_block") for c in
@@ -310,6 +332,9 @@ def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
                frameon=False)  # fmt: skip
     fig.suptitle(f"{exp.id} {pol['group']}: policy analysis ({scale_note(data)})",
                  fontsize=10)  # fmt: skip
+    note = partition_note(exp, pol["group"])
+    if note:
+        fig.supxlabel(textwrap.fill(note, 150), fontsize=8, gid="caption")
     return save_figure(fig, out / f"{exp.id}_{pol['group'].replace(' ', '_')}_policy.png")
 
 
@@ -410,6 +435,8 @@ def format_table(summ: dict) -> str:
                          f"(thesis about {g['thesis_best_payoff']:.2f})")  # fmt: skip
     for u in summ["unavailable"]:
         lines.append(f"not run: {u['group']}: {u['reason']}")
+    for note in summ.get("notes", ()):
+        lines += ["", note]
     if summ["policy"]:
         lines += [
             "",
