@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import json
 import shlex
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from sarsalab.envs.robot import CRASH, GOAL, action_bounds
 from sarsalab.experiments import chapter4 as ex4
@@ -278,6 +280,122 @@ def test_sweep_report_numbers_follow_from_the_store(tmp_path):
     assert stored["groups"][0]["successful"] == summ["groups"][0]["successful"]
     text = rep.format_table(summ)
     assert "not run" not in text and "beats" in text and "policy analysis" in text
+
+
+def _capture_figures(monkeypatch) -> dict:
+    """The figures the chapter-5 report saves itself (file name -> figure), still written."""
+    figs = {}
+    real = rep.save_figure
+
+    def save(fig, path, *args, **kw):
+        figs[Path(path).name] = fig
+        return real(fig, path, *args, **kw)
+
+    monkeypatch.setattr(rep, "save_figure", save)
+    return figs
+
+
+def _drawn(fig):
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def _png_size(path) -> tuple[int, int]:
+    head = Path(path).read_bytes()[16:24]
+    return int.from_bytes(head[:4], "big"), int.from_bytes(head[4:], "big")
+
+
+@pytest.fixture(scope="module")
+def partition_report(tmp_path_factory):
+    """rem5.partition's report from the stand-in sweep: (experiment, summary, the figures
+    it saved by file name, the files it wrote)."""
+    tmp = tmp_path_factory.mktemp("partition")
+    scale = {"runs": 1, "trials": TINY}
+    with pytest.MonkeyPatch.context() as mp:
+        figs = _capture_figures(mp)
+        exp, _ = _sweep("rem5.partition", tmp / "p.db", **scale)
+        with ResultStore(tmp / "p.db") as store:
+            data = rep.collect(exp, store, **scale)
+        files = rep.write_report(exp, data, tmp / "out")
+    return exp, rep.summary(exp, data), figs, files
+
+
+def test_remedy_curves_in_a_grid(partition_report):
+    """A remedy's curves: 3 x 3 panels, a row per remedied learner (with the remedy,
+    without, the fixed-action reference, drawn again in each row that compares with it),
+    legends beside the panels; a picture wider than tall."""
+    _, _, figs, files = partition_report
+    curves = figs["rem5.partition_curves.png"]
+    r = _drawn(curves)
+    assert [ax.get_title() for ax in curves.axes] == [
+        "q-ahc partition", "q-ahc", "modified-q3",
+        "grouped-q-ahc partition", "grouped-q-ahc", "modified-q",
+        "combined-q-ahc partition", "combined-q-ahc", "modified-q",
+    ]  # fmt: skip
+    frames = [ax.get_window_extent(r) for ax in curves.axes]
+    assert len({round(f.x0) for f in frames}) == 3 and len({round(f.y0) for f in frames}) == 3
+    for ax in curves.axes:
+        leg = ax.get_legend().get_window_extent(r)
+        assert not any(_overlap(leg, f) for f in frames) and leg.x1 <= curves.bbox.x1
+    png = next(f for f in files if f.name == "rem5.partition_curves.png")
+    width, height = _png_size(png)
+    assert width > height and height < 1600  # was one column of 8: 900 x 3,768
+
+
+def test_policy_pictures_explain_their_points(partition_report):
+    """Each policy picture's legends stand below their axes, and the right one says what
+    each colour of point means."""
+    _, _, figs, _ = partition_report
+    policy = {n: f for n, f in figs.items() if n.endswith("_policy.png")}
+    assert len(policy) == 6
+    for name, fig in policy.items():
+        r = _drawn(fig)
+        frames = [ax.get_window_extent(r) for ax in fig.axes]
+        for ax, frame in zip(fig.axes, frames, strict=True):
+            leg = ax.get_legend().get_window_extent(r)
+            assert leg.y1 <= frame.y0 and not any(_overlap(leg, f) for f in frames), name
+        texts = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+        assert [t.split(":")[0] for t in texts] == ["single element", "Q-like", "neither"]
+        assert "90%" in texts[0] and "10%" in texts[1]
+
+
+def test_one_option_policy_picture_says_nothing_is_selected(tmp_path, monkeypatch):
+    figs = _capture_figures(monkeypatch)
+    scale = {"runs": 1, "trials": TINY}
+    exp, _ = _sweep("fig5.4", tmp_path / "s.db", **scale)
+    with ResultStore(tmp_path / "s.db") as store:
+        rep.write_report(exp, rep.collect(exp, store, **scale), tmp_path / "out")
+    ahc = figs["fig5.4_ahc_policy.png"].axes[1].get_legend().get_texts()
+    assert [t.get_text().split(":")[0] for t in ahc] == ["a robot"]
+    assert "nothing is selected" in " ".join(ahc[0].get_text().split())
+    qahc = figs["fig5.4_q-ahc_policy.png"].axes[1].get_legend().get_texts()
+    assert len(qahc) == 3
+    # three panels of curves: one column
+    assert len({ax.get_position().x0 for ax in figs["fig5.4_curves.png"].axes}) == 1
+
+
+def test_grouped_partition_is_stated_as_our_choice(partition_report):
+    """The grouped partition's pairing, in one sentence: in the text and the JSON once,
+    and as the caption of grouped partition's policy picture only."""
+    exp, summ, figs, _ = partition_report
+    note = rep.GROUPED_PARTITION_NOTE
+    assert "our choice" in note and "(-theta, d) and (+theta, 0)" in note
+    assert summ["notes"] == [note]
+    assert rep.format_table(summ).count(note) == 1
+    for name, fig in figs.items():
+        if name.endswith("_policy.png"):
+            caption = " ".join(" ".join(t.get_text().split()) for t in fig.texts
+                               if t.get_gid() == "caption")  # fmt: skip
+            grouped = name == "rem5.partition_grouped-q-ahc_partition_policy.png"
+            assert caption == (note if grouped else ""), name
+    assert [g for g in exp.groups if rep.partition_note(exp, g)] == ["grouped-q-ahc partition"]
+    spread = ex.get_experiment("rem5.spread")
+    assert all(rep.partition_note(spread, g) is None for g in spread.groups)
 
 
 def test_table_report_beside_the_thesis(tmp_path):

@@ -125,6 +125,12 @@ def _band_clip(curves: Sequence[Curve], floor: float | None) -> float:
     return 0.5 * float(positive.min()) if positive.size else 1e-3
 
 
+def _legend_inches(texts: Sequence[str]) -> float:
+    """About how wide (inches) a "small" legend of ``texts`` beside an axes is: the
+    longest text (about 0.065 inch a character) plus the line sample and the padding."""
+    return 0.75 + 0.065 * max((len(t) for t in texts), default=0)
+
+
 def learning_curves(
     curves: Sequence[Curve],
     *,
@@ -137,6 +143,9 @@ def learning_curves(
     logx: bool = False,
     panels: Sequence[Sequence[str]] | None = None,
     panel_titles: Sequence[str] | None = None,
+    legend: str = "inside",
+    ncols: int = 1,
+    names: Mapping[str, str] | None = None,
 ) -> Figure:
     """Plot learning curves (mean line and translucent ±1 sd band per curve).
 
@@ -147,18 +156,27 @@ def learning_curves(
         floor: if given, a dotted black horizontal line at this value in every panel, labelled
             ``"<floor_label>: <value>"`` (e.g. the optimal steps per trial from value iteration).
         floor_label: text before the floor value in the legend.
-        xlabel, ylabel: axis labels (x label on the bottom panel only).
+        xlabel, ylabel: axis labels (x label on the bottom panel of each column only; y label
+            on the first column only).
         logx: logarithmic x axis (epochs 1, 10, 100, ...).
         logy: logarithmic y axis (default: early trials take thousands of steps, converged
             ones tens); sd bands are then clipped below at a small positive value.
-        panels: optional groups of labels, one subplot per group, stacked vertically with a
-            shared x axis; a label may appear in several groups.  Default: one panel, all
-            curves.  Unknown labels raise :class:`ValueError`.
+        panels: optional groups of labels, one subplot per group, with a shared x axis; a
+            label may appear in several groups.  Default: one panel, all curves.  Unknown
+            labels raise :class:`ValueError`.
         panel_titles: optional title per panel (same length as ``panels``).
+        legend: ``"inside"``: each panel's legend in its upper right corner (over the axes);
+            ``"outside"``: to the right of the panel, outside the axes, so that it hides no
+            curve (the figure is widened for it).
+        ncols: panels per row: the panels fill a grid of ``ncols`` columns row by row (the
+            last row's empty places are left out); 1 stacks them in one column.
+        names: optional legend text per label (default: the label itself), e.g. a panel titled
+            by a run's name whose legend says only "payoff".
 
     Returns:
         The figure; ``fig.axes[i]`` is panel ``i``, whose ``lines`` are one line per curve (in
-        group order) followed by the floor line, and whose ``collections`` are the sd bands.
+        group order, labelled with the curve's label) followed by the floor line, and whose
+        ``collections`` are the sd bands.
     """
     curves = list(curves)
     if not curves:
@@ -176,13 +194,32 @@ def learning_curves(
         raise ValueError(f"panels name labels with no curve: {missing}")
     if panel_titles is not None and len(panel_titles) != len(groups):
         raise ValueError(f"{len(panel_titles)} panel titles for {len(groups)} panels")
+    if legend not in ("inside", "outside"):
+        raise ValueError(f"legend must be 'inside' or 'outside', got {legend!r}")
+    if isinstance(ncols, bool) or not isinstance(ncols, int) or ncols < 1:
+        raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
+    names = dict(names or {})
+
+    def shown(lab: str) -> str:
+        return names.get(lab, lab)
 
     colours = _label_colours(curves)
     dashes = _reference_dashes(curves)
     clip = _band_clip(curves, floor) if logy else None
 
-    fig = Figure(figsize=(7.5, 1.0 + 3.8 * len(groups)), layout="constrained")
-    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
+    ncols = min(ncols, len(groups))
+    nrows = -(-len(groups) // ncols)
+    floor_text = f"{floor_label}: {floor:.2f}" if floor is not None else None
+    width = {1: 7.5, 2: 5.0}.get(ncols, 4.2) * ncols
+    if legend == "outside":
+        texts = [shown(lab) for g in groups for lab in g] + ([floor_text] if floor_text else [])
+        width += ncols * _legend_inches(texts)
+    height = 1.0 + (3.8 if ncols == 1 else 3.0) * nrows
+    fig = Figure(figsize=(width, height), layout="constrained")
+    grid = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
+    for ax in grid.ravel()[len(groups) :]:
+        fig.delaxes(ax)
+    axes = grid.ravel()[: len(groups)]
     for i, (ax, group) in enumerate(zip(axes, groups, strict=True)):
         for lab in group:
             c = by_label[lab]
@@ -202,25 +239,30 @@ def learning_curves(
                 label=lab,
             )
         if floor is not None:
-            ax.axhline(
-                floor,
-                color="black",
-                linestyle=":",
-                linewidth=1.2,
-                label=f"{floor_label}: {floor:.2f}",
-            )
+            ax.axhline(floor, color="black", linestyle=":", linewidth=1.2, label=floor_text)
         if logy:
             ax.set_yscale("log")
         if logx:
             # the rules differ most in the first tens of epochs; a log axis shows those and
             # the flat tail in one picture
             ax.set_xscale("log")
-        ax.set_ylabel(ylabel)
+        if i % ncols == 0:
+            ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
+        handles = list(ax.lines)
+        texts = [shown(h.get_label()) if h.get_label() in by_label else h.get_label()
+                 for h in handles]  # fmt: skip
+        if legend == "outside":
+            ax.legend(handles, texts, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                      borderaxespad=0.0, fontsize="small")  # fmt: skip
+        else:
+            ax.legend(handles, texts, loc="upper right", fontsize="small", framealpha=0.9)
         if panel_titles is not None:
             _set_title(ax, panel_titles[i])
-    axes[-1].set_xlabel(xlabel)
+    for col in range(ncols):  # the lowest panel of each column shows the x axis
+        bottom = axes[[j for j in range(len(axes)) if j % ncols == col][-1]]
+        bottom.xaxis.set_tick_params(which="both", labelbottom=True)
+        bottom.set_xlabel(xlabel)
     if len(groups) == 1 and panel_titles is None:
         _set_title(axes[0], title)
     else:
@@ -377,6 +419,28 @@ def track_trajectory(
     return fig
 
 
+#: how far (points) a contour plot's value texts stand off the axis lines, and the height of
+#: one such text (x-small) with its box
+_EDGE_PT = 5
+_TEXT_PT = 10
+
+
+def _level_ticks(levels: Sequence[float]) -> tuple[list[float], list[str]] | None:
+    """Colour-bar ticks for contour ``levels``: each level rounded to the decimals of the
+    smallest step between levels, with that many decimals, so that a top level set just
+    above a value the data reach (1.0001, to keep a payoff of 1 inside the top band) reads
+    "1.00", not "1.0001".  None for fewer than two levels or a zero step."""
+    lv = np.asarray(levels, dtype=float)
+    if lv.ndim != 1 or lv.size < 2:
+        return None
+    step = float(np.min(np.diff(lv)))
+    if not math.isfinite(step) or step <= 0:
+        return None
+    decimals = max(0, -math.floor(math.log10(step) + 1e-6))
+    ticks = [round(float(v), decimals) for v in lv]
+    return ticks, [f"{t:.{decimals}f}" for t in ticks]
+
+
 def contour_grid(
     values: np.ndarray,
     etas: Sequence[float],
@@ -394,12 +458,15 @@ def contour_grid(
         etas, lambdas: the grid's parameter values (each at least two, strictly increasing).
         title: axes title.
         levels: contour levels, as for :meth:`matplotlib.axes.Axes.contourf` (a count or
-            the boundaries); default: matplotlib's choice.
+            the boundaries); default: matplotlib's choice.  Given boundaries are the colour
+            bar's ticks, labelled at the decimals of the smallest step between them (a top
+            boundary of 1.0001 reads "1.00").
         label: colour-bar label.
 
     Returns:
         The figure: the contour axes first, then the colour bar's axes.  The contour axes hold
-        one text per grid point with its value (``"%.3g"``; ``"n/a"`` for non-finite values).
+        one text per grid point with its value (``"%.3g"``; ``"n/a"`` for non-finite values),
+        each inside the axes, clear of the axis lines.
     """
     z = np.asarray(values, dtype=float)
     x = np.asarray(etas, dtype=float)
@@ -423,7 +490,10 @@ def contour_grid(
     if levels is not None:
         kwargs["levels"] = levels
     cs = ax.contourf(xx, yy, zt, **kwargs)
-    fig.colorbar(cs, ax=ax, label=label)
+    bar = fig.colorbar(cs, ax=ax, label=label)
+    ticks = None if levels is None or np.ndim(levels) == 0 else _level_ticks(levels)
+    if ticks is not None:
+        bar.set_ticks(ticks[0], labels=ticks[1])
     ax.plot(xx.ravel(), yy.ravel(), linestyle="", marker=".", markersize=2.0, color="black")
     span = float(x[-1] - x[0])
     for j, eta in enumerate(x):
@@ -432,15 +502,19 @@ def contour_grid(
         crowded = j > 0 and (x[j] - x[j - 1]) < 0.15 * span
         for i, lam in enumerate(y):
             v = z[j, i]
-            # text just above its point, pushed inwards at the edges so it stays inside the axes
+            # text just above its point, pushed inwards at the edges so it stays inside the
+            # axes: the first and last columns and rows sit on the axis lines, so their texts
+            # are moved _EDGE_PT off them (the box of the text clear of the line)
             ha = "left" if j == 0 else "right" if j == x.size - 1 else "center"
             va = "top" if i == y.size - 1 else "bottom"
             if crowded and i > 0:
                 va = "top"
-            dx = {"left": 2, "right": -2, "center": 0}[ha]
-            dy = -2 if va == "top" else 2
+            dx = {"left": _EDGE_PT, "right": -_EDGE_PT, "center": 0}[ha]
+            dy = _EDGE_PT if i in (0, y.size - 1) else 2
             if crowded and i in (0, y.size - 1):
-                dy *= 6  # the first and last rows: one text-height further, clear of the left
+                dy += _TEXT_PT  # one text-height further, clear of the left column's text
+            if va == "top":
+                dy = -dy
             ax.annotate(
                 f"{v:.3g}" if math.isfinite(v) else "n/a",
                 (eta, lam),
@@ -471,6 +545,7 @@ def robot_trajectories(
     goals: Sequence[Sequence[float]] | np.ndarray = (),
     labels: Sequence[str] | None = None,
     markers: Sequence[str | None] | None = None,
+    outcomes: Sequence[str] | None = None,
 ) -> Figure:
     """Draw a square robot room ``[0, size]^2`` with its obstacles, goal(s) and paths.
 
@@ -487,6 +562,14 @@ def robot_trajectories(
         labels: optional legend label per path (e.g. ``"target"``, ``"catcher"``).
         markers: optional marker per path drawn at every pose (e.g. ``"+"`` and ``"x"`` for
             the thesis's target and catcher robots); None draws a plain line.
+        outcomes: optional outcome of each path's trial (``"goal"``, ``"crash"``,
+            ``"timeout"``), counted in the legend's entry for the end dots; fewer than the
+            paths (the catcher: one trial, two robots) are counted as given.
+
+    The legend (``fig.legends[0]``) stands below the room, outside it, and says what the
+    marks are: each labelled path, the goal cross, the start circle (with the arrow of the
+    start heading when the poses have one) and the end dot, the last pose of the trial:
+    where it stopped (goal, crash or time-out).
 
     Returns:
         The figure; ``fig.axes[0].lines`` are the paths, in order (obstacle edges are a
@@ -510,7 +593,7 @@ def robot_trajectories(
         if seq is not None and len(seq) != len(pts):
             raise ValueError(f"{len(seq)} {name} for {len(pts)} paths")
 
-    fig = Figure(figsize=(6.0, 6.0), layout="constrained")
+    fig = Figure(figsize=(6.0, 6.4), layout="constrained")
     ax = fig.add_subplot()
     ax.add_patch(Rectangle((0, 0), size, size, fill=False, edgecolor="black", linewidth=2.0))
     for poly in polygons or ():
@@ -556,6 +639,17 @@ def robot_trajectories(
         handles.append(
             Line2D([], [], linestyle="", marker="x", color="black", markersize=10, label="goal")
         )
+    drawn = [a for a in pts if len(a)]
+    if drawn:
+        heading = any(a.shape[1] == 3 for a in drawn)
+        handles.append(
+            Line2D([], [], linestyle="", marker="o", markersize=6, markerfacecolor="white",
+                   markeredgecolor="0.2", label="start" + (" (arrow: heading)" if heading else ""))
+        )  # fmt: skip
+        handles.append(
+            Line2D([], [], linestyle="", marker="o", markersize=3.5, color="0.2",
+                   label=_end_label(outcomes))
+        )  # fmt: skip
     ax.set_xlim(-0.02 * size, 1.02 * size)
     ax.set_ylim(-0.02 * size, 1.02 * size)
     ax.set_aspect("equal")
@@ -563,5 +657,21 @@ def robot_trajectories(
     ax.set_yticks([])
     _set_title(ax, title)
     if handles:
-        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
+        fig.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)),
+                   fontsize="small", frameon=False)  # fmt: skip
     return fig
+
+
+#: outcomes as the legend names them, in the order it counts them
+_OUTCOME_TEXT = {"goal": "goal", "caught": "caught", "crash": "crash", "timeout": "time-out"}
+
+
+def _end_label(outcomes: Sequence[str] | None) -> str:
+    """The legend text of the end dots: the trial's last pose, and how the trials ended
+    (``"end of the trial: 3 goal, 1 crash"``) when the outcomes are known."""
+    if not outcomes:
+        return "end of the trial (goal, crash or time-out)"
+    names = [str(o) for o in outcomes]
+    order = [*_OUTCOME_TEXT, *sorted(set(names) - _OUTCOME_TEXT.keys())]
+    told = ", ".join(f"{names.count(o)} {_OUTCOME_TEXT.get(o, o)}" for o in order if o in names)
+    return f"end of the trial: {told}"
