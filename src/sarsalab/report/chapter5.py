@@ -266,7 +266,9 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
     summ["levels"] = list(exp.levels) if exp.levels else None
     summ["unavailable"] = _unavailable_groups(exp)
     summ["policy"] = _policy_summary(view, data, marked)
-    summ["notes"] = list(dict.fromkeys(n for g in view.groups if (n := partition_note(exp, g))))
+    notes = list(dict.fromkeys(n for g in view.groups if (n := partition_note(exp, g))))
+    if notes:  # (only where there is one: the JSON of every other report is as before)
+        summ["notes"] = notes
     summ["comparisons"] = _comparisons(exp, summ["groups"])
     summ["scale"]["selection_block"] = next(
         (c[0].get("selection_block") for c in
