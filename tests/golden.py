@@ -10,6 +10,11 @@ reduced to ``{name: hash}``; an array hashes its dtype, shape and bytes (so
     python tests/golden.py            # check every case, print the ones that differ
     python tests/golden.py --write    # record them anew (only when a number is meant to change)
 
+The proximity crash test's cases were added with issue 12, their hashes computed with the
+code as it was before issue 11 (``git worktree add /tmp/before 3ea338d``, then
+``PYTHONPATH=/tmp/before/src python tests/golden.py --write proximity``), so they too
+show that nothing changed.
+
 Run keys are covered too: the sha256 of the sorted configuration keys of every experiment
 at both scales, so that stored runs in an existing store still report.
 """
@@ -25,6 +30,8 @@ import numpy as np
 
 GOLDEN = Path(__file__).parent / "data" / "golden.json"
 TRIALS = 300
+#: the crash test every case was recorded with (the default before issue 12 chose 'rays')
+LEGACY_CRASH = "forward"
 SEEDS = (0, 1)
 
 ROBOT_RULES = (
@@ -82,11 +89,11 @@ EVAL_FIELDS = ("payoff", "goal", "crash", "timeout", "payoffs", "lengths", "outc
 # the cases
 
 
-def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0):
+def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0, crash=LEGACY_CRASH):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams, train_robot
 
-    world = RobotWorld(damaged=damaged)
+    world = RobotWorld(damaged=damaged, crash=crash)
     params = MLPParams(rule=rule, method=method, corrected=corrected)
     return _fields(train_robot(world, params, n_trials=TRIALS, seed=seed), TRAIN_FIELDS)
 
@@ -101,7 +108,7 @@ def _robot_eval_case(seed):
         trajectories,
     )
 
-    world = RobotWorld()
+    world = RobotWorld(crash=LEGACY_CRASH)
     params = MLPParams()
     w = train_robot(world, params, n_trials=TRIALS, seed=seed).weights
     out = {}
@@ -111,21 +118,21 @@ def _robot_eval_case(seed):
         out.update({f"eval.{tag}.{k}": v for k, v in _fields(ev, EVAL_FIELDS).items()})
         tr = trajectories(world, w, params, seed=seed, starts=3, **kw)
         out.update({f"traj.{tag}.{k}": v for k, v in _paths(tr).items()})
-    room_world = RobotWorld(kind="file", room_file="u-trap")
+    room_world = RobotWorld(kind="file", room_file="u-trap", crash=LEGACY_CRASH)
     tr = trajectories(room_world, w, params, seed=seed, starts=2)
     out.update({f"traj.u-trap.{k}": v for k, v in _paths(tr).items()})
-    circles = RobotWorld(kind="circles")
+    circles = RobotWorld(kind="circles", crash=LEGACY_CRASH)
     ev = evaluate_robot(circles, w, params, n_rooms=20, seed=seed)
     out.update({f"eval.circles.{k}": v for k, v in _fields(ev, EVAL_FIELDS).items()})
     return out
 
 
-def _ac_case(learner, seed=0, **kw):
+def _ac_case(learner, seed=0, crash=LEGACY_CRASH, **kw):
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.actor_critic import ACParams, train_ac
 
     params = ACParams(learner=learner, **kw)
-    world = RobotWorld(task=params.task)
+    world = RobotWorld(task=params.task, crash=crash)
     return _fields(train_ac(world, params, n_trials=TRIALS, seed=seed), AC_FIELDS)
 
 
@@ -134,7 +141,7 @@ def _ac_eval_case(learner, seed):
     from sarsalab.learners.actor_critic import ACParams, evaluate_ac, train_ac, trajectories_ac
 
     params = ACParams(learner=learner)
-    world = RobotWorld(task=params.task)
+    world = RobotWorld(task=params.task, crash=LEGACY_CRASH)
     w = train_ac(world, params, n_trials=TRIALS, seed=seed).weights
     out = {}
     for tag, kw in (("greedy", {}), ("stochastic", {"stochastic": True, "temperature": 0.02}),
@@ -167,7 +174,9 @@ def _gym_case(seed):
 
     out = {}
     for name, kw, n_act in (
-        ("robot", {}, 6), ("robot-jump", {"jump": True}, 7), ("racetrack", {"track": "small"}, 9),
+        ("robot", {"crash": LEGACY_CRASH}, 6),
+        ("robot-jump", {"jump": True, "crash": LEGACY_CRASH}, 7),
+        ("racetrack", {"track": "small"}, 9),
     ):  # fmt: skip
         env = gymnasium.make(
             "sarsalab/Robot-v0" if name != "racetrack" else "sarsalab/RaceTrack-v0", **kw
@@ -187,7 +196,7 @@ def _gym_case(seed):
         out[f"{name}.rewards"] = digest(np.array(rewards))
         out[f"{name}.ends"] = digest(tuple(ends))
     for task in ("steering", "vector"):
-        env = gymnasium.make("sarsalab/Robot-v0", task=task)
+        env = gymnasium.make("sarsalab/Robot-v0", task=task, crash=LEGACY_CRASH)
         rng = np.random.default_rng(seed)
         obs, _ = env.reset(seed=seed)
         rows = [obs]
@@ -245,6 +254,10 @@ def cases() -> dict:
                 _robot_case, (rule, method), {"damaged": True, "seed": seed},
             )  # fmt: skip
         c[f"robot.eval.s{seed}"] = (_robot_eval_case, (seed,), {})
+        for rule in ("modified", "q-lambda"):  # the proximity crash test (recorded later)
+            c[f"robot.proximity.{rule}.s{seed}"] = (
+                _robot_case, (rule,), {"crash": "proximity", "seed": seed},
+            )  # fmt: skip
         for learner in AC_LEARNERS:
             c[f"ac.{learner}.s{seed}"] = (_ac_case, (learner,), {"seed": seed})
         for learner in ("q-ahc", "combined-q-ahc"):
@@ -254,6 +267,11 @@ def cases() -> dict:
                     kw["restart_after"] = 60  # over 100 restarts in 300 trials
                 c[f"ac.{learner}.{remedy}.s{seed}"] = (_ac_case, (learner,), kw)
         c[f"ac.eval.q-ahc.s{seed}"] = (_ac_eval_case, ("q-ahc", seed), {})
+        c[f"ac.q-ahc.proximity.s{seed}"] = (
+            _ac_case,
+            ("q-ahc",),
+            {"seed": seed, "crash": "proximity"},
+        )
         c[f"ac.eval.grouped-q-ahc.s{seed}"] = (_ac_eval_case, ("grouped-q-ahc", seed), {})
         for rule in TABULAR_RULES:
             c[f"tabular.{rule}.s{seed}"] = (_tabular_case, (rule, seed), {})

@@ -135,6 +135,57 @@ def test_learning_curves_panels(curves):
     assert styles["one-step"] != "-" and styles["rtdp"] != "-"
 
 
+def _extent(artist, renderer):
+    return artist.get_window_extent(renderer)
+
+
+def _overlaps(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_learning_curves_legends_outside_in_a_grid(curves):
+    """legend="outside": every legend right of its panel, over no panel and no other
+    legend; ncols=2 with three panels: two columns, the empty place left out, and the x
+    axis shown on the lowest panel of each column."""
+    groups = [UPPER[:2], LOWER[:3], ["rtdp"]]
+    names = {"standard": "std"}
+    fig = learning_curves(
+        curves, title="t", floor=FLOOR, panels=groups, panel_titles=["a", "b", "c"],
+        legend="outside", ncols=2, names=names,
+    )  # fmt: skip
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    assert len(fig.axes) == 3
+    frames = [_extent(ax, r) for ax in fig.axes]
+    assert len({round(f.x0) for f in frames}) == 2  # two columns
+    assert len({round(f.y0) for f in frames}) == 2  # two rows
+    legends = [_extent(ax.get_legend(), r) for ax in fig.axes]
+    for i, leg in enumerate(legends):
+        assert leg.x0 >= frames[i].x1  # right of its own panel
+        assert not any(_overlaps(leg, f) for f in frames)
+        assert not any(_overlaps(leg, other) for j, other in enumerate(legends) if j != i)
+        assert leg.x1 <= fig.bbox.x1 and leg.y0 >= 0  # inside the picture
+    # legend texts through `names`; the lines keep the curves' labels
+    assert _legend_texts(fig.axes[0]) == ["one-step", "std", _floor_label()]
+    assert [line.get_label() for line in fig.axes[0].lines[:2]] == ["one-step", "standard"]
+    # the x axis on the lowest panel of each column: panel 2 (below 0) and panel 1 (its
+    # column's last row is empty)
+    assert [ax.get_xlabel() for ax in fig.axes] == ["", "epoch (20 trials)", "epoch (20 trials)"]
+    shown = [any(t.get_visible() and t.get_text() for t in ax.get_xticklabels())
+             for ax in fig.axes]  # fmt: skip
+    assert shown == [False, True, True]
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "mean steps per trial",
+        "",
+        "mean steps per trial",
+    ]
+    with pytest.raises(ValueError, match="legend"):
+        learning_curves(curves, title="t", legend="below")
+    with pytest.raises(ValueError, match="ncols"):
+        learning_curves(curves, title="t", ncols=0)
+
+
 def test_learning_curves_rejects_bad_input(curves):
     with pytest.raises(ValueError, match="no-such-rule"):
         learning_curves(curves, title="t", panels=[["standard", "no-such-rule"]])
@@ -279,6 +330,51 @@ def test_contour_grid_annotations_and_orientation(tmp_path):
     assert left_low != right_low
     data = save_figure(fig, tmp_path / "c.png").read_bytes()
     assert data.startswith(PNG_SIGNATURE)
+
+
+ETAS6 = [0.1, 0.5, 1.0, 2.0, 3.0, 4.0]
+LAMBDAS6 = [0.0, 0.25, 0.5, 0.75, 0.85, 1.0]
+PAYOFF_LEVELS = [0.95, 0.96, 0.97, 0.98, 0.99, 1.0001]  # chapter 4's, top just above 1
+
+
+def _payoff_grid() -> np.ndarray:
+    eta, lam = np.meshgrid(ETAS6, LAMBDAS6, indexing="ij")
+    return 0.999 - 0.01 * eta * lam  # varies with eta and lambda, some cells below 0.95
+
+
+@pytest.mark.parametrize(
+    "levels",
+    [PAYOFF_LEVELS, [0.80, 0.84, 0.88, 0.91, 0.93, 0.95, 1.0001]],  # chapter 5's lower ones
+)
+def test_contour_grid_colour_bar_ticks_are_round(levels):
+    fig = contour_grid(_payoff_grid(), ETAS6, LAMBDAS6, title="t", levels=levels)
+    FigureCanvasAgg(fig).draw()
+    bar = fig.axes[1]
+    labels = [t.get_text() for t in bar.get_yticklabels() if t.get_text()]
+    assert len(labels) == len(levels)
+    assert "1.0001" not in labels and labels[-1] == "1.00"
+    for text, level in zip(labels, levels, strict=True):
+        assert len(text) <= 4, labels  # "0.95", "1.00", never "1.0001" or "0.9500"
+        assert float(text) == pytest.approx(level, abs=0.005)
+    np.testing.assert_allclose(bar.get_yticks(), np.round(levels, 2))
+
+
+def test_contour_grid_value_texts_clear_of_the_axis_lines():
+    """Every value text (with its box) lies inside the axes, at least 3 points off each
+    axis line: the grid's first and last columns and rows sit on those lines."""
+    fig = contour_grid(_payoff_grid(), ETAS6, LAMBDAS6, title="t", levels=PAYOFF_LEVELS)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    ax = fig.axes[0]
+    frame = ax.get_window_extent(renderer)
+    margin = 3.0 * fig.dpi / 72.0  # 3 points in pixels
+    assert len(ax.texts) == len(ETAS6) * len(LAMBDAS6)
+    for t in ax.texts:
+        box = t.get_bbox_patch().get_window_extent(renderer)
+        where = (t.get_text(), t.xy)
+        assert box.x0 >= frame.x0 + margin and box.x1 <= frame.x1 - margin, where
+        assert box.y0 >= frame.y0 + margin and box.y1 <= frame.y1 - margin, where
 
 
 def test_contour_grid_nan_and_validation():

@@ -15,6 +15,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from sarsalab.envs.robot import CRASH, GOAL, TIMEOUT
 from sarsalab.experiments import chapter4 as ex
@@ -85,7 +86,7 @@ def test_scales_and_config_contents():
     assert normal["n_trials"] == 3000 and damaged["n_trials"] == 5000
     assert normal["params"]["t_trials"] == 2000 and normal["window"] == 500
     assert normal["params"]["corrected"] and damaged["world"]["damaged"]
-    assert normal["world"]["crash"] == "forward"
+    assert normal["world"]["crash"] == "rays"
     # seed i is the same in every cell: the same rooms for all robots of a comparison
     assert {c[1]["seed"] for c in cfgs.values()} == {ex.run_seed(0, 1)}
     paper = ex.experiment_configs(ex.get_experiment("table4.3"), runs=1, trials=30_000)
@@ -191,6 +192,12 @@ def test_grid_report_follows_the_stored_runs(tmp_path: Path):
             assert g["successful_per_seed"][i] == sum(r.result["mean_payoff"] > 0.98 for r in runs)
         counts = g["successful_per_seed"]
         assert g["successful"]["mean"] == pytest.approx(np.mean(counts))
+        # the 95 % prediction interval for one robot per cell: mean -/+ t(1) s sqrt(3/2)
+        iv = g["successful_interval"]
+        half = 12.706 * np.std(counts, ddof=1) * np.sqrt(1.5)
+        assert iv["pi95"] == pytest.approx([np.mean(counts) - half, np.mean(counts) + half])
+        th = {"standard": 23, "q-lambda": 26, "modified": 28}[g["group"]]
+        assert iv["thesis_inside"] == (iv["pi95"][0] <= th <= iv["pi95"][1])
         ok = [r for r in stored.values() if r.config["params"]["rule"] == g["group"]
               and r.result["successful"]]  # fmt: skip
         assert g["updates_millions"] == pytest.approx(
@@ -203,12 +210,12 @@ def test_grid_report_follows_the_stored_runs(tmp_path: Path):
         )
     assert summ["scale"] == {
         "name": "custom", "robots_per_cell": 2, "trials_per_30000": 300, "base_seed": 0,
-        "seeds": [ex.run_seed(0, 0), ex.run_seed(0, 1)], "crash": "forward", "window": 50,
+        "seeds": [ex.run_seed(0, 0), ex.run_seed(0, 1)], "crash": "rays", "window": 50,
         "t_trials": 200,
     }  # fmt: skip
     assert summ["after_updates"] == 10_000
     text = rep.format_table(summ)
-    assert "(thesis 14)" in text and "crash test forward" in text and "± " in text
+    assert "(thesis 14)" in text and "crash test rays" in text and "± " in text and "95 % [" in text
     files = {p.name for p in rep.write_report(exp, data, tmp_path / "out")}
     assert files == {
         "fig4.4.json", "fig4.4.csv", "fig4.4_curves.png", "fig4.4_curves_by_updates.png",
@@ -239,6 +246,65 @@ def test_contours_and_curve_reports(tmp_path: Path):
     assert [r["label"] for r in s15["runs"]] == ["gamma=0.99", "gamma=1"]
     files = {p.name for p in rep.write_report(ex.get_experiment("fig4.15"), d15, tmp_path)}
     assert {"fig4.15.png", "fig4.15.csv", "fig4.15.json"} <= files
+
+
+def _capture_figures(monkeypatch, module) -> dict:
+    """The figures ``module`` saves (file name -> figure), still written."""
+    figs = {}
+    real = module.save_figure
+
+    def save(fig, path, *args, **kw):
+        figs[Path(path).name] = fig
+        return real(fig, path, *args, **kw)
+
+    monkeypatch.setattr(module, "save_figure", save)
+    return figs
+
+
+def _frames(fig) -> tuple[list, list, object]:
+    """The panels' and their legends' window extents after drawing, and the renderer."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    return ([ax.get_window_extent(r) for ax in fig.axes],
+            [ax.get_legend().get_window_extent(r) for ax in fig.axes], r)  # fmt: skip
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_curve_figures_put_their_legends_beside_the_panels(tmp_path: Path, monkeypatch):
+    """Every curve figure of chapter 4 (a grid experiment's curves against trials and
+    updates, fig. 4.5's panels, fig. 4.15's runs): each legend right of its panel, over no
+    panel, so no curve is hidden; each panel titled by its run's group."""
+    figs = _capture_figures(monkeypatch, rep)
+    with ResultStore(tmp_path / "r.db") as store:
+        _sweep(store, "fig4.4", 1, 300)  # fig4.5's and fig4.15's gamma=0.99 runs among them
+        _sweep(store, "fig4.15", 1, 300)
+        for eid in ("fig4.4", "fig4.5", "fig4.15"):
+            exp = ex.get_experiment(eid)
+            rep.write_report(exp, rep.collect(exp, store, runs=1, trials=300), tmp_path / eid)
+    curves = {n: f for n, f in figs.items() if n.startswith(("fig4.4_curves", "fig4.5", "fig4.15"))}
+    assert set(curves) == {"fig4.4_curves.png", "fig4.4_curves_by_updates.png", "fig4.5.png",
+                           "fig4.15.png"}  # fmt: skip
+    for name, fig in curves.items():
+        frames, legends, _ = _frames(fig)
+        for leg, frame in zip(legends, frames, strict=True):
+            assert leg.x0 >= frame.x1, name
+            assert not any(_overlap(leg, f) for f in frames), name
+            assert leg.x1 <= fig.bbox.x1, name
+    titles = [ax.get_title() for ax in curves["fig4.4_curves.png"].axes]
+    assert titles == list(ex.RULES)
+    assert [t.get_text() for t in curves["fig4.15.png"].axes[1].get_legend().get_texts()] == [
+        "payoff", "steps/200",
+    ]  # fmt: skip
+    # fig. 4.5: a column per group, payoff above steps
+    f45 = curves["fig4.5.png"]
+    assert [ax.get_title() for ax in f45.axes] == [
+        "modified: payoff", "q-lambda: payoff", "modified: steps/200", "q-lambda: steps/200",
+    ]  # fmt: skip
+    assert len({round(f.x0) for f in _frames(f45)[0]}) == 2
 
 
 def test_missing_runs_names_the_command_that_works(tmp_path: Path):
@@ -279,6 +345,37 @@ def test_robot_trajectories_figure():
         robot_trajectories(40, [np.zeros((3, 4))], title="t")
     with pytest.raises(ValueError, match="labels"):
         robot_trajectories(40, paths, title="t", labels=["one"])
+
+
+def test_robot_trajectories_legend_says_what_the_marks_are():
+    """The start circle (and heading arrow) and the end dot are in the legend, the end
+    dot with how the trials ended; the legend stands below the room, the title and the
+    legend inside the picture."""
+    from sarsalab.report.robot_runs import picture_outcomes
+
+    paths = [
+        np.array([[5, 5, 0.0], [10, 12, 0.3], [20, 30, 0.3]]),
+        np.array([[30, 5, 1.0], [35, 35, 1.0]]),
+        np.array([[8, 30, 0.0], [9, 31, 0.0]]),
+    ]
+    title = "fig4.11: hand-built room (cluttered) (quick scale, 1 robot(s) per cell, crash test"
+    fig = robot_trajectories(40, paths, title=title, goals=[(35, 35)],
+                             outcomes=["goal", "timeout", "goal"])  # fmt: skip
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts == ["goal", "start (arrow: heading)", "end of the trial: 2 goal, 1 time-out"]
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    ax, leg = fig.axes[0].get_window_extent(r), fig.legends[0].get_window_extent(r)
+    assert leg.y1 <= ax.y0 and leg.y0 >= 0
+    assert fig.axes[0].title.get_window_extent(r).y1 <= fig.bbox.y1
+    # no outcomes, no headings; the catcher's one trial counts a goal as a catch
+    fig = robot_trajectories(40, [p[:, :2] for p in paths], title="t")
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "start", "end of the trial (goal, crash or time-out)",
+    ]  # fmt: skip
+    assert picture_outcomes({"labels": ["target", "catcher"], "outcomes": ["goal"]}) == ["caught"]
+    assert picture_outcomes({"labels": None, "outcomes": ["goal", "crash"]}) == ["goal", "crash"]
 
 
 # --------------------------------------------------------------------------- the real learner
@@ -329,7 +426,7 @@ def test_real_evaluation_and_picture_reports(tmp_path: Path):
         params, n_rooms=1000, max_steps=200, temperature=0.0, seed=stored[False].config["seed"],
     )  # fmt: skip
     assert s6["rows"][0]["goal"]["mean"] == direct["goal"]
-    assert "crash test forward" in rep.format_table(s6)
+    assert "crash test rays" in rep.format_table(s6)
     files = {p.name for p in rep.write_report(ex.get_experiment("table4.8"), d6, tmp_path)}
     assert files == {"table4.8.csv", "table4.8.json"}
     for eid, data in pics.items():

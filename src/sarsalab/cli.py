@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from sarsalab import __version__
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT
 from sarsalab.experiments.store import DEFAULT_STORE
 
 EXIT_BAD_INPUT = 2
@@ -25,17 +26,20 @@ EXIT_BAD_INPUT = 2
 def _scale(chapter, args) -> dict:
     """The chapter's scale dict from the scale options given (see Chapter.scale)."""
     return chapter.scale(
-        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials, crash=args.crash
-    )
+        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials, crash=args.crash,
+        crash_radius=args.crash_radius, angle_coding=args.angle_coding,
+    )  # fmt: skip
 
 
-_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "seed")
+_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "crash_radius", "angle_coding",
+                  "seed")  # fmt: skip
 _DEFAULT_OUT = "sarsalab-report"
 
 
 def _scale_given(args) -> bool:
     """True if any option that selects a set of runs (``--scale``, ``--runs``, ``--epochs``,
-    ``--trials``, ``--crash``, ``--seed``) was given; their defaults are None for this."""
+    ``--trials``, ``--crash``, ``--crash-radius``, ``--angle-coding``, ``--seed``) was
+    given; their defaults are None for this."""
     return any(getattr(args, opt, None) is not None for opt in _SCALE_OPTIONS)
 
 
@@ -51,10 +55,10 @@ def _same_options(args) -> str:
     parts = []
     if args.scale not in (None, "paper"):
         parts.append(f"--scale {args.scale}")
-    for opt in ("runs", "epochs", "trials", "crash"):
+    for opt in ("runs", "epochs", "trials", "crash", "crash_radius", "angle_coding"):
         val = getattr(args, opt, None)
         if val is not None:
-            parts.append(f"--{opt} {val}")
+            parts.append(f"--{opt.replace('_', '-')} {val}")
     if args.seed:
         parts.append(f"--seed {args.seed}")
     if not parts:
@@ -232,6 +236,34 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_readings(args) -> int:
+    """The crash or angle readings of the robot world scored against the thesis from the
+    stored sweeps of each reading (docs/readings.md); the missing ones' run commands."""
+    from sarsalab.chapters import CHAPTERS
+    from sarsalab.experiments.store import ResultStore
+    from sarsalab.io import write_json
+    from sarsalab.report.readings import format_readings, score_readings
+    from sarsalab.validation import ConfigError
+
+    if args.which == "crash" and (args.crash is not None or args.crash_radius is not None):
+        raise ConfigError("--crash and --crash-radius choose the crash test of `readings angle`")
+    scale = CHAPTERS["chapter4"].scale(
+        args.scale, runs=args.runs, trials=args.trials, crash=args.crash,
+        crash_radius=args.crash_radius,
+    )  # fmt: skip
+    if not Path(args.store).exists():
+        raise FileNotFoundError(f"no results store at {args.store}")
+    with ResultStore(args.store) as store:
+        res = score_readings(
+            args.which, store, runs=scale["runs"], trials=scale["trials"],
+            base_seed=_base_seed(args), crash=scale["crash"],
+            crash_radius=scale.get("crash_radius", 1.0),
+        )  # fmt: skip
+    out = Path(args.out) / f"readings-{args.which}"
+    res["files"] = [str(write_json(out / f"readings-{args.which}.json", res))]
+    return _emit(args, res, format_readings)
+
+
 def cmd_bench(args) -> int:
     from sarsalab.bench import bench_racetrack, format_bench
     from sarsalab.validation import check_int
@@ -265,8 +297,9 @@ def cmd_demo(args) -> int:
 
 
 _RACETRACK_ONLY = ("track", "tau", "threshold", "policy")
-_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "jump", "hidden", "architecture",
-               "max_steps", "world_kind", "learner", "task")  # fmt: skip
+_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "crash_radius", "angle_coding",
+               "jump", "hidden", "architecture", "max_steps", "world_kind", "learner",
+               "task")  # fmt: skip
 
 
 def _refuse_other_world(args, names: tuple[str, ...], world: str, other: str) -> None:
@@ -344,7 +377,9 @@ def cmd_train_robot(args) -> int:
     task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
     world = RobotWorld(
         kind=args.world_kind or "training",
-        crash=args.crash or "forward",
+        crash=args.crash or CRASH_DEFAULT,
+        crash_radius=1.0 if args.crash_radius is None else args.crash_radius,
+        angle_coding=args.angle_coding or "clamped",
         damaged=bool(args.damaged_sensor),
         max_steps=200 if args.max_steps is None else args.max_steps,
         jump=bool(args.jump),
@@ -451,15 +486,17 @@ def _world_for_evaluation(ctrl, args):
     user asks for."""
     from sarsalab.envs.robot import RobotWorld
 
-    w = dict(ctrl.world)
+    w = RobotWorld.from_dict(dict(ctrl.world)).to_dict()
     kind = args.world_kind or "training"
     if args.room_file:
         kind = "file"
     defaults = RobotWorld(kind=kind, room_file=args.room_file).to_dict()
-    keep = {"crash", "damaged", "jump", "task"}  # the robot's make-up; the room is `kind`'s
+    # the robot's make-up; the room is `kind`'s
+    keep = {"crash", "crash_radius", "angle_coding", "damaged", "jump", "task"}
     w = {**defaults, **{k: v for k, v in w.items() if k in keep}}
-    if args.crash:
-        w["crash"] = args.crash
+    for name in ("crash", "crash_radius", "angle_coding"):
+        if getattr(args, name) is not None:
+            w[name] = getattr(args, name)
     if args.max_steps is not None:
         w["max_steps"] = args.max_steps
     return RobotWorld(**w)
@@ -519,6 +556,12 @@ def format_evaluation(o: dict) -> str:
     head = (
         f"{o['controller']}: {o['n_rooms']} new {w['kind']} rooms, max {w['max_steps']} steps, "
         f"T = {o['temperature']}, crash test {w['crash']}"
+        + (f" (radius {w['crash_radius']:g})" if w.get("crash_radius", 1.0) != 1.0 else "")
+        + (
+            f", angle coding {w['angle_coding']}"
+            if w.get("angle_coding", "clamped") != "clamped"
+            else ""
+        )
         + (", damaged goal-angle sensor" if w["damaged"] else "")
         + (f", target speed {o['target_speed']}" if o["target_speed"] is not None else "")
     )
@@ -578,17 +621,32 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
         help="robot: trials of a run the thesis trains for 30,000 (overrides the scale; "
         "schedule, window and the 50,000-trial runs scale with it)",
     )
-    p.add_argument(
-        "--crash",
-        choices=["forward", "proximity"],
-        help="robot: the crash test (NOTES.md's two readings; default forward)",
-    )
+    _add_readings(p, "robot: ", CRASH_DEFAULT)
     p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
         default=DEFAULT_STORE,
         help="SQLite results store (default ./sarsalab-results.db)",
     )
+
+
+def _add_readings(p, prefix: str, default: str) -> None:
+    """--crash, --crash-radius and --angle-coding: the readings of the robot world that
+    the thesis leaves open (src/sarsalab/envs/robot/__init__.py defines each)."""
+    from sarsalab.envs.robot import ANGLE_CODINGS, CRASH_MODES
+
+    p.add_argument(
+        "--crash", default=None, choices=CRASH_MODES,
+        help=f"{prefix}the crash test (default {default})",
+    )  # fmt: skip
+    p.add_argument(
+        "--crash-radius", type=float, default=None,
+        help=f"{prefix}the crash test's radius (default 1, A.2's 'within 1 unit')",
+    )  # fmt: skip
+    p.add_argument(
+        "--angle-coding", default=None, choices=ANGLE_CODINGS,
+        help=f"{prefix}how the goal angle feeds its six inputs (default clamped)",
+    )  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -650,6 +708,38 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
     p.set_defaults(fn=cmd_report)
+
+    p = sub.add_parser(
+        "readings",
+        help="the robot world's crash or angle readings scored against the thesis",
+        description="Each reading's tables (crash: 4.2, 4.6, 4.8, 4.9; angle: 4.4, 4.7 and, "
+        "for the literal coding, 4.2) from the store, scored against the thesis as "
+        "docs/readings.md fixes; the runs a reading lacks are listed with the command that "
+        "makes them.",
+    )
+    p.add_argument("which", choices=["crash", "angle"], help="which readings")
+    p.add_argument("--scale", default=None, help="paper (default) or quick")
+    p.add_argument("--runs", type=int, help="robots per cell (default the scale's)")
+    p.add_argument("--trials", type=int, help="trials of a 30,000-trial run (default the scale's)")
+    p.add_argument("--seed", type=int, default=None, help="base seed of the sweeps (default 0)")
+    from sarsalab.envs.robot import CRASH_MODES
+
+    p.add_argument(
+        "--crash",
+        default=None,
+        choices=CRASH_MODES,
+        help="angle: the crash test to compare the codings with (default forward)",
+    )
+    p.add_argument(
+        "--crash-radius",
+        type=float,
+        default=None,
+        help="angle: the crash test's radius (default 1)",
+    )
+    p.add_argument("--store", default=DEFAULT_STORE, help="SQLite results store")
+    p.add_argument("--out", default=_DEFAULT_OUT, help="output folder (default ./sarsalab-report)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(fn=cmd_readings)
 
     p = sub.add_parser("bench", help="steps per second, compiled vs plain Python")
     p.add_argument("target", choices=["racetrack", "robot"], help="what to measure")
@@ -742,10 +832,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--damaged-sensor", action="store_true",
         help="goal angle without the mod (section 4.4.1)",
     )  # fmt: skip
-    g.add_argument(
-        "--crash", default=None, choices=["forward", "proximity"],
-        help="crash test (default forward; see NOTES.md)",
-    )  # fmt: skip
+    _add_readings(g, "", CRASH_DEFAULT)
     g.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
     g.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
     g.add_argument(
@@ -780,10 +867,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--target-speed", type=float, default=None,
             help="catcher task: the target robot's speed as a fraction of d",
         )  # fmt: skip
-        p.add_argument(
-            "--crash", default=None, choices=["forward", "proximity"],
-            help="crash test (default: the controller's)",
-        )  # fmt: skip
+        _add_readings(p, "", "the controller's")
         p.add_argument("--seed", type=int, default=0, help="seed of the rooms (default 0)")
         p.add_argument("--json", action="store_true", help="print JSON")
 

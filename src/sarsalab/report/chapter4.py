@@ -18,6 +18,7 @@ import numpy as np
 from sarsalab.experiments.chapter4 import (
     BLOCK,
     CONTOUR_LEVELS,
+    CRASH_DEFAULT,
     TRAINING_ROOM,
     EvalSpec,
     Experiment,
@@ -25,6 +26,7 @@ from sarsalab.experiments.chapter4 import (
     experiment_configs,
     make_controller,
     scaled,
+    world_readings,
 )
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
@@ -43,6 +45,7 @@ from sarsalab.report.robot_runs import (
     grid_groups,
     mean_sd,
     nan_none,
+    picture_outcomes,
     picture_record,
     read_runs,
     scale_note,
@@ -81,18 +84,22 @@ def collect(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> Chapter4Data:
     """Read every run of the experiment from the store (MissingRuns naming the ``sarsalab
     run`` command if any is absent) and compute its evaluations and trajectories from the
     stored weights."""
-    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
+    readings = world_readings(crash, crash_radius, angle_coding)
+    extra = {k: v for k, v in readings.items() if k != "crash"}
+    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, **readings)
     out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
-        crash=crash,
+        crash=crash, readings=extra,
     )  # fmt: skip
     seeds = [c["seed"] for c in configs[exp.runs[0].label]]
-    data = Chapter4Data(out, runs, trials, base_seed, crash, seeds)
+    data = Chapter4Data(out, runs, trials, base_seed, crash, seeds, extra)
     if exp.evaluation is not None:
         data.evaluations = _evaluate(exp.evaluation, out[exp.evaluation.run])
     for pic in exp.pictures:
@@ -113,7 +120,7 @@ def _eval_world(config: dict, kind: str, max_steps: int):
     w.update(kind=kind, max_steps=int(max_steps))
     if kind == "training":
         w.update(TRAINING_ROOM)
-    return RobotWorld(**w)
+    return RobotWorld.from_dict(w)
 
 
 def _evaluate(ev: EvalSpec, rd: RunData) -> list[dict]:
@@ -400,6 +407,7 @@ def _picture_files(exp, data, out: Path) -> list[Path]:
                 goals=room["goals"],
                 labels=room["labels"],
                 markers=["+", "x"] if catcher and len(room["paths"]) == 2 else None,
+                outcomes=picture_outcomes(room),
             )
             suffix = pic.name + (f"_{room['room']}" if room["room"] else "")
             written.append(save_figure(fig, out / f"{exp.id}_{suffix}.png"))

@@ -22,10 +22,12 @@ the 36 cells, the best cell and the cells where it is at least as good are given
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT, world_readings
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
     Experiment5,
@@ -50,6 +52,7 @@ from sarsalab.report.robot_runs import (
 )
 
 __all__ = [
+    "GROUPED_PARTITION_NOTE",
     "LIMIT",
     "SINGLE",
     "MissingRuns",
@@ -61,6 +64,25 @@ __all__ = [
 
 SINGLE = 0.9
 LIMIT = 0.1
+
+#: how the partition remedy is drawn for grouped Q-AHC: the learner's choice (option i is
+#: steering element i with speed element i, element i of a component confined to the i-th
+#: third of its range), stated wherever the report shows a grouped partition group
+GROUPED_PARTITION_NOTE = (
+    "Grouped Q-AHC partition (our choice; the thesis does not say how): option i pairs "
+    "steering element i, confined to the i-th third of the turn range counted from -15 deg, "
+    "with speed element i, confined to the i-th third of the speed range counted from 0, so "
+    "the thesis's grouped actions (-theta, d) and (+theta, 0) are out of reach."
+)
+
+
+def partition_note(exp: Experiment5, group: str) -> str | None:
+    """:data:`GROUPED_PARTITION_NOTE` if ``group`` is grouped Q-AHC with the partition
+    remedy, else None."""
+    specs = exp.group_runs(group)
+    if not specs or specs[0].learner != "grouped-q-ahc":
+        return None
+    return GROUPED_PARTITION_NOTE if dict(specs[0].options).get("partition") else None
 
 
 def _available_view(exp: Experiment5) -> Experiment5:
@@ -86,17 +108,21 @@ def collect(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> RobotData:
     """Read every runnable run of the experiment from the store (MissingRuns naming the
     ``sarsalab run`` command if any is absent)."""
-    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, crash=crash)
+    readings = world_readings(crash, crash_radius, angle_coding)
+    extra = {k: v for k, v in readings.items() if k != "crash"}
+    configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, **readings)
     out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,
-        crash=crash,
+        crash=crash, readings=extra,
     )  # fmt: skip
     first = next(iter(configs.values()))
-    return RobotData(out, runs, trials, base_seed, crash, [c["seed"] for c in first])
+    return RobotData(out, runs, trials, base_seed, crash, [c["seed"] for c in first], extra)
 
 
 # --------------------------------------------------------------------------------------------
@@ -225,7 +251,8 @@ def _comparisons(exp: Experiment5, groups: list[dict]) -> list[dict]:
 def summary(exp: Experiment5, data: RobotData) -> dict:
     """The numbers of the report, as a JSON-able dict: chapter 4's grid summary of the
     runnable groups, plus ``unavailable``, ``levels``, ``marked``, ``policy``,
-    ``comparisons`` and ``thesis_best``."""
+    ``comparisons``, ``thesis_best`` and ``notes`` (the report's own readings, e.g.
+    :data:`GROUPED_PARTITION_NOTE`)."""
     view = _available_view(exp)
     summ = {**summary_head(view, data), "groups": grid_groups(view, data)}
     best = dict(exp.thesis_best)
@@ -239,6 +266,9 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
     summ["levels"] = list(exp.levels) if exp.levels else None
     summ["unavailable"] = _unavailable_groups(exp)
     summ["policy"] = _policy_summary(view, data, marked)
+    notes = list(dict.fromkeys(n for g in view.groups if (n := partition_note(exp, g))))
+    if notes:  # (only where there is one: the JSON of every other report is as before)
+        summ["notes"] = notes
     summ["comparisons"] = _comparisons(exp, summ["groups"])
     summ["scale"]["selection_block"] = next(
         (c[0].get("selection_block") for c in
@@ -252,12 +282,17 @@ def summary(exp: Experiment5, data: RobotData) -> dict:
 
 
 def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
+    """The policy picture of one group: the selection frequencies of the '+' cell's robot
+    (left) and every robot's final mean action per element (right), coloured by the policy
+    analysis's reading of that robot; both legends stand below their axes, so that they
+    hide no point or curve."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
-    fig = Figure(figsize=(11, 4.2))
+    fig = Figure(figsize=(11, 5.6), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     mk = pol["marked"]
     spec = next(s for s in exp.group_runs(pol["group"])
@@ -272,25 +307,74 @@ def _policy_figure(exp, data, pol: dict, out: Path) -> Path:
     ax1.set_xlabel("trials")
     ax1.set_ylabel("fraction of steps selected")
     ax1.set_title(f"selection, eta {mk['eta']:g}, lambda {mk['lambda']:g}", fontsize=9)
-    ax1.legend(fontsize=7)
+    ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+               ncols=min(2, sel.shape[1]), frameon=False)  # fmt: skip
     comps = ("steering", "speed")
+    multi = pol["single_element"] is not None  # one option (AHC): nothing is selected
+    kinds = _POLICY_KINDS if multi else _ONE_OPTION_KIND
     for r in pol["per_robot"]:
         fr = r["mean_action_fractions"]
+        kind = (
+            "one" if not multi else "single" if r["single"] else "q" if r["q_like"] else "neither"
+        )
         for e, v in enumerate(fr):
             if v is None:
                 continue
-            ax2.plot(e + 0.25 * (r["lambda"] - 0.5), v, "o", ms=3,
-                     color="C3" if r["single"] else "C0" if r["q_like"] else "0.5")  # fmt: skip
+            ax2.plot(e + 0.25 * (r["lambda"] - 0.5), v, "o", ms=3, color=kinds[kind][0])
     ax2.set_xticks(range(len(res["element_component"])))
     ax2.set_xticklabels([f"{e}\n{comps[c]}" for e, c in enumerate(res["element_component"])])
     ax2.set_ylim(-0.03, 1.03)
     ax2.set_ylabel("mean action (fraction of range)")
-    ax2.set_title("final mean action per element, all cells (red: single element, "
-                  "blue: Q-like)", fontsize=9)  # fmt: skip
+    ax2.set_title("final mean action per element, one point per robot of every cell\n"
+                  "(within an element, from left to right: lambda 0 to 1)", fontsize=9)  # fmt: skip
+    handles = [Line2D([], [], linestyle="", marker="o", ms=4, color=colour,
+                      label=textwrap.fill(text, 70, subsequent_indent="  "))
+               for colour, text in kinds.values()]  # fmt: skip
+    ax2.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+               frameon=False)  # fmt: skip
     fig.suptitle(f"{exp.id} {pol['group']}: policy analysis ({scale_note(data)})",
                  fontsize=10)  # fmt: skip
-    fig.tight_layout()
+    note = partition_note(exp, pol["group"])
+    if note:
+        fig.supxlabel(textwrap.fill(note, 150), fontsize=8, gid="caption")
     return save_figure(fig, out / f"{exp.id}_{pol['group'].replace(' ', '_')}_policy.png")
+
+
+#: the policy picture's point colours and what they mean (chapter 5's module docstring)
+_POLICY_KINDS = {
+    "single": ("C3", f"single element: one option took at least {SINGLE:.0%} of the steps "
+                     "of the success window"),
+    "q": ("C0", f"Q-like: no option took {SINGLE:.0%} of the steps, and some component has "
+                f"elements at both ends of its range (one within {LIMIT:.0%} of each end)"),
+    "neither": ("0.5", f"neither: no option took {SINGLE:.0%} of the steps, and no component "
+                       "has elements at both ends"),
+}  # fmt: skip
+_ONE_OPTION_KIND = {
+    "one": ("0.3", "a robot: one option, so nothing is selected (no single-element or "
+                   "Q-like reading)"),
+}  # fmt: skip
+
+
+def _curve_panels(exp: Experiment5, marked: list) -> tuple[list, int | None]:
+    """The runs of the curves figure, one panel each, and its columns: for a remedy, one
+    row per remedied learner (remedied, plain, fixed-action reference: the reference is
+    drawn again in each row that compares with it), three columns; otherwise the runs in
+    order and the default layout."""
+    by_group = {s.group: s for s in marked}
+    rows: dict[str, list[str]] = {}
+    for g, ref in exp.compare:
+        rows.setdefault(g, [g]).append(ref)
+    if not rows:
+        return marked, None
+    ordered = []
+    for first, *refs in rows.values():
+        learner = exp.group_runs(first)[0].learner
+        # the plain learner (the remedied one without the remedy) before the fixed reference
+        refs.sort(key=lambda r: exp.group_runs(r)[0].learner != learner)
+        ordered.append([first, *refs])
+    if not all(len(r) == 3 and all(x in by_group for x in r) for r in ordered):
+        return marked, None  # a group not run: the runs there are, in the default layout
+    return [by_group[x] for r in ordered for x in r], 3
 
 
 def write_report(exp: Experiment5, data: RobotData, out: Path) -> list[Path]:
@@ -304,10 +388,11 @@ def write_report(exp: Experiment5, data: RobotData, out: Path) -> list[Path]:
         written += contour_files(exp.id, summ["groups"], data, out, levels=exp.levels, marked=mark)
         marked = [s for s in view.runs if (s.eta, s.lam) == mark]
         if marked:
+            panels, ncols = _curve_panels(exp, marked)
             fig = training_curves(
-                data, marked,
+                data, panels,
                 f"{exp.id}: eta {summ['marked']['eta']:g}, lambda {summ['marked']['lambda']:g}"
-                f"\n({scale_note(data)})", by_updates=False,
+                f"\n({scale_note(data)})", by_updates=False, ncols=ncols,
             )  # fmt: skip
             written.append(save_figure(fig, out / f"{exp.id}_curves.png"))
             written.append(curves_csv(data, marked, out / f"{exp.id}_curves.csv"))
@@ -352,6 +437,8 @@ def format_table(summ: dict) -> str:
                          f"(thesis about {g['thesis_best_payoff']:.2f})")  # fmt: skip
     for u in summ["unavailable"]:
         lines.append(f"not run: {u['group']}: {u['reason']}")
+    for note in summ.get("notes", ()):
+        lines += ["", note]
     if summ["policy"]:
         lines += [
             "",

@@ -24,15 +24,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from sarsalab.experiments.chapter4 import ETAS, LAMBDAS, SCALES
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT, ETAS, LAMBDAS, SCALES
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv
+from sarsalab.report.intervals import interval
 from sarsalab.report.plots import Curve, contour_grid, learning_curves, robot_trajectories
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "grid_groups",
     "mean_sd",
     "nan_none",
+    "picture_outcomes",
     "picture_record",
     "read_runs",
     "run_command",
@@ -156,6 +158,8 @@ class RobotData:
     base_seed: int
     crash: str
     seeds: list[int]
+    #: the world's other readings when they are not the default: crash_radius, angle_coding
+    readings: dict = field(default_factory=dict)
 
     @property
     def scale(self) -> str:
@@ -176,7 +180,9 @@ def run_command(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = "forward",
+    crash: str = CRASH_DEFAULT,
+    crash_radius: float = 1.0,
+    angle_coding: str = "clamped",
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs."""
     parts = ["sarsalab", "run", eid]
@@ -197,14 +203,28 @@ def run_command(
             parts += ["--runs", str(runs)]
     if base_seed:
         parts += ["--seed", str(base_seed)]
-    if crash != "forward":
+    if crash != CRASH_DEFAULT:
         parts += ["--crash", crash]
+    if crash_radius != 1.0:
+        parts += ["--crash-radius", f"{crash_radius:g}"]
+    if angle_coding != "clamped":
+        parts += ["--angle-coding", angle_coding]
     return " ".join(parts)
+
+
+def readings_text(crash: str, readings: dict) -> str:
+    """``crash test C`` with the radius and the angle coding when not the default."""
+    text = f"crash test {crash}"
+    if "crash_radius" in readings:
+        text += f" (radius {readings['crash_radius']:g})"
+    if "angle_coding" in readings:
+        text += f", angle coding {readings['angle_coding']}"
+    return text
 
 
 def read_runs(
     eid: str, specs: Sequence[RobotRun], configs: dict[str, list[dict]], store: ResultStore,
-    *, runs: int, trials: int, base_seed: int, crash: str,
+    *, runs: int, trials: int, base_seed: int, crash: str, readings: dict | None = None,
 ) -> dict[str, RunData]:  # fmt: skip
     """The stored runs of every spec whose label ``configs`` holds, or MissingRuns naming
     the command that makes the missing ones."""
@@ -223,13 +243,15 @@ def read_runs(
             spec, cs, [dict(r.result) for r in rows], [r.status for r in rows]
         )
     if missing:
+        extra = readings or {}
         cmd = run_command(
-            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash
-        )
+            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash,
+            **extra,
+        )  # fmt: skip
         raise MissingRuns(
             f"the store {store.path} lacks {missing} of the {total} run(s) of {eid} at "
             f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
-            f"crash test {crash}, base seed {base_seed}); run `{cmd}` first"
+            f"{readings_text(crash, extra)}, base seed {base_seed}); run `{cmd}` first"
         )
     return out
 
@@ -269,6 +291,7 @@ def summary_head(exp: RobotExperiment, data: RobotData) -> dict:
             "base_seed": data.base_seed,
             "seeds": data.seeds,
             "crash": data.crash,
+            **data.readings,
             "window": cfg["window"],
             "t_trials": cfg["params"]["t_trials"],
         },
@@ -317,6 +340,10 @@ def grid_groups(exp: RobotExperiment, data: RobotData) -> list[dict]:
             "thesis": dict(zip(("successful", "updates_millions", "trial_length"),
                                thesis[g], strict=True)) if g in thesis else None,
         }  # fmt: skip
+        if k > 1:  # 95 % intervals over the seeds (sarsalab.report.intervals)
+            row["successful_interval"] = interval(
+                counts, thesis[g][0] if g in thesis and thesis[g][0] is not None else None
+            )
         groups.append(row)
     return groups
 
@@ -328,8 +355,8 @@ def grid_groups(exp: RobotExperiment, data: RobotData) -> list[dict]:
 def scale_note(data: RobotData) -> str:
     """The scale in a few words, for figure titles."""
     return (
-        f"{data.scale} scale, {data.n_runs} robot(s) per cell, crash test {data.crash}, "
-        f"base seed {data.base_seed}"
+        f"{data.scale} scale, {data.n_runs} robot(s) per cell, "
+        f"{readings_text(data.crash, data.readings)}, base seed {data.base_seed}"
     )
 
 
@@ -361,28 +388,54 @@ def training_curves(
     *,
     by_updates: bool,
     panels: Sequence[Sequence[str]] | None = None,
+    ncols: int | None = None,
 ):
-    """The training curves of ``specs`` as the thesis draws them: one panel per spec with
-    its payoff and (dashed) steps/200, or for ``panels`` (groups of run labels) one payoff
-    panel and one steps panel per group; against trials or (``by_updates``) updates."""
-    curves, groups = [], []
+    """The training curves of ``specs`` as the thesis draws them: one panel per spec, titled
+    by its group, with its payoff and (dashed) steps/200, or for ``panels`` (groups of run
+    labels) one payoff panel and one steps panel per group; against trials or
+    (``by_updates``) updates.  A spec may be given more than once (a reference drawn
+    beside each run compared with it).
+
+    Every legend stands to the right of its panel, outside the axes, so that no curve is
+    hidden.  The panels fill a grid of ``ncols`` columns (default: one column for up to
+    three panels, else two; with ``panels``, one column per group, payoff in the first
+    row and steps in the second)."""
+    curves, groups, titles, names = [], [], [], {}
+    seen: set[str] = set()
     for spec in specs:
         name = spec.group if panels is None else spec.label
         pair = _curve_pair(data.runs[spec.label], name, by_updates=by_updates,
                            dotted=panels is None)  # fmt: skip
-        curves += pair
+        if pair[0].label not in seen:
+            seen.add(pair[0].label)
+            curves += pair
         if panels is None:
             groups.append([c.label for c in pair])
+            titles.append(spec.group)
+            names.update({pair[0].label: "payoff", pair[1].label: "steps/200"})
     if panels is not None:
-        groups = [[f"{lab} {what}" for lab in p] for what in ("payoff", "steps/200")
-                  for p in panels]  # fmt: skip
+        group_of = {spec.label: spec.group for spec in specs}
+        for what in ("payoff", "steps/200"):
+            for p in panels:
+                groups.append([f"{lab} {what}" for lab in p])
+                owners = list(dict.fromkeys(group_of[lab] for lab in p))
+                titles.append(f"{', '.join(owners)}: {what}")
+                for lab in p:  # the legend names the run within its panel's group
+                    short = lab.removeprefix(f"{group_of[lab]} ") if len(owners) == 1 else lab
+                    names[f"{lab} {what}"] = short or lab
+    if ncols is None:
+        ncols = len(panels) if panels is not None else 1 if len(groups) <= 3 else 2
     fig = learning_curves(
         curves,
         title=title,
         panels=groups,
+        panel_titles=titles,
         logy=False,
         xlabel="updates (millions)" if by_updates else "trials",
         ylabel="payoff; steps/200",
+        legend="outside",
+        ncols=ncols,
+        names=names,
     )
     for ax in fig.axes:
         ax.set_ylim(0.0, 1.05)
@@ -486,6 +539,13 @@ def picture_record(room: str, tr: dict, polygons=None) -> dict:
     }
 
 
+def picture_outcomes(room: dict) -> list[str]:
+    """How the trials of a :func:`picture_record` ended, as its legend counts them (the
+    catcher's one trial: a goal is a catch)."""
+    catcher = room["labels"] is not None
+    return [("caught" if catcher and str(o) == "goal" else str(o)) for o in room["outcomes"]]
+
+
 def trajectory_figure(tr: dict, *, title: str):
     """The picture of one trajectories answer (chapter 4's
     :func:`~sarsalab.learners.connectionist.trajectories` or chapter 5's
@@ -503,6 +563,7 @@ def trajectory_figure(tr: dict, *, title: str):
         goals=room["goals"],
         labels=room["labels"],
         markers=["+", "x"] if catcher else None,
+        outcomes=picture_outcomes(room),
     )
 
 
@@ -522,6 +583,15 @@ def format_count(ms: dict, k: int) -> str:
     return f"{ms['mean']:.0f}" if k == 1 else f"{ms['mean']:.1f} ± {ms['sd']:.1f}"
 
 
+def format_interval(iv: dict) -> str:
+    """``  95 % [lo, hi] thesis in|OUT`` of an :func:`~sarsalab.report.intervals.interval`."""
+    if iv["pi95"] is None:
+        return ""
+    lo, hi = iv["pi95"]
+    mark = {True: "in", False: "OUT", None: ""}[iv["thesis_inside"]]
+    return f"  95 % [{lo:.1f}, {hi:.1f}] {mark}".rstrip()
+
+
 def format_head(summ: dict) -> list[str]:
     """The first lines of a robot report's text: the experiment, the thesis's statement
     and the scale."""
@@ -534,9 +604,8 @@ def format_head(summ: dict) -> list[str]:
         f"scale {sc['name']}: {sc['robots_per_cell']} robot(s) per cell, trials "
         + ", ".join(f"{n:,}" for n in sorted(set(summ["n_trials"].values())))
         + f" (thesis 30,000 / 50,000), T over {sc['t_trials']:,} trials, success window "
-        f"{sc['window']:,}; crash test {sc['crash']}; base seed {sc['base_seed']} (run seeds "
-        + ", ".join(str(x) for x in sc["seeds"])
-        + ")",
+        f"{sc['window']:,}; {readings_text(sc['crash'], sc)}; base seed {sc['base_seed']} "
+        "(run seeds " + ", ".join(str(x) for x in sc["seeds"]) + ")",
         "",
     ]
 
@@ -558,12 +627,19 @@ def format_success(summ: dict) -> list[str]:
             f"{f(g['updates_millions'], '.2f', 14)}{f(th.get('updates_millions'), '.1f', 8)}"
             f"{f(g['trial_length'], '.1f', 14)}{f(th.get('trial_length'), '.1f', 8)}"
             + (f"  ({g['diverged']} diverged)" if g["diverged"] else "")
+            + (format_interval(g["successful_interval"]) if k > 1 else "")
         )
     lines.append("")
     lines.append(
         "successful: mean payoff > 0.98 over the last "
         f"{summ['scale']['window']:,} training trials"
-        + (" (mean ± sd over seeds of the count)" if k > 1 else "")
+        + (
+            " (mean ± sd over seeds of the count; then the 95 % prediction interval for "
+            "one robot per cell, as the thesis ran, and whether the thesis's count lies in "
+            "it: sarsalab.report.intervals)"
+            if k > 1
+            else ""
+        )
         + "; updates and trial length (mean steps per trial over that window) are means "
         "over the successful robots. Our updates are for our trial counts "
         f"({', '.join(f'{n:,}' for n in sorted(set(summ['n_trials'].values())))} trials)."
