@@ -226,3 +226,14 @@ def test_bench_reports_every_method_and_the_reference(capsys):
     modified = next(m for m in b["methods"] if m["method"] == "modified")
     ratio = modified["steps_per_second"] / b["python_reference"]["steps_per_second"]
     assert b["speedup_modified_vs_python"] == pytest.approx(ratio)
+
+
+def test_bench_robot_takes_the_crash_test(capsys):
+    """`bench robot --crash forward` measures the worlds of the releases before issue 12
+    (the JSON says which); the race track refuses the option in one line."""
+    args = ["bench", "robot", "--trials", "2", "--python-steps", "50", "--repeats", "1"]
+    assert main([*args, "--crash", "forward", "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)
+    assert b["world"].endswith("crash test forward") and len(b["methods"]) == 5
+    assert main(["bench", "racetrack", "--crash", "rays"]) == 2
+    assert "--crash applies to the robot only" in capsys.readouterr().err

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import platform
 import time
+from functools import partial
 
 import numpy as np
 
@@ -105,14 +106,18 @@ def _q_ahc_steps(n_trials: int, fn) -> int:
     return steps
 
 
-def bench_robot(n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int = 3) -> dict:
+def bench_robot(
+    n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int = 3, crash: str | None = None
+) -> dict:
     """Agent steps per second of the compiled robot learners (on-line Modified Q and
     backward replay, six 26-3-1 networks, one core) beside the plain-NumPy on-line step
-    (the twin the tests check the compiled learner against)."""
+    (the twin the tests check the compiled learner against), in worlds with the crash test
+    ``crash`` (None: the default; `forward` measures the same work as releases before
+    issue 12)."""
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams, train_robot
 
-    world = RobotWorld()
+    world = RobotWorld() if crash is None else RobotWorld(crash=crash)
     rows = []
     for label, params in (
         ("on-line modified", MLPParams(rule="modified", method="online")),
@@ -133,10 +138,11 @@ def bench_robot(n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int =
     # chapter 5: steering-task Q-AHC (3 elements: 9 networks, Gaussian actions)
     from sarsalab.learners.actor_critic import bench_steps_q_ahc
 
-    bench_steps_q_ahc(n_trials=2)  # warm-up
+    bench_steps_q_ahc(n_trials=2, crash=world.crash)  # warm-up
     rows.append(
         _best_rate(
-            "steering q-ahc (3 elements)", lambda: _q_ahc_steps(n_trials, bench_steps_q_ahc),
+            "steering q-ahc (3 elements)",
+            lambda: _q_ahc_steps(n_trials, partial(bench_steps_q_ahc, crash=world.crash)),
             repeats,
         )
     )  # fmt: skip
@@ -155,7 +161,7 @@ def bench_robot(n_trials: int = 2_000, numpy_steps: int = 20_000, repeats: int =
     np_rate = done / dt
     online = rows[0]
     return {
-        "world": "training rooms (40 x 40, 4 obstacles), crash test forward",
+        "world": f"training rooms (40 x 40, 4 obstacles), crash test {world.crash}",
         "networks": "6 x 26-3-1, eta 2.0, lambda 0.25, gamma 0.99",
         "trials_per_method": n_trials,
         "repeats": repeats,

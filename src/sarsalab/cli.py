@@ -17,8 +17,9 @@ import time
 from pathlib import Path
 
 from sarsalab import __version__
-from sarsalab.experiments.chapter4 import CRASH_DEFAULT
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES
 from sarsalab.experiments.store import DEFAULT_STORE
+from sarsalab.validation import ConfigError
 
 EXIT_BAD_INPUT = 2
 
@@ -268,6 +269,8 @@ def cmd_bench(args) -> int:
     from sarsalab.bench import bench_racetrack, format_bench
     from sarsalab.validation import check_int
 
+    if args.target != "robot" and args.crash is not None:
+        raise ConfigError("--crash applies to the robot only (bench robot --crash ...)")
     if args.target == "robot":
         from sarsalab.bench import bench_robot, format_bench_robot
 
@@ -277,6 +280,7 @@ def cmd_bench(args) -> int:
                 "python-steps", 20_000 if args.python_steps is None else args.python_steps, 1
             ),
             repeats=check_int("repeats", args.repeats, 1),
+            crash=args.crash,
         )
         return _emit(args, b, format_bench_robot)
     b = bench_racetrack(
@@ -633,7 +637,7 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
 def _add_readings(p, prefix: str, default: str) -> None:
     """--crash, --crash-radius and --angle-coding: the readings of the robot world that
     the thesis leaves open (src/sarsalab/envs/robot/__init__.py defines each)."""
-    from sarsalab.envs.robot import ANGLE_CODINGS, CRASH_MODES
+    from sarsalab.envs.robot import ANGLE_CODINGS
 
     p.add_argument(
         "--crash", default=None, choices=CRASH_MODES,
@@ -722,8 +726,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", type=int, help="robots per cell (default the scale's)")
     p.add_argument("--trials", type=int, help="trials of a 30,000-trial run (default the scale's)")
     p.add_argument("--seed", type=int, default=None, help="base seed of the sweeps (default 0)")
-    from sarsalab.envs.robot import CRASH_MODES
-
     p.add_argument(
         "--crash",
         default=None,
@@ -758,6 +760,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=3,
         help="time each method this many times and keep the best (default 3)",
     )
+    p.add_argument(
+        "--crash", choices=CRASH_MODES, default=None,
+        help=f"robot: the worlds' crash test (default {CRASH_DEFAULT}; forward measures the "
+        "work of the releases before issue 12)",
+    )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(fn=cmd_bench)
 

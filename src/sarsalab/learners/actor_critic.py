@@ -1151,10 +1151,13 @@ def selection_blocks(selected: np.ndarray, block: int = 1000) -> np.ndarray:
     return np.array(rows).reshape(-1, selected.shape[1])
 
 
-def bench_steps_q_ahc(n_trials: int = 2000, seed: int = 0) -> tuple[int, float]:
+def bench_steps_q_ahc(
+    n_trials: int = 2000, seed: int = 0, crash: str | None = None
+) -> tuple[int, float]:
     """Agent steps and seconds of a steering-task Q-AHC training run of ``n_trials``
-    (the kernel loaded first; for ``sarsalab bench robot``)."""
-    world = RobotWorld(task="steering")
+    (the kernel loaded first; for ``sarsalab bench robot``), crash test ``crash`` (None:
+    the default)."""
+    world = RobotWorld(task="steering", **({} if crash is None else {"crash": crash}))
     params = ACParams(learner="q-ahc")
     train_ac(world, params, n_trials=1, seed=seed)
     res = train_ac(world, params, n_trials=n_trials, seed=seed)
