@@ -166,7 +166,9 @@ def score_readings(
     for reading, tables in plan:
         summs, missing = _summaries(reading, tables, store, runs=runs, trials=trials,
                                     base_seed=base_seed)  # fmt: skip
-        row = {"reading": reading.name, "options": reading.options(), "tables": {},
+        # the angle table names each coding (its crash test is the same for every row)
+        name = reading.name if which == "crash" else f"{reading.angle_coding} ({reading.crash})"
+        row = {"reading": name, "options": reading.options(), "tables": {},
                "missing": missing}  # fmt: skip
         for eid, summ in summs.items():
             row["tables"][eid] = table_score(summ)
