@@ -10,6 +10,11 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+# before numba is imported: the compiled kernels' cache, named by their sources (_cache.py)
+from sarsalab._cache import set_numba_cache_dir  # noqa: E402
+
+set_numba_cache_dir()
+
 from sarsalab.envs.racetrack import RaceTrack, Track, load_track  # noqa: E402
 from sarsalab.learners.tabular import TrainResult, evaluate_greedy, train  # noqa: E402
 from sarsalab.rules import RULES  # noqa: E402
