@@ -442,3 +442,25 @@ def test_real_evaluation_and_picture_reports(tmp_path: Path):
     # before training is the run's initial weights: the same room, a different path
     b, a = pics["fig4.9"].pictures
     assert b["rooms"][0]["goals"].tolist() == a["rooms"][0]["goals"].tolist()
+
+
+def test_evaluation_report_gives_intervals_over_controllers(tmp_path: Path):
+    """With K > 1 controllers an evaluation table gives each count's 95 % prediction
+    interval for one controller (report.intervals) and says whether the thesis's count lies
+    in it; with one controller it gives none (the JSON as before)."""
+    from sarsalab.report.intervals import interval
+
+    exp = ex.get_experiment("table4.6")
+    with ResultStore(tmp_path / "r.db") as store:
+        _sweep(store, "table4.6", 2, 30, run_fn=ex.run_config)
+        summ = rep.summary(exp, rep.collect(exp, store, runs=2, trials=30))
+        one = rep.summary(exp, rep.collect(exp, store, runs=1, trials=30))
+    for r in summ["rows"]:
+        for n in ("goal", "crash", "timeout"):
+            per_seed = [s[n] for s in r["per_seed"]]
+            assert r["intervals"][n] == interval(per_seed, r["thesis"][n])
+    assert all("intervals" not in r for r in one["rows"])
+    text = rep.format_table(summ)
+    assert (
+        "95 % prediction intervals for one controller" in text and "100 steps, T 0: goal [" in text
+    )

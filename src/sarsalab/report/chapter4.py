@@ -30,6 +30,7 @@ from sarsalab.experiments.chapter4 import (
 )
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.intervals import interval
 from sarsalab.report.plots import robot_trajectories
 from sarsalab.report.robot_runs import (
     RobotData,
@@ -333,6 +334,11 @@ def _eval_summary(exp: Experiment, data: RobotData) -> dict:
     for r in data.evaluations:
         key = (None, None, r["target_speed"]) if catcher else (r["max_steps"], r["T"], None)
         th = thesis.get(key)
+        extra = {}
+        if len(r["seeds"]) > 1:  # 95 % intervals over the controllers (report.intervals)
+            tdict = dict(zip(("payoff", "goal", "crash", "timeout"), th, strict=True)) if th else {}
+            extra["intervals"] = {n: interval([s[n] for s in r["seeds"]], tdict.get(n))
+                                  for n in ("goal", "crash", "timeout")}  # fmt: skip
         rows.append(
             {
                 "max_steps": r["max_steps"],
@@ -344,6 +350,7 @@ def _eval_summary(exp: Experiment, data: RobotData) -> dict:
                 "per_seed": r["seeds"],
                 "thesis": dict(zip(("payoff", "goal", "crash", "timeout"), th, strict=True))
                 if th else None,
+                **extra,
             }
         )  # fmt: skip
     return {
@@ -557,6 +564,21 @@ def _format_eval(summ: dict) -> list[str]:
         + (f"; means over {k} controllers" if k > 1 else "")
         + "; steps = mean steps per trial, to goal = over the trials that reached it"
     )
+    if k > 1:
+        lines += ["", "95 % prediction intervals for one controller (as the thesis ran), "
+                  "and whether the thesis's count lies in them:"]  # fmt: skip
+        for r in summ["rows"]:
+            key = (f"speed {r['target_speed']:g}" if catcher
+                   else f"{r['max_steps']} steps, T {r['T']:g}")  # fmt: skip
+            parts = []
+            for n in ("goal", "crash", "timeout"):
+                iv = r["intervals"][n]
+                if iv["pi95"] is None:
+                    continue
+                lo, hi = max(iv["pi95"][0], 0.0), iv["pi95"][1]  # (a count is not negative)
+                mark = {True: "in", False: "OUT", None: ""}[iv["thesis_inside"]]
+                parts.append(f"{goal if n == 'goal' else n} [{lo:.0f}, {hi:.0f}] {mark}".rstrip())
+            lines.append(f"  {key}: " + "; ".join(parts))
     return lines
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "format_cells",
     "format_count",
     "format_head",
+    "format_interval",
     "format_success",
     "format_value",
     "grid_csv",
