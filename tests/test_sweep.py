@@ -439,8 +439,9 @@ def test_bad_config_refused_before_running(store):
 
 SWEEP_SCRIPT = textwrap.dedent(
     """
-    import sys
+    import faulthandler, signal, sys
     import sweep_workers
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the tests' hang report
     from sarsalab.experiments.store import ResultStore
     from sarsalab.experiments.sweep import run_sweep
 
@@ -463,6 +464,20 @@ def _configs(log: Path) -> list[dict]:
 # The interruption tests run on both executors; Ray's share one pytest-xdist worker.
 def _on_ray(target: str):
     return pytest.param("ray", target, marks=pytest.mark.xdist_group("ray"), id="ray-" + target)
+
+
+def _communicate_or_report(proc) -> bytes:
+    """The sweep subprocess's stderr once it has exited; if it has not within the hang
+    guard, fail with where each of its threads stands (faulthandler, SIGUSR1)."""
+    try:
+        return proc.communicate(timeout=HANG_GUARD)[1]
+    except subprocess.TimeoutExpired:
+        os.kill(proc.pid, signal.SIGUSR1)
+        time.sleep(2.0)
+        os.killpg(proc.pid, signal.SIGKILL)
+        err = proc.communicate()[1].decode(errors="replace")
+        pytest.fail(f"the sweep did not exit within {HANG_GUARD:.0f} s of SIGINT; it stood at:\n"
+                    f"{err[-6000:]}")  # fmt: skip
 
 
 @pytest.fixture
@@ -635,7 +650,7 @@ def test_ctrl_c_stops_workers_and_resume_completes(sweep_proc, target):
         os.kill(proc.pid, signal.SIGINT)
     else:
         os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=HANG_GUARD)
+    err = _communicate_or_report(proc)
     assert proc.returncode != 0
     assert b"KeyboardInterrupt" in err, err.decode()
     assert b"SweepError" not in err, err.decode()
