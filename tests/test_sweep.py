@@ -442,6 +442,13 @@ SWEEP_SCRIPT = textwrap.dedent(
     import faulthandler, signal, sys
     import sweep_workers
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # the tests' hang report
+    # As a program started from a terminal: SIGINT with Python's handler and not blocked,
+    # whatever the pytest worker that starts us has (an ignored or a blocked SIGINT is
+    # inherited through fork and exec; a hang report showed a sweep that never saw it).
+    mask = sorted(int(x) for x in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+    print(f"inherited: SIGINT {signal.getsignal(signal.SIGINT)!r}, blocked {mask}", file=sys.stderr)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     from sarsalab.experiments.store import ResultStore
     from sarsalab.experiments.sweep import run_sweep
 
