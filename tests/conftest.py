@@ -54,3 +54,19 @@ def small() -> Track:
 @pytest.fixture(scope="session")
 def large() -> Track:
     return load_track("large")
+
+
+def capture_figures(monkeypatch, module) -> dict:
+    """The figures ``module`` saves through its ``save_figure`` (file name -> figure), still
+    written, for the report tests that look at a figure's layout."""
+    from pathlib import Path
+
+    figs = {}
+    real = module.save_figure
+
+    def save(fig, path, *args, **kw):
+        figs[Path(path).name] = fig
+        return real(fig, path, *args, **kw)
+
+    monkeypatch.setattr(module, "save_figure", save)
+    return figs

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+from conftest import capture_figures
 from sarsalab.envs.robot import CRASH, GOAL, action_bounds
 from sarsalab.experiments import chapter4 as ex4
 from sarsalab.experiments import chapter5 as ex
@@ -282,19 +283,6 @@ def test_sweep_report_numbers_follow_from_the_store(tmp_path):
     assert "not run" not in text and "beats" in text and "policy analysis" in text
 
 
-def _capture_figures(monkeypatch) -> dict:
-    """The figures the chapter-5 report saves itself (file name -> figure), still written."""
-    figs = {}
-    real = rep.save_figure
-
-    def save(fig, path, *args, **kw):
-        figs[Path(path).name] = fig
-        return real(fig, path, *args, **kw)
-
-    monkeypatch.setattr(rep, "save_figure", save)
-    return figs
-
-
 def _drawn(fig):
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
@@ -317,7 +305,7 @@ def partition_report(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("partition")
     scale = {"runs": 1, "trials": TINY}
     with pytest.MonkeyPatch.context() as mp:
-        figs = _capture_figures(mp)
+        figs = capture_figures(mp, rep)
         exp, _ = _sweep("rem5.partition", tmp / "p.db", **scale)
         with ResultStore(tmp / "p.db") as store:
             data = rep.collect(exp, store, **scale)
@@ -365,7 +353,7 @@ def test_policy_pictures_explain_their_points(partition_report):
 
 
 def test_one_option_policy_picture_says_nothing_is_selected(tmp_path, monkeypatch):
-    figs = _capture_figures(monkeypatch)
+    figs = capture_figures(monkeypatch, rep)
     scale = {"runs": 1, "trials": TINY}
     exp, _ = _sweep("fig5.4", tmp_path / "s.db", **scale)
     with ResultStore(tmp_path / "s.db") as store:

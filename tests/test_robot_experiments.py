@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+from conftest import capture_figures
 from sarsalab.envs.robot import CRASH, GOAL, TIMEOUT
 from sarsalab.experiments import chapter4 as ex
 from sarsalab.experiments.store import ResultStore, config_key
@@ -248,19 +249,6 @@ def test_contours_and_curve_reports(tmp_path: Path):
     assert {"fig4.15.png", "fig4.15.csv", "fig4.15.json"} <= files
 
 
-def _capture_figures(monkeypatch, module) -> dict:
-    """The figures ``module`` saves (file name -> figure), still written."""
-    figs = {}
-    real = module.save_figure
-
-    def save(fig, path, *args, **kw):
-        figs[Path(path).name] = fig
-        return real(fig, path, *args, **kw)
-
-    monkeypatch.setattr(module, "save_figure", save)
-    return figs
-
-
 def _frames(fig) -> tuple[list, list, object]:
     """The panels' and their legends' window extents after drawing, and the renderer."""
     canvas = FigureCanvasAgg(fig)
@@ -278,7 +266,7 @@ def test_curve_figures_put_their_legends_beside_the_panels(tmp_path: Path, monke
     """Every curve figure of chapter 4 (a grid experiment's curves against trials and
     updates, fig. 4.5's panels, fig. 4.15's runs): each legend right of its panel, over no
     panel, so no curve is hidden; each panel titled by its run's group."""
-    figs = _capture_figures(monkeypatch, rep)
+    figs = capture_figures(monkeypatch, rep)
     with ResultStore(tmp_path / "r.db") as store:
         _sweep(store, "fig4.4", 1, 300)  # fig4.5's and fig4.15's gamma=0.99 runs among them
         _sweep(store, "fig4.15", 1, 300)
