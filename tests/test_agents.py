@@ -7,57 +7,17 @@ accumulating agree on a path that never revisits a feature; a dutch step by hand
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from numba import njit
 
-from sarsalab.agents import Agent, DiscreteTable, GridTable, fit
-from sarsalab.agents.linear import Features
+from sarsalab.agents import Agent, DiscreteTable, GridTable, StateRows, fit
 from sarsalab.rules import RULES, lambda_returns, td_errors_py
 from sarsalab.validation import ConfigError
 
-#: the agent's kernels are compiled per featuriser and not cached on disk: one worker
-#: compiles them once for every file of the group
+#: one worker compiles the agent's kernels (one per featuriser kind) for every file of the
+#: group; the others then load them from numba's cache
 pytestmark = pytest.mark.xdist_group("agents")
-
-# --------------------------------------------------------------------------------------------
-# a dense featuriser of the tests' own: state s -> the row s of a fixed matrix
-
-
-@njit(cache=True)
-def _rows(obs, feat, idx_out, val_out):
-    fp, ip = feat.fp, feat.ip
-    s = int(obs[0])
-    k = ip[0]
-    for j in range(k):
-        idx_out[j] = j
-        val_out[j] = fp[s * k + j]
-    return k
-
-
-@dataclass(frozen=True)
-class Rows:
-    """Features of state s: row s of ``matrix`` (every feature active, real values)."""
-
-    matrix: np.ndarray
-
-    n_obs = 1
-    binary = False
-    kernel = staticmethod(_rows)
-
-    @property
-    def size(self) -> int:
-        return self.matrix.shape[1]
-
-    @property
-    def max_active(self) -> int:
-        return self.matrix.shape[1]
-
-    def record(self) -> Features:
-        return Features(np.ascontiguousarray(self.matrix, dtype=np.float64).ravel(),
-                        np.array([self.matrix.shape[1]], dtype=np.int64))  # fmt: skip
 
 
 def _random_walk_episode(rng, n_states=7):
@@ -127,14 +87,14 @@ def test_true_online_td_is_the_online_lambda_return():
     X = rng.uniform(0, 1, size=(7, 4))
     episodes = [_random_walk_episode(rng) for _ in range(6)]
     alpha, lam, gamma = 0.1, 0.8, 0.95
-    agent = Agent(1, Rows(X), rule="modified", trace="true-online", policy="greedy",
+    agent = Agent(1, StateRows(X), rule="modified", trace="true-online", policy="greedy",
                   eta=alpha, lam=lam, gamma=gamma)  # fmt: skip
     for path, rewards in episodes:
         _run_prediction(agent, path, rewards)
     want = _online_lambda_return(X, episodes, alpha, lam, gamma, np.zeros(4))
     np.testing.assert_allclose(agent.weights[0], want, rtol=0, atol=1e-10)
     # and it is not the accumulating trace's answer (the test can tell them apart)
-    acc = Agent(1, Rows(X), rule="modified", trace="accumulating", policy="greedy",
+    acc = Agent(1, StateRows(X), rule="modified", trace="accumulating", policy="greedy",
                 eta=alpha, lam=lam, gamma=gamma)  # fmt: skip
     for path, rewards in episodes:
         _run_prediction(acc, path, rewards)
@@ -145,7 +105,7 @@ def test_held_accumulating_updates_are_the_offline_lambda_return():
     rng = np.random.default_rng(8)
     X = rng.uniform(0, 1, size=(7, 3))
     alpha, lam, gamma = 0.2, 0.7, 0.9
-    agent = Agent(1, Rows(X), rule="modified", trace="accumulating", policy="greedy",
+    agent = Agent(1, StateRows(X), rule="modified", trace="accumulating", policy="greedy",
                   eta=alpha, lam=lam, gamma=gamma, hold_updates=True)  # fmt: skip
     w = np.zeros(3)
     for _ in range(5):
@@ -243,7 +203,7 @@ CASES = [
 def test_compiled_agent_equals_the_plain_twin(rule, trace, clear):
     n_states, n_act = 9, 3
     X = np.eye(n_states)  # one-hot: a table, binary features
-    agent = Agent(n_act, Rows(X) if trace != "replacing" else DiscreteTable(n_states),
+    agent = Agent(n_act, StateRows(X) if trace != "replacing" else DiscreteTable(n_states),
                   rule=rule, trace=trace, eta=0.3, lam=0.8, gamma=0.95, epsilon=0.2,
                   clear_others=clear, seed=4)  # fmt: skip
     slow = SlowAgent(n_act, X, rule, trace, 0.3, 0.8, 0.95, 0.2, clear)
@@ -269,7 +229,7 @@ def test_lambda_zero_makes_every_trace_the_same():
     for trace in ("accumulating", "replacing", "dutch", "true-online"):
         agent = Agent(3, DiscreteTable(9), rule="modified", trace=trace, eta=0.3, lam=0.0,
                       gamma=0.95, epsilon=0.2, seed=2) if trace == "replacing" else Agent(
-            3, Rows(np.eye(9)), rule="modified", trace=trace, eta=0.3, lam=0.0, gamma=0.95,
+            3, StateRows(np.eye(9)), rule="modified", trace=trace, eta=0.3, lam=0.0, gamma=0.95,
             epsilon=0.2, seed=2)  # fmt: skip
         rng_env = np.random.default_rng(3)
         for _ in range(20):
@@ -313,7 +273,7 @@ def test_a_dutch_step_by_hand():
     # features x0 = (1, 0.5) then x1 = (0.5, 1), then terminal; one action, eta 0.1,
     # gamma 0.9, lambda 0.5, rewards 0 then 1, weights from 0
     X = np.array([[1.0, 0.5], [0.5, 1.0]])
-    agent = Agent(1, Rows(X), rule="modified", trace="dutch", policy="greedy", eta=0.1,
+    agent = Agent(1, StateRows(X), rule="modified", trace="dutch", policy="greedy", eta=0.1,
                   lam=0.5, gamma=0.9)  # fmt: skip
     agent.begin([0])
     # step 1: delta = 0 + 0.9 * 0 - 0 = 0; c = 1 (z = 0); z = 0.45 * (0 + 0.1 x0)
@@ -332,7 +292,7 @@ def test_bad_combinations_are_refused_naming_why():
     with pytest.raises(ConfigError, match="'modified'"):
         Agent(2, DiscreteTable(3), rule="standard", trace="true-online")
     with pytest.raises(ConfigError, match="binary"):
-        Agent(2, Rows(np.eye(3)), trace="replacing")
+        Agent(2, StateRows(np.eye(3)), trace="replacing")
     with pytest.raises(ConfigError, match="rules"):
         Agent(2, DiscreteTable(3), rule="sarsa")
     with pytest.raises(ConfigError, match="lam"):

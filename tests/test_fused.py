@@ -139,10 +139,8 @@ def test_without_the_time_limit_and_in_pieces():
 def test_one_loop_per_twin_and_featuriser_and_refusals():
     a = _agent("CartPole-v1", 0.0)
     twin = TWINS["CartPole-v1"]
-    assert make_fused(twin, a.features.kernel) is make_fused(twin, a.features.kernel)
-    assert make_fused(twin, a.features.kernel) is not make_fused(
-        TWINS["Acrobot-v1"], a.features.kernel
-    )
+    assert make_fused(twin, a.features.kind) is make_fused(twin, a.features.kind)
+    assert make_fused(twin, a.features.kind) is not make_fused(TWINS["Acrobot-v1"], a.features.kind)
     with pytest.raises(ConfigError, match="actions"):
         fit_twin("MountainCar-v0", a, episodes=1)
     with pytest.raises(ConfigError, match="observation"):

@@ -6,7 +6,7 @@ or the thesis's coarse coding); :func:`fit` and :func:`evaluate` over Gymnasium;
 featurisers in :mod:`sarsalab.agents.features` and :mod:`sarsalab.agents.mlp`."""
 
 from sarsalab.agents.agent import SOLVED, Agent, FitResult, evaluate, fit, solved_at
-from sarsalab.agents.features import RBF, DiscreteTable, GridTable, Tiles
+from sarsalab.agents.features import RBF, DiscreteTable, GridTable, StateRows, Tiles
 from sarsalab.agents.mlp import CoarseCoding, ScaledInputs
 from sarsalab.agents.mlp_agent import MLPAgent
 
@@ -16,6 +16,7 @@ __all__ = [
     "Agent",
     "CoarseCoding",
     "DiscreteTable",
+    "StateRows",
     "FitResult",
     "GridTable",
     "MLPAgent",

@@ -64,10 +64,10 @@ class Direct:
         return out
 
 
-def _kernels(featurize):
-    if featurize not in _KERNELS:
-        _KERNELS[featurize] = L.make_kernels(featurize)
-    return _KERNELS[featurize]
+def _kernels(kind: int) -> tuple:
+    if kind not in _KERNELS:
+        _KERNELS[kind] = L.make_kernels(kind)
+    return _KERNELS[kind]
 
 
 class StepIO:
@@ -201,7 +201,7 @@ class Agent(StepIO):
             np.zeros((2, k), dtype=np.int64), np.zeros((2, k)), np.zeros(2, dtype=np.int64),
             np.zeros((2, n)), np.zeros((2, n)), ints, floats, _rng.make_stream(seed, _rng.AGENT),
         )  # fmt: skip
-        begin, step, values = _kernels(features.kernel)
+        begin, step, values = _kernels(features.kind)
         self._begin, self._step, self._values = Direct(begin), Direct(step), Direct(values)
         self._obs = np.zeros(features.n_obs)
 

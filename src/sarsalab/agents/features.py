@@ -4,10 +4,11 @@ Each featuriser is a small Python object with ``n_obs`` (the observation's lengt
 ``size`` (features per action),
 ``max_active`` (the most features one observation can switch on), ``binary`` (every active
 value is 1, which replacing traces need), ``record()`` (the
-:class:`~sarsalab.agents.linear.Features` arrays its kernel reads) and ``kernel``, an
-``@njit`` function ``(obs, feat, idx_out, val_out) -> k`` that writes the ``k`` active
-features of ``obs`` (``feat`` is the record) and allocates nothing.
-:func:`sarsalab.agents.linear.make_kernels` compiles the agent's steps around it.
+:class:`~sarsalab.agents.linear.Features` arrays its kernel reads) and ``kind``, the
+integer that names its compiled kernel in :mod:`sarsalab.agents.featurize` (``(obs, feat,
+idx_out, val_out) -> k``: the ``k`` active features of ``obs``, ``feat`` the record; it
+allocates nothing).  :func:`sarsalab.agents.linear.make_kernels` compiles the agent's
+steps for that kind.
 """
 
 from __future__ import annotations
@@ -15,34 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from sarsalab.agents import featurize as F
 from sarsalab.agents.linear import Features
-from sarsalab.approx.tiles import RBFLattice, TileCoding, active_tiles, rbf_features
+from sarsalab.approx.tiles import RBFLattice, TileCoding
 from sarsalab.validation import ConfigError
 
-__all__ = ["RBF", "DiscreteTable", "GridTable", "Tiles", "features_from_spec"]
-
-
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def _discrete(obs, feat, idx_out, val_out):
-    idx_out[0] = int(obs[0])
-    val_out[0] = 1.0
-    return 1
-
-
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def _grid(obs, feat, idx_out, val_out):
-    # fp = [low_0, width_0, low_1, width_1, ...]; ip = [bins_0, bins_1, ...]
-    fp, ip = feat.fp, feat.ip
-    flat = 0
-    for d in range(ip.shape[0]):
-        b = int((obs[d] - fp[2 * d]) / fp[2 * d + 1])
-        b = min(max(b, 0), ip[d] - 1)  # outside the box: the edge cell
-        flat = flat * ip[d] + b
-    idx_out[0] = flat
-    val_out[0] = 1.0
-    return 1
+__all__ = ["RBF", "DiscreteTable", "GridTable", "StateRows", "Tiles", "features_from_spec"]
 
 
 @dataclass(frozen=True)
@@ -59,13 +39,39 @@ class DiscreteTable:
     n_obs = 1
     max_active = 1
     binary = True
-    kernel = staticmethod(_discrete)
+    kind = F.DISCRETE
 
     def record(self) -> Features:
         return Features(np.zeros(1), np.zeros(1, dtype=np.int64))
 
     def spec(self) -> dict:
         return {"kind": "table", "n": int(self.n)}
+
+
+class StateRows:
+    """Given features of a Discrete state: state ``s`` has row ``s`` of ``matrix`` (states x
+    features), every feature active with its real value (linear function approximation
+    with features of one's own choosing, as in Sutton & Barto's random-walk examples)."""
+
+    n_obs = 1
+    binary = False
+    kind = F.ROWS
+
+    def __init__(self, matrix) -> None:
+        m = np.asarray(matrix, dtype=np.float64)
+        if m.ndim != 2 or m.shape[0] < 1 or m.shape[1] < 1:
+            raise ConfigError(f"matrix must be 2-d (states x features), got shape {m.shape}")
+        if not np.all(np.isfinite(m)):
+            raise ConfigError("matrix must be finite")
+        self.matrix = m
+        self.size = self.max_active = int(m.shape[1])
+
+    def record(self) -> Features:
+        return Features(np.ascontiguousarray(self.matrix).ravel(),
+                        np.array([self.matrix.shape[1]], dtype=np.int64))  # fmt: skip
+
+    def spec(self) -> dict:
+        return {"kind": "rows", "matrix": self.matrix.tolist()}
 
 
 @dataclass(frozen=True)
@@ -100,7 +106,7 @@ class GridTable:
 
     max_active = 1
     binary = True
-    kernel = staticmethod(_grid)
+    kind = F.GRID
 
     def record(self) -> Features:
         fp = []
@@ -113,38 +119,13 @@ class GridTable:
                 "bins": list(self.bins)}  # fmt: skip
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def _tiles(obs, coder, idx_out, val_out):
-    active_tiles(coder, obs, idx_out)
-    k = idx_out.shape[0]
-    for j in range(k):
-        val_out[j] = 1.0
-    return k
-
-
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def _rbf_plain(obs, lat, idx_out, val_out):
-    rbf_features(lat, obs, False, val_out)
-    for j in range(val_out.shape[0]):
-        idx_out[j] = j
-    return val_out.shape[0]
-
-
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def _rbf_normalized(obs, lat, idx_out, val_out):
-    rbf_features(lat, obs, True, val_out)
-    for j in range(val_out.shape[0]):
-        idx_out[j] = j
-    return val_out.shape[0]
-
-
 class Tiles:
     """Tile coding (:class:`sarsalab.approx.tiles.TileCoding`: n tilings with the usual
     asymmetric offsets, an unhashed grid or, with ``hashed_size``, tiles3's index table):
     ``n_tilings`` binary features active.  Each agent gets a fresh index table."""
 
     binary = True
-    kernel = staticmethod(_tiles)
+    kind = F.TILES
 
     def __init__(self, n_tilings: int, tiles, low, high, hashed_size: int | None = None):
         self.args = {"n_tilings": int(n_tilings),
@@ -180,7 +161,7 @@ class RBF:
         self.n_obs = self.lattice.dims
         self.size = self.lattice.size
         self.max_active = self.lattice.size
-        self.kernel = _rbf_normalized if normalized else _rbf_plain
+        self.kind = F.RBF_NORMALIZED if normalized else F.RBF_PLAIN
 
     def record(self):
         return self.lattice.arrays()
@@ -200,4 +181,5 @@ def features_from_spec(spec: dict):
         raise ConfigError(f"features: {e}") from None
 
 
-_KINDS = {"table": DiscreteTable, "grid": GridTable, "tiles": Tiles, "rbf": RBF}
+_KINDS = {"table": DiscreteTable, "grid": GridTable, "tiles": Tiles, "rbf": RBF,
+          "rows": StateRows}  # fmt: skip

@@ -29,7 +29,8 @@ magnitude falls to ``floor`` or below (0: only when it is exactly 0, after a cut
 
 Everything here is compiled; the agent (:mod:`sarsalab.agents.agent`) calls
 :func:`make_kernels`'s ``begin``, ``step`` and ``values`` once per call, each one compiled
-call with no allocation.
+call with no allocation, made for the featuriser's kind (:mod:`sarsalab.agents.featurize`)
+and cached on disk.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from numba import njit
 
 from sarsalab import _rng
 from sarsalab import policy as pol
+from sarsalab.agents.featurize import featurize
 from sarsalab.rules import td_errors
 
 ACCUMULATING, REPLACING, DUTCH, TRUE_ONLINE = 0, 1, 2, 3
@@ -255,87 +257,109 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
 
 
 # --------------------------------------------------------------------------------------------
-# begin / step, made per featuriser
+# begin / step / values for a featuriser kind
 
 
-def make_kernels(featurize):
-    """``(begin, step, values)`` compiled around ``featurize(obs, feat, idx_out, val_out)
-    -> k`` (the number of active features written; ``feat`` the featuriser's record), as
-    the robot's kernels are made per layout: the featuriser is a constant of the compiled
-    code."""
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def begin_episode(kind, feat, lin, hy, st, obs):
+    """The first action of an episode (traces cleared) with the featuriser ``kind``
+    (:mod:`sarsalab.agents.featurize`); -3 for a non-finite observation."""
+    if not finite(obs):
+        return -3
+    clear_traces(lin, st)
+    cur = st.ints[S_SLOT]
+    st.kk[cur] = featurize(kind, obs, feat, st.idx[cur], st.val[cur])
+    q = st.q[cur]
+    q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], hy.i[H_NACT], hy.i[H_NFEAT], q)
+    a = choose(hy, st, q, st.p[cur])
+    st.ints[S_ACTION] = a
+    st.floats[S_QOLD] = 0.0
+    return a
 
-    @njit(error_model="numpy", inline="always", _nrt=False)
-    def begin(feat, lin, hy, st, obs):
-        """The first action of an episode (traces cleared); -3 for a non-finite
-        observation."""
-        if not finite(obs):
-            return -3
-        clear_traces(lin, st)
-        cur = st.ints[S_SLOT]
-        st.kk[cur] = featurize(obs, feat, st.idx[cur], st.val[cur])
-        q = st.q[cur]
-        q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], hy.i[H_NACT], hy.i[H_NFEAT], q)
-        a = choose(hy, st, q, st.p[cur])
-        st.ints[S_ACTION] = a
-        st.floats[S_QOLD] = 0.0
-        return a
 
-    @njit(error_model="numpy", inline="always", _nrt=False)
-    def step(feat, lin, hy, st, obs, r, terminated, truncated):
-        """Learn from ``(x_t, a_t) -> r -> obs`` and return ``a_{t+1}`` (-1 after a
-        terminal step; -2 when a TD error stops being finite, -3 for a non-finite
-        observation: the run then diverged)."""
-        if not finite(obs):
-            st.ints[S_DIVERGED] = st.ints[S_STEPS]
-            return -3
-        n = hy.i[H_NACT]
-        nf = hy.i[H_NFEAT]
-        cur = st.ints[S_SLOT]
-        nxt = 1 - cur
-        a = st.ints[S_ACTION]
-        q_t = st.q[cur]
-        q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], n, nf, q_t)  # fresh values
-        q_sel = q_t[a]
-        q_max = q_t[0]
-        q_exp = 0.0
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def learn_step(kind, feat, lin, hy, st, obs, r, terminated, truncated):
+    """Learn from ``(x_t, a_t) -> r -> obs`` and return ``a_{t+1}`` (-1 after a terminal
+    step; -2 when a TD error stops being finite, -3 for a non-finite observation: the run
+    then diverged)."""
+    if not finite(obs):
+        st.ints[S_DIVERGED] = st.ints[S_STEPS]
+        return -3
+    n = hy.i[H_NACT]
+    nf = hy.i[H_NFEAT]
+    cur = st.ints[S_SLOT]
+    nxt = 1 - cur
+    a = st.ints[S_ACTION]
+    q_t = st.q[cur]
+    q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], n, nf, q_t)  # fresh values
+    q_sel = q_t[a]
+    q_max = q_t[0]
+    q_exp = 0.0
+    for i in range(n):
+        q_max = max(q_max, q_t[i])
+        q_exp += st.p[cur][i] * q_t[i]
+    a2 = -1
+    next_sel = next_max = next_exp = 0.0
+    next_p = 1.0
+    if not terminated:
+        st.kk[nxt] = featurize(kind, obs, feat, st.idx[nxt], st.val[nxt])
+        q_n = st.q[nxt]
+        q_row(lin.w, st.idx[nxt], st.val[nxt], st.kk[nxt], n, nf, q_n)
+        a2 = choose(hy, st, q_n, st.p[nxt])
+        next_sel = q_n[a2]
+        next_max = q_n[0]
         for i in range(n):
-            q_max = max(q_max, q_t[i])
-            q_exp += st.p[cur][i] * q_t[i]
-        a2 = -1
-        next_sel = next_max = next_exp = 0.0
-        next_p = 1.0
-        if not terminated:
-            st.kk[nxt] = featurize(obs, feat, st.idx[nxt], st.val[nxt])
-            q_n = st.q[nxt]
-            q_row(lin.w, st.idx[nxt], st.val[nxt], st.kk[nxt], n, nf, q_n)
-            a2 = choose(hy, st, q_n, st.p[nxt])
-            next_sel = q_n[a2]
-            next_max = q_n[0]
-            for i in range(n):
-                next_max = max(next_max, q_n[i])
-                next_exp += st.p[nxt][i] * q_n[i]
-            next_p = st.p[nxt][a2]
-        d_new, d_old, decay = td_errors(
-            hy.i[H_RULE], r, hy.f[H_GAMMA], terminated, q_sel, q_max, q_exp, next_sel,
-            next_max, next_exp, next_p,
-        )  # fmt: skip
-        if not (math.isfinite(d_new) and math.isfinite(d_old)):
-            st.ints[S_DIVERGED] = st.ints[S_STEPS]
-            return -2
-        update(lin, hy, st, cur, a, d_new, d_old, decay, q_sel)
-        st.floats[S_QOLD] = next_sel
-        st.ints[S_STEPS] += 1
-        if terminated or truncated:
-            clear_traces(lin, st)
-        st.ints[S_SLOT] = nxt
-        st.ints[S_ACTION] = a2
-        return a2
+            next_max = max(next_max, q_n[i])
+            next_exp += st.p[nxt][i] * q_n[i]
+        next_p = st.p[nxt][a2]
+    d_new, d_old, decay = td_errors(
+        hy.i[H_RULE], r, hy.f[H_GAMMA], terminated, q_sel, q_max, q_exp, next_sel,
+        next_max, next_exp, next_p,
+    )  # fmt: skip
+    if not (math.isfinite(d_new) and math.isfinite(d_old)):
+        st.ints[S_DIVERGED] = st.ints[S_STEPS]
+        return -2
+    update(lin, hy, st, cur, a, d_new, d_old, decay, q_sel)
+    st.floats[S_QOLD] = next_sel
+    st.ints[S_STEPS] += 1
+    if terminated or truncated:
+        clear_traces(lin, st)
+    st.ints[S_SLOT] = nxt
+    st.ints[S_ACTION] = a2
+    return a2
 
-    @njit(error_model="numpy", inline="always", _nrt=False)
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def action_values(kind, feat, lin, hy, st, obs, q_out):
+    """``Q(obs, .)`` into ``q_out`` (uses the next slot's feature buffers)."""
+    nxt = 1 - st.ints[S_SLOT]
+    k = featurize(kind, obs, feat, st.idx[nxt], st.val[nxt])
+    q_row(lin.w, st.idx[nxt], st.val[nxt], k, hy.i[H_NACT], hy.i[H_NFEAT], q_out)
+
+
+def make_kernels(kind: int) -> tuple:
+    """``(begin, step, values)`` for the featuriser ``kind``
+    (:mod:`sarsalab.agents.featurize`), a compile-time constant, so numba compiles only
+    that featuriser's branch and caches the kernels on disk keyed by the number::
+
+        begin(feat, lin, hy, st, obs) -> a_0
+        step(feat, lin, hy, st, obs, r, terminated, truncated) -> a_{t+1}
+        values(feat, lin, hy, st, obs, q_out)
+
+    (:func:`begin_episode`, :func:`learn_step`, :func:`action_values`; a loop that fuses
+    the agent with a world calls those with its own constant kind)."""
+    KIND = int(kind)  # noqa: N806 (a compile-time constant)
+
+    @njit(cache=True, error_model="numpy", _nrt=False)
+    def begin(feat, lin, hy, st, obs):
+        return begin_episode(KIND, feat, lin, hy, st, obs)
+
+    @njit(cache=True, error_model="numpy", _nrt=False)
+    def step(feat, lin, hy, st, obs, r, terminated, truncated):
+        return learn_step(KIND, feat, lin, hy, st, obs, r, terminated, truncated)
+
+    @njit(cache=True, error_model="numpy", _nrt=False)
     def values(feat, lin, hy, st, obs, q_out):
-        """``Q(obs, .)`` into ``q_out`` (uses the next slot's feature buffers)."""
-        nxt = 1 - st.ints[S_SLOT]
-        k = featurize(obs, feat, st.idx[nxt], st.val[nxt])
-        q_row(lin.w, st.idx[nxt], st.val[nxt], k, hy.i[H_NACT], hy.i[H_NFEAT], q_out)
+        action_values(KIND, feat, lin, hy, st, obs, q_out)
 
     return begin, step, values

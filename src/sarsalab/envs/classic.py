@@ -384,11 +384,51 @@ def acrobot_step(state: np.ndarray, action: int, obs_out: np.ndarray) -> tuple[f
 # --------------------------------------------------------------------------------------------
 # the registry
 
+#: each twin's number: :func:`twin_reset`, :func:`twin_observe` and :func:`twin_step` pick its
+#: kernels by it, so that a loop made for a twin holds the number as a compile-time constant
+#: (numba caches such a loop on disk keyed by the number; one made around the kernels
+#: themselves, as function values, it would compile again in every process)
+MOUNTAIN_CAR_INDEX, CARTPOLE_INDEX, ACROBOT_INDEX = range(3)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def twin_reset(index, state, rng):
+    """``<env>_reset(state, rng)`` of the twin numbered ``index``."""
+    if index == MOUNTAIN_CAR_INDEX:
+        mountain_car_reset(state, rng)
+    elif index == CARTPOLE_INDEX:
+        cartpole_reset(state, rng)
+    else:
+        acrobot_reset(state, rng)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def twin_observe(index, state, obs_out):
+    """``<env>_observe(state, obs_out)`` of the twin numbered ``index``."""
+    if index == MOUNTAIN_CAR_INDEX:
+        mountain_car_observe(state, obs_out)
+    elif index == CARTPOLE_INDEX:
+        cartpole_observe(state, obs_out)
+    else:
+        acrobot_observe(state, obs_out)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def twin_step(index, state, action, obs_out):
+    """``<env>_step(state, action, obs_out) -> (reward, terminated)`` of the twin numbered
+    ``index``."""
+    if index == MOUNTAIN_CAR_INDEX:
+        return mountain_car_step(state, action, obs_out)
+    if index == CARTPOLE_INDEX:
+        return cartpole_step(state, action, obs_out)
+    return acrobot_step(state, action, obs_out)
+
 
 @dataclass(frozen=True)
 class ClassicTwin:
     """One environment's twin: Gymnasium's id, the sizes, the time limit of its
-    registration, and the three kernels (see the module docstring for their signatures)."""
+    registration, the three kernels (see the module docstring for their signatures) and
+    its number for :func:`twin_step` and the others."""
 
     id: str
     state_size: int
@@ -398,6 +438,7 @@ class ClassicTwin:
     reset: Any  # (state, rng) -> None
     observe: Any  # (state, obs_out) -> None
     step: Any  # (state, action, obs_out) -> (reward, terminated)
+    index: int
 
     def new_state(self) -> np.ndarray:
         """A zero state array (float64[state_size]); reset it before stepping."""
@@ -408,11 +449,12 @@ class ClassicTwin:
         return np.zeros(self.obs_size)
 
 
-MOUNTAIN_CAR = ClassicTwin(
-    "MountainCar-v0", 2, 2, 3, 200, mountain_car_reset, mountain_car_observe, mountain_car_step
-)
-CARTPOLE = ClassicTwin("CartPole-v1", 4, 4, 2, 500, cartpole_reset, cartpole_observe, cartpole_step)
-ACROBOT = ClassicTwin("Acrobot-v1", 4, 6, 3, 500, acrobot_reset, acrobot_observe, acrobot_step)
+MOUNTAIN_CAR = ClassicTwin("MountainCar-v0", 2, 2, 3, 200, mountain_car_reset,
+                           mountain_car_observe, mountain_car_step, MOUNTAIN_CAR_INDEX)  # fmt: skip
+CARTPOLE = ClassicTwin("CartPole-v1", 4, 4, 2, 500, cartpole_reset, cartpole_observe,
+                       cartpole_step, CARTPOLE_INDEX)  # fmt: skip
+ACROBOT = ClassicTwin("Acrobot-v1", 4, 6, 3, 500, acrobot_reset, acrobot_observe, acrobot_step,
+                      ACROBOT_INDEX)  # fmt: skip
 
 #: Gymnasium id -> its twin
 TWINS: dict[str, ClassicTwin] = {t.id: t for t in (MOUNTAIN_CAR, CARTPOLE, ACROBOT)}

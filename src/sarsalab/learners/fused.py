@@ -5,8 +5,9 @@ call (issue 13 §2).
 Gymnasium's environment costs a Python round trip (and Gymnasium's ``env.step``) a step.
 Over a compiled twin of :mod:`sarsalab.envs.classic` the whole loop can be compiled
 instead: :func:`make_fused` builds it from the twin's ``reset`` / ``observe`` / ``step``
-and the agent's ``begin`` / ``step`` (:func:`sarsalab.agents.linear.make_kernels`), so one
-loop serves every twin and every featuriser, each pair compiled once per process::
+and the agent's ``begin`` / ``step`` (:func:`sarsalab.agents.linear.begin_episode`,
+:func:`~sarsalab.agents.linear.learn_step`), so one loop serves every twin and every
+featuriser, each pair compiled once and cached on disk::
 
     for each episode:
         twin.reset(env_state, env_rng); twin.observe(env_state, obs)
@@ -38,7 +39,14 @@ from numba import njit
 from sarsalab import _rng
 from sarsalab.agents import linear as L
 from sarsalab.agents.agent import Agent, FitResult
-from sarsalab.envs.classic import TWINS, ClassicTwin, time_limit_truncated
+from sarsalab.envs.classic import (
+    TWINS,
+    ClassicTwin,
+    time_limit_truncated,
+    twin_observe,
+    twin_reset,
+    twin_step,
+)
 from sarsalab.validation import ConfigError, check_choice, check_int
 
 __all__ = ["NO_TIME_LIMIT", "fit_twin", "make_fused"]
@@ -46,50 +54,49 @@ __all__ = ["NO_TIME_LIMIT", "fit_twin", "make_fused"]
 #: a ``max_steps`` that never truncates (Sutton & Barto's mountain car)
 NO_TIME_LIMIT = 2**62
 
-#: (twin id, featurize) -> the fused loop
+#: (twin number, featuriser kind) -> the fused loop
 _FUSED: dict = {}
 
 
-def make_fused(
-    twin: ClassicTwin, featurize: Callable, kernels: tuple[Callable, Callable] | None = None
-) -> Callable:
+def make_fused(twin: ClassicTwin, kind: int) -> Callable:
     """The compiled loop ``run(feat, lin, hy, st, env_state, obs, env_rng,
-    max_steps_per_episode, out_lengths, out_returns) -> n`` of the agent's kernels around
-    ``featurize`` on ``twin`` (module docstring): it runs ``len(out_lengths)`` episodes,
-    writes each one's length and return, and returns the number of episodes run, or
-    ``-(k + 1)`` when the agent diverged in episode ``k`` (whose steps so far and return
-    are then in ``out_lengths[k]``, ``out_returns[k]``).
+    max_steps_per_episode, out_lengths, out_returns) -> n`` of the agent's steps for the
+    featuriser ``kind`` (:mod:`sarsalab.agents.featurize`) on ``twin`` (module docstring):
+    it runs ``len(out_lengths)`` episodes, writes each one's length and return, and returns
+    the number of episodes run, or ``-(k + 1)`` when the agent diverged in episode ``k``
+    (whose steps so far and return are then in ``out_lengths[k]``, ``out_returns[k]``).
 
-    ``kernels`` is the agent's ``(begin, step)`` to call (an
-    :class:`~sarsalab.agents.agent.Agent`'s, so that they compile once for both the
-    step-wise and the fused runs); made by :func:`~sarsalab.agents.linear.make_kernels`
-    when None.  Loops are kept per ``(twin.id, featurize)``."""
-    key = (twin.id, featurize)
+    The twin's number and the kind are compile-time constants of the loop, which calls the
+    twin's kernels (:func:`sarsalab.envs.classic.twin_step` ...) and the agent's
+    (:func:`sarsalab.agents.linear.learn_step` ...), the same ones the step-wise agent
+    calls; numba caches it on disk keyed by the two numbers.  Loops are kept per
+    ``(twin.index, kind)``."""
+    key = (int(twin.index), int(kind))
     if key not in _FUSED:
-        if kernels is None:
-            kernels = L.make_kernels(featurize)[:2]
-        _FUSED[key] = _make_run(twin.reset, twin.observe, twin.step, kernels[0], kernels[1])
+        _FUSED[key] = _make_run(*key)
     return _FUSED[key]
 
 
-def _make_run(env_reset, env_observe, env_step, agent_begin, agent_step):
-    @njit(error_model="numpy", _nrt=False)
+def _make_run(twin_index: int, kind: int) -> Callable:
+    TWIN, KIND = twin_index, kind  # noqa: N806 (compile-time constants)
+
+    @njit(cache=True, error_model="numpy", _nrt=False)
     def run(feat, lin, hy, st, env_state, obs, env_rng, max_steps, out_lengths, out_returns):
         """``len(out_lengths)`` episodes of the agent on the environment (see
         :func:`make_fused`)."""
         n_episodes = out_lengths.shape[0]
         for e in range(n_episodes):
-            env_reset(env_state, env_rng)
-            env_observe(env_state, obs)
-            a = agent_begin(feat, lin, hy, st, obs)
+            twin_reset(TWIN, env_state, env_rng)
+            twin_observe(TWIN, env_state, obs)
+            a = L.begin_episode(KIND, feat, lin, hy, st, obs)
             t = 0
             ret = 0.0
             while True:
-                r, terminated = env_step(env_state, a, obs)
+                r, terminated = twin_step(TWIN, env_state, a, obs)
                 t += 1
                 ret += r
                 truncated = time_limit_truncated(t, max_steps)
-                a = agent_step(feat, lin, hy, st, obs, r, terminated, truncated)
+                a = L.learn_step(KIND, feat, lin, hy, st, obs, r, terminated, truncated)
                 if a <= -2:  # diverged (a TD error or the state not finite): cut here
                     out_lengths[e] = t
                     out_returns[e] = ret
@@ -125,7 +132,7 @@ def fit_twin(
             f"{env_id}'s observation has {twin.obs_size} values; the agent's features read "
             f"{agent.features.n_obs}"
         )
-    run = make_fused(twin, agent.features.kernel, agent.kernels[:2])
+    run = make_fused(twin, agent.features.kind)
     lengths = np.zeros(episodes, dtype=np.int64)
     returns = np.zeros(episodes)
     n = run(agent._feat, agent._lin, agent._hy, agent._st, twin.new_state(), twin.new_obs(),
