@@ -642,13 +642,20 @@ def _controller_and_world(args):
 
 
 def cmd_evaluate(args) -> int:
+    """`sarsalab evaluate FILE`: a saved step-wise agent (`train gym --save`) on its
+    environment, or a saved robot controller (`train robot --save`) on new rooms."""
+    if _saved_agent(args, "evaluate"):
+        return _evaluate_agent(args)
+    if args.episodes is not None:
+        raise ConfigError("--episodes applies to an agent file (`sarsalab train gym --save`); "
+                          "a robot controller is evaluated on --rooms")  # fmt: skip
     ctrl, params, evaluate, _, extra, world = _controller_and_world(args)
     t0 = time.perf_counter()
     ev = evaluate(
         world,
         ctrl.weights,
         params,
-        n_rooms=args.rooms,
+        n_rooms=1000 if args.rooms is None else args.rooms,
         max_steps=world.max_steps,
         temperature=args.temperature,
         seed=args.seed,
@@ -700,9 +707,17 @@ def format_evaluation(o: dict) -> str:
 
 
 def cmd_show(args) -> int:
+    """`sarsalab show FILE`: a saved step-wise agent's learning curve (and mountain car's
+    cost-to-go), or a saved robot controller's trajectories in a room."""
     from sarsalab.io import save_figure
     from sarsalab.report.robot_runs import trajectory_figure
 
+    if _saved_agent(args, "show"):
+        return _show_agent(args)
+    if args.out is None:
+        raise ConfigError("`sarsalab show` of a robot controller needs --out PICTURE.png")
+    if args.starts is None:
+        args.starts = 4
     ctrl, params, _, trajectories, extra, world = _controller_and_world(args)
     paths = trajectories(
         world,
@@ -721,6 +736,183 @@ def cmd_show(args) -> int:
     saved = save_figure(fig, args.out)
     out = {"controller": ctrl.path, "picture": str(saved), "starts": args.starts}
     return _emit(args, out, lambda o: f"wrote: {o['picture']}")
+
+
+# the saved step-wise agents (`sarsalab train gym ENV_ID --save`) in evaluate and show
+
+#: (option, what it is when not given) of evaluate's and show's robot-only options
+_ROBOT_VIEW_ONLY = (("world_kind", None), ("room_file", None), ("max_steps", None),
+                    ("target_speed", None), ("crash", None), ("crash_radius", None),
+                    ("angle_coding", None), ("temperature", 0.0), ("rooms", None),
+                    ("starts", None))  # fmt: skip
+
+
+def _saved_agent(args, command: str) -> bool:
+    """True if ``args.file`` is an agent file (refusing the robot-only options then), False
+    if it is a robot controller; a one-line error naming the file if it is neither."""
+    from sarsalab.agents.io import is_agent_file
+    from sarsalab.learners.controller import load_controller
+
+    p = Path(args.file)
+    if not p.is_file():
+        raise FileNotFoundError(f"no controller file or agent file at {p}")
+    if is_agent_file(p):
+        for name, unset in _ROBOT_VIEW_ONLY:
+            if getattr(args, name, unset) != unset:
+                opt = "--world" if name == "world_kind" else "--" + name.replace("_", "-")
+                raise ConfigError(f"{opt} applies to a robot controller; {p} is an agent file "
+                                  f"(`sarsalab {command} AGENT` takes --seed"
+                                  + (", --episodes" if command == "evaluate" else ", --out")
+                                  + " and --json)")  # fmt: skip
+        return True
+    try:
+        load_controller(p)
+    except ConfigError as e:
+        raise ConfigError(f"{e}; nor is it an agent file (`sarsalab train gym --save`)") from None
+    return False
+
+
+def _agent_and_env(path):
+    """The saved agent, its file's config and its environment, made afresh."""
+    import gymnasium
+
+    import sarsalab.envs  # noqa: F401 (registers sarsalab's own ids)
+    from sarsalab.agents.io import load_agent
+
+    agent, config = load_agent(path)
+    env_id = config["env_id"]
+    try:
+        env = gymnasium.make(env_id)
+    except gymnasium.error.Error as e:
+        raise ConfigError(f"{path}: its environment {env_id!r} cannot be made: {e}") from None
+    n = getattr(env.action_space, "n", None)
+    if n is None or int(n) != agent.n_actions:
+        raise ConfigError(f"{path}: the agent has {agent.n_actions} actions, {env_id}'s action "
+                          f"space is {env.action_space}")  # fmt: skip
+    return agent, config, env
+
+
+def _evaluate_agent(args) -> int:
+    """`sarsalab evaluate AGENT`: greedy episodes of the saved agent, no learning."""
+    import numpy as np
+
+    from sarsalab.agents import SOLVED, evaluate
+    from sarsalab.report.agents import describe_agent
+
+    episodes = 100 if args.episodes is None else args.episodes
+    if episodes < 1:
+        raise ConfigError(f"--episodes must be at least 1, got {episodes}")
+    agent, config, env = _agent_and_env(args.file)
+    env_id = config["env_id"]
+    t0 = time.perf_counter()
+    ev = evaluate(env, agent, episodes=episodes, seed=args.seed)
+    seconds = time.perf_counter() - t0
+    r = np.asarray(ev.returns, dtype=np.float64)
+    threshold = SOLVED.get(env_id)
+    out = {
+        "agent_file": str(args.file),
+        "env_id": env_id,
+        "learner": config.get("learner", "linear"),
+        "agent": describe_agent(config),
+        "episodes": episodes,
+        "seed": args.seed,
+        "mean_return": float(r.mean()),
+        "std_return": float(r.std(ddof=1)) if r.size > 1 else 0.0,
+        "min_return": float(r.min()),
+        "max_return": float(r.max()),
+        "mean_length": float(np.mean(ev.lengths)),
+        "solved_threshold": threshold,
+        "seconds": seconds,
+    }
+    return _emit(args, out, format_agent_evaluation)
+
+
+def format_agent_evaluation(o: dict) -> str:
+    t = o["solved_threshold"]
+    head = (
+        f"{o['agent_file']}: {o['agent']}; greedy, no learning, first reset seeded "
+        f"{o['seed']}" + (f"; solved at a mean return >= {t:g}" if t is not None else "")
+    )
+    cols = f"{'env id':<18}{'episodes':>9}{'mean return':>13}{'sd':>9}{'min':>9}{'max':>9}"
+    return "\n".join([
+        head,
+        cols + f"{'mean length':>13}",
+        f"{o['env_id']:<18}{o['episodes']:>9}{o['mean_return']:>13.2f}{o['std_return']:>9.2f}"
+        f"{o['min_return']:>9.1f}{o['max_return']:>9.1f}{o['mean_length']:>13.1f}",
+    ])  # fmt: skip
+
+
+def _agent_picture_paths(args) -> tuple[Path, Path]:
+    """The learning curve's and the cost-to-go's pictures: ``--out`` and, beside it, its
+    name with ``-value`` for a trailing ``-curve`` (or added); by default
+    ``<agent stem>-curve.png`` and ``<agent stem>-value.png`` in the current folder."""
+    if args.out is None:
+        stem = Path(args.file).stem
+        return Path(f"{stem}-curve.png"), Path(f"{stem}-value.png")
+    curve = Path(args.out)
+    base = curve.stem.removesuffix("-curve")
+    return curve, curve.with_name(f"{base}-value{curve.suffix or '.png'}")
+
+
+def _show_agent(args) -> int:
+    """`sarsalab show AGENT`: the learning curve from the file's training returns (PNG and
+    CSV) and, for MountainCar-v0, the greedy cost-to-go over a 60 x 60 grid (PNG, CSV)."""
+    import numpy as np
+
+    from sarsalab.agents import SOLVED
+    from sarsalab.agents.io import load_agent
+    from sarsalab.io import save_figure, write_csv
+    from sarsalab.report.agents import (
+        cost_to_go_figure,
+        cost_to_go_grid,
+        describe_agent,
+        learning_curve_figure,
+        moving_mean,
+    )
+
+    agent, config = load_agent(args.file)
+    env_id, name = config["env_id"], Path(args.file).name
+    summary = config.get("summary") or {}
+    try:
+        returns = np.asarray(summary.get("returns") or [], dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{args.file}: summary.returns is not a list of numbers") from None
+    if not np.all(np.isfinite(returns)):
+        raise ConfigError(f"{args.file}: summary.returns holds a non-finite number")
+    value = env_id == "MountainCar-v0"
+    if returns.size == 0 and not value:
+        raise ConfigError(f"{args.file}: nothing to draw: the file holds no training returns "
+                          f"and a value picture is drawn for MountainCar-v0 only")  # fmt: skip
+    curve_png, value_png = _agent_picture_paths(args)
+    what = describe_agent(config)
+    out = {"agent_file": str(args.file), "env_id": env_id, "curve": None, "value": None,
+           "files": []}  # fmt: skip
+    if returns.size:
+        fig = learning_curve_figure(
+            returns, threshold=SOLVED.get(env_id),
+            title=f"{env_id}: {what} ({name}, {returns.size:,} training episodes)",
+        )  # fmt: skip
+        out["curve"] = str(save_figure(fig, curve_png))
+        mean = moving_mean(returns)
+        rows = [[e + 1, float(r), float(m)]
+                for e, (r, m) in enumerate(zip(returns, mean, strict=True))]  # fmt: skip
+        csv = write_csv(curve_png.with_suffix(".csv"), ["episode", "return", "mean_last_100"],
+                        rows)  # fmt: skip
+        out["files"] += [out["curve"], str(csv)]
+    if value:
+        xs, vs, cost = cost_to_go_grid(agent)
+        after = f"after {returns.size:,} training episodes" if returns.size else "as saved"
+        fig = cost_to_go_figure(
+            xs, vs, cost,
+            title=f"{env_id}: cost-to-go −max_a Q(x, a) {after} ({name}); {what}",
+        )  # fmt: skip
+        out["value"] = str(save_figure(fig, value_png))
+        rows = [[float(x), float(v), float(cost[i, j])]
+                for i, x in enumerate(xs) for j, v in enumerate(vs)]  # fmt: skip
+        csv = write_csv(value_png.with_suffix(".csv"), ["position", "velocity", "cost_to_go"],
+                        rows)  # fmt: skip
+        out["files"] += [out["value"], str(csv)]
+    return _emit(args, out, lambda o: "\n".join(f"wrote: {f}" for f in o["files"]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -1019,7 +1211,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_train)
 
     def robot_view_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument("file", help="a controller file written by `sarsalab train robot --save`")
+        p.add_argument(
+            "file", help="an agent file written by `sarsalab train gym ENV_ID --save`, or a "
+            "controller file written by `sarsalab train robot --save`",
+        )  # fmt: skip
+        p.add_argument(
+            "--seed",
+            type=int,
+            default=0,
+            help="seed of the rooms, or of an agent's first reset (default 0)",
+        )
+        p.add_argument("--json", action="store_true", help="print JSON")
+        p = p.add_argument_group("robot controllers only")
         p.add_argument(
             "--world", dest="world_kind", default=None,
             help="training (default), circles or big rooms",
@@ -1038,20 +1241,34 @@ def build_parser() -> argparse.ArgumentParser:
             help="catcher task: the target robot's speed as a fraction of d",
         )  # fmt: skip
         _add_readings(p, "", "the controller's")
-        p.add_argument("--seed", type=int, default=0, help="seed of the rooms (default 0)")
-        p.add_argument("--json", action="store_true", help="print JSON")
+        return p
 
     p = sub.add_parser(
-        "evaluate", help="a saved robot controller on new rooms: payoff, goal, crash, time-out"
+        "evaluate",
+        help="a saved agent's greedy return on its environment, or a saved robot "
+        "controller on new rooms: payoff, goal, crash, time-out",
     )
-    robot_view_options(p)
-    p.add_argument("--rooms", type=int, default=1000, help="rooms (trials), default 1000")
+    robot = robot_view_options(p)
+    robot.add_argument("--rooms", type=int, default=None, help="rooms (trials), default 1000")
+    p.add_argument(
+        "--episodes", type=int, default=None,
+        help="agent files: greedy episodes, no learning (default 100)",
+    )  # fmt: skip
     p.set_defaults(fn=cmd_evaluate)
 
-    p = sub.add_parser("show", help="draw a saved robot controller's trajectories in a room")
-    robot_view_options(p)
-    p.add_argument("--starts", type=int, default=4, help="start poses to draw (default 4)")
-    p.add_argument("--out", required=True, help="the picture to write (.png)")
+    p = sub.add_parser(
+        "show",
+        help="draw a saved agent's learning curve (and mountain car's cost-to-go), or a saved "
+        "robot controller's trajectories in a room",
+    )
+    robot = robot_view_options(p)
+    robot.add_argument("--starts", type=int, default=None, help="start poses to draw (default 4)")
+    p.add_argument(
+        "--out", default=None,
+        help="the picture to write (.png); robot controllers: required; agent files: the "
+        "learning curve (default ./<agent stem>-curve.png), its numbers beside it (.csv), "
+        "and for MountainCar-v0 the cost-to-go as <name without -curve>-value.png and .csv",
+    )  # fmt: skip
     p.set_defaults(fn=cmd_show)
     return parser
 
