@@ -45,14 +45,16 @@ def moving_mean(returns: Sequence[float], window: int = 100) -> np.ndarray:
 
 
 def describe_agent(config: dict) -> str:
-    """``"modified, tiles 8 x 8x8 (hashed 4096), replacing traces, lambda 0.9"``-style
+    """``"modified, 8 tilings of 8x8 tiles (hashed 4096), replacing traces, λ 0.9"``-style
     words for an agent file's config (:func:`sarsalab.agents.io.load_agent`)."""
     a, f = config.get("agent", {}), config.get("features", {})
     kind = f.get("kind")
     if kind == "tiles":
         tiles = "x".join(str(t) for t in f.get("tiles", []))
         hashed = f.get("hashed_size")
-        approx = f"tiles {f.get('n_tilings')} x {tiles}" + (f" (hashed {hashed})" if hashed else "")
+        approx = f"{f.get('n_tilings')} tilings of {tiles} tiles"
+        if hashed:
+            approx += f" (hashed {hashed})"
     elif kind == "grid":
         approx = "grid table " + "x".join(str(b) for b in f.get("bins", []))
     elif kind == "table":
