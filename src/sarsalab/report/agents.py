@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from sarsalab.report.plots import _set_title
 
@@ -108,6 +109,7 @@ def learning_curve_figure(
     ax.set_xlabel("training episode")
     ax.set_ylabel("return")
     ax.set_xlim(0.5, r.size + 0.5)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # episodes, also when a handful
     ax.grid(True, alpha=0.3)
     # below the axes: a curve can run anywhere inside them
     fig.legend(loc="outside lower center", ncols=3 if threshold is not None else 2,
