@@ -148,7 +148,11 @@ def cost_to_go_figure(xs: np.ndarray, vs: np.ndarray, cost: np.ndarray, *, title
     xx, vv = np.meshgrid(xs, vs, indexing="ij")
     fig = Figure(figsize=(7.5, 5.6), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    surf = ax.plot_surface(xx, vv, cost, cmap="viridis", linewidth=0, antialiased=True)
+    # every grid cell a patch: matplotlib's default down-sampling (50 of the 60 rows) mixes
+    # patch sizes, whose padding it projects uninitialised (matplotlib#32272: spurious
+    # "overflow encountered in dot" warnings)
+    surf = ax.plot_surface(xx, vv, cost, rstride=1, cstride=1, cmap="viridis", linewidth=0,
+                           antialiased=True)  # fmt: skip
     fig.colorbar(surf, ax=ax, label="cost-to-go  −max_a Q(x, a)", shrink=0.7, pad=0.08)
     ax.set_xlabel("position")
     ax.set_ylabel("velocity")
