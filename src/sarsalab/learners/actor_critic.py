@@ -243,9 +243,11 @@ class ACParams:
     def architecture(self, n_comp: int | None = None) -> Architecture:
         return build_architecture(self, self._n_comp() if n_comp is None else n_comp)
 
-    def layout(self) -> Layout:
-        """All the networks as one 'separate' layout of ``n_nets`` outputs."""
-        return Layout(N_INPUTS, self.hidden, self.architecture().n_nets, "separate")
+    def layout(self, n_in: int = N_INPUTS, n_comp: int | None = None) -> Layout:
+        """All the networks as one 'separate' layout of ``n_nets`` outputs over ``n_in``
+        inputs (the robot's 26 unless given; :class:`sarsalab.agents.ACAgent` gives its
+        observation's) and ``n_comp`` action components (the task's unless given)."""
+        return Layout(int(n_in), self.hidden, self.architecture(n_comp).n_nets, "separate")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -312,10 +314,14 @@ def build_architecture(params: ACParams, n_comp: int) -> Architecture:
 
     systems: list[list[list[int]]] = []  # systems -> options -> element per component (-1)
     comp_sys = [0] * n_comp
+    # the steering learners take any number of components (one on the robot's steering
+    # task; ACAgent's Box actions): ahc / srv one element per component, q-ahc K options
+    # each with its own element per component (as grouped-q-ahc's two)
     if learner in ("ahc", "srv"):
-        systems.append([new_elements(0, 1)])
+        systems.append([[new_elements(c, 1)[0] for c in range(n_comp)]])
     elif learner == "q-ahc":
-        systems.append([[e] for e in new_elements(0, k)])
+        per = [new_elements(c, k) for c in range(n_comp)]
+        systems.append([[per[c][i] for c in range(n_comp)] for i in range(k)])
     elif learner == "vector-ahc":
         systems.append([[new_elements(0, 1)[0], new_elements(1, 1)[0]]])
     elif learner == "separate-q-ahc":
@@ -330,7 +336,7 @@ def build_architecture(params: ACParams, n_comp: int) -> Architecture:
         ang = new_elements(0, k)
         spd = new_elements(1, k)
         systems.append([[a, s] for a, s in zip(ang, spd, strict=True)])
-    if n_comp != (1 if learner in STEERING_LEARNERS else 2):
+    if (n_comp < 1) if learner in STEERING_LEARNERS else (n_comp != 2):
         raise ConfigError(f"learner {learner!r} does not fit a task of {n_comp} components")
     sys_n = np.array([len(s) for s in systems], dtype=np.int64)
     sys_lo = np.concatenate([[0], np.cumsum(sys_n)[:-1]]).astype(np.int64)
@@ -372,11 +378,13 @@ def build_architecture(params: ACParams, n_comp: int) -> Architecture:
                         el_comp_a, el_lo, el_hi, net_sys, spread_mu)  # fmt: skip
 
 
-def initial_weights(params: ACParams, seed: int) -> np.ndarray:
+def initial_weights(params: ACParams, seed: int, n_in: int = N_INPUTS,
+                    n_comp: int | None = None) -> np.ndarray:  # fmt: skip
     """Uniform in +-init_scale from the INIT stream of ``seed``; with ``spread`` each mean
-    network's output bias is set to the logit of its element's initial mean."""
-    lay = params.layout()
-    arch = params.architecture()
+    network's output bias is set to the logit of its element's initial mean (``n_in``,
+    ``n_comp``: as :meth:`ACParams.layout`)."""
+    lay = params.layout(n_in, n_comp)
+    arch = params.architecture(n_comp)
     w = init_weights(lay, _rng.make_stream(seed, INIT), params.init_scale)
     nb = lay.hidden_block + lay.output_block
     for e in range(arch.n_el):
@@ -533,16 +541,17 @@ def hyper_of(params: ACParams, max_steps: int, act_lo: np.ndarray, act_hi: np.nd
     )  # fmt: skip
 
 
-def dims_of(params: ACParams, arch: Architecture) -> tuple:
+def dims_of(params: ACParams, arch: Architecture, n_in: int = N_INPUTS) -> tuple:
     """``(n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted)``: what the training
-    kernel has as compile-time constants, as a tuple for the other kernels."""
-    return (N_INPUTS, int(params.hidden), int(arch.n_nets), int(arch.n_sys), int(arch.n_comp),
+    kernel has as compile-time constants, as a tuple for the other kernels (``n_in`` the
+    robot's 26 unless given)."""
+    return (int(n_in), int(params.hidden), int(arch.n_nets), int(arch.n_sys), int(arch.n_comp),
             int(arch.n_el), BOUNDS.index(params.bound), bool(params.boosted))  # fmt: skip
 
 
-def new_acpass(arch: Architecture, n_hid: int, n_w: int) -> ACPass:
+def new_acpass(arch: Architecture, n_hid: int, n_w: int, n_in: int = N_INPUTS) -> ACPass:
     n_net = arch.n_nets
-    return ACPass(np.zeros(N_INPUTS), np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
+    return ACPass(np.zeros(n_in), np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
                   np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_comp))  # fmt: skip
 
 
@@ -960,13 +969,14 @@ def sequence_updates(
     *,
     restart_seed: int = 0,
     info: dict | None = None,
+    n_in: int = N_INPUTS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The compiled on-line update over a given sequence (format of
     :mod:`sarsalab.reference.actor_critic`): ``options[t, s]`` the option system ``s``
     takes at row ``t`` (index within the system; ignored for one-option systems),
     ``normals[t, c]`` the standard normal of component ``c``.  Returns ``(W, D, U)``: the
     weights after each row's update, each system's TD error, the bounded actions
-    (fractions).
+    (fractions).  ``n_in``: the inputs per row (the robot's 26 unless given).
 
     With ``params.restart`` the remedy runs as in training (the greedy option of the
     selector values counts, the given option is the one taken), its draws from the
@@ -974,7 +984,7 @@ def sequence_updates(
     (rows x elements: the restarts made at the start of the trial beginning at that row)
     and ``bonus`` (each element's bonus after that row)."""
     arch = params.architecture(n_comp)
-    lay = params.layout()
+    lay = params.layout(n_in, n_comp)
     w = lay.check_weights(w0).copy()
     X = np.ascontiguousarray(X, dtype=np.float64)
     n = len(X)
@@ -982,16 +992,17 @@ def sequence_updates(
     NZ = np.ascontiguousarray(normals, dtype=np.float64).reshape(n, arch.n_comp)
     R = np.ascontiguousarray(R, dtype=np.float64)
     TERM = np.ascontiguousarray(TERM, dtype=np.bool_)
-    if X.shape != (n, N_INPUTS) or R.shape != (n,) or TERM.shape != (n,) or not TERM[-1]:
-        raise ConfigError("a sequence needs X (n, 26), R, TERM (n,), the last row terminal")
+    if X.shape != (n, n_in) or R.shape != (n,) or TERM.shape != (n,) or not TERM[-1]:
+        raise ConfigError(f"a sequence needs X (n, {n_in}), R, TERM (n,), the last row terminal")
     if (O < 0).any() or (O >= arch.sys_n[None, :]).any():
         raise ConfigError("options must index each system's options")
     out = SequenceOut(np.empty((n, len(w))), np.empty((n, arch.n_sys)),
                       np.empty((n, arch.n_comp)), np.zeros((n, arch.n_el)))  # fmt: skip
     restart = restart_of(params, arch, core.check_seed(restart_seed), n)
     ones = np.ones(arch.n_comp)
-    _sequence(dims_of(params, arch), tables_of(arch), hyper_of(params, 1, 0 * ones, ones), w,
-              Sequence(X, O, NZ, R, TERM), out, params.restart, restart)  # fmt: skip
+    hyper = hyper_of(params, 1, 0 * ones, ones)
+    _sequence(dims_of(params, arch, n_in), tables_of(arch), hyper, w, Sequence(X, O, NZ, R, TERM),
+              out, params.restart, restart)  # fmt: skip
     if info is not None:
         info["restarts"] = restart.counts
         info["bonus"] = out.bonus
