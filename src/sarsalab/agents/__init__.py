@@ -2,15 +2,18 @@
 
 :class:`Agent` (linear action values: tables, tile coding, RBF lattices) and
 :class:`MLPAgent` (chapter 3's networks with one trace per weight, fed by scaled inputs
-or the thesis's coarse coding); :func:`fit` and :func:`evaluate` over Gymnasium;
+or the thesis's coarse coding) for Discrete actions, :class:`ACAgent` (chapter 5's AHC,
+SRV and Q-AHC) for a bounded Box of actions; :func:`fit` and :func:`evaluate` over Gymnasium;
 featurisers in :mod:`sarsalab.agents.features` and :mod:`sarsalab.agents.mlp`."""
 
+from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import SOLVED, Agent, FitResult, evaluate, fit, solved_at
 from sarsalab.agents.features import RBF, DiscreteTable, GridTable, Tiles
 from sarsalab.agents.mlp import CoarseCoding, ScaledInputs
 from sarsalab.agents.mlp_agent import MLPAgent
 
 __all__ = [
+    "ACAgent",
     "RBF",
     "SOLVED",
     "Agent",

@@ -308,14 +308,16 @@ def fit(env, agent: Agent, *, episodes: int | None = None, steps: int | None = N
 
 def evaluate(env, agent: Agent, *, episodes: int = 100, seed: int = 0) -> FitResult:
     """``episodes`` greedy episodes of ``agent`` on ``env`` (no learning; ties broken by the
-    lowest action), the first reset seeded with ``seed``."""
+    lowest action; an agent with a ``greedy_action(obs)`` method, as ACAgent's Box
+    actions, takes that), the first reset seeded with ``seed``."""
     out = FitResult()
+    greedy = getattr(agent, "greedy_action", None)
     for e in range(episodes):
         obs, _ = env.reset(seed=seed if e == 0 else None)
         ret, n = 0.0, 0
         while True:
-            q = agent.values(obs)
-            obs, r, term, trunc, _ = env.step(int(np.argmax(q)))
+            a = greedy(obs) if greedy is not None else int(np.argmax(agent.values(obs)))
+            obs, r, term, trunc, _ = env.step(a)
             ret += float(r)
             n += 1
             if term or trunc:
