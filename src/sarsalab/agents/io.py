@@ -2,12 +2,13 @@
 included) and the full configuration, loadable without pickle.
 
 An agent file is a NumPy ``.npz`` archive (written to a temporary name, then renamed)
-holding ``weights`` (``(n_actions, size)``, or an :class:`MLPAgent`'s flat vector), one
-``feat.<name>`` array per field of the featuriser's (or input coding's) record, and
-``config``: a 0-d unicode array with one JSON object — ``format`` (:data:`FORMAT`),
-``env_id``, ``n_actions``, ``learner`` (``linear`` or ``mlp``), ``features`` (the
-featuriser's or coding's ``spec()``), ``agent`` (the agent's ``config``) and a ``summary``
-of training.
+holding ``weights`` (``(n_actions, size)``, or an :class:`MLPAgent`'s or
+:class:`ACAgent`'s flat vector), one ``feat.<name>`` array per field of the featuriser's
+(or input coding's) record, and ``config``: a 0-d unicode array with one JSON object —
+``format`` (:data:`FORMAT`), ``env_id``, ``n_actions`` (an ACAgent's: its action
+dimension), ``learner`` (``linear``, ``mlp`` or ``ac``), ``features`` (the featuriser's or
+coding's ``spec()``), ``agent`` (the agent's ``config``), for ``ac`` also
+``action_low`` and ``action_high`` (the Box's bounds), and a ``summary`` of training.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import Agent
 from sarsalab.agents.features import features_from_spec
 from sarsalab.agents.mlp import inputs_from_spec
@@ -36,13 +38,18 @@ FORMAT = "sarsalab-agent/1"
 def save_agent(path: str | os.PathLike[str], agent: Agent, *, env_id: str,
                summary: dict[str, Any] | None = None) -> Path:  # fmt: skip
     """Write ``agent`` to ``path`` (atomically)."""
-    mlp = isinstance(agent, MLPAgent)
+    ac = isinstance(agent, ACAgent)
+    mlp = ac or isinstance(agent, MLPAgent)  # both fed by an input coding
     config = {
-        "format": FORMAT, "env_id": env_id, "n_actions": agent.n_actions,
-        "learner": "mlp" if mlp else "linear",
+        "format": FORMAT, "env_id": env_id,
+        "n_actions": agent.action_dim if ac else agent.n_actions,
+        "learner": "ac" if ac else "mlp" if mlp else "linear",
         "features": agent.inputs.spec() if mlp else agent.features.spec(),
         "agent": agent.config, "summary": summary or {},
     }  # fmt: skip
+    if ac:
+        config["action_low"] = agent.low.tolist()
+        config["action_high"] = agent.high.tolist()
     arrays = {"weights": agent.weights.copy(), "config": np.array(json.dumps(config))}
     for name, arr in _leaves(agent._cod if mlp else agent._feat, "feat"):
         arrays[name] = arr
@@ -86,7 +93,17 @@ def load_agent(path: str | os.PathLike[str]) -> tuple[Agent, dict[str, Any]]:
     for key in ("env_id", "n_actions", "features", "agent"):
         if key not in config:
             raise ConfigError(f"{path}: the config lacks {key!r}")
-    if config.get("learner", "linear") == "mlp":
+    kind = config.get("learner", "linear")
+    if kind == "ac":
+        try:
+            lo, hi = config["action_low"], config["action_high"]
+        except KeyError:
+            raise ConfigError(f"{path}: the config lacks the action bounds") from None
+        if len(lo) != int(config["n_actions"]):
+            raise ConfigError(f"{path}: the action bounds do not match n_actions")
+        agent = ACAgent(lo, hi, inputs_from_spec(config["features"]), **config["agent"])
+        record = agent._cod
+    elif kind == "mlp":
         agent = MLPAgent(int(config["n_actions"]), inputs_from_spec(config["features"]),
                          **config["agent"])  # fmt: skip
         record = agent._cod

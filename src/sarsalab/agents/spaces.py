@@ -1,29 +1,38 @@
 """An agent for a Gymnasium environment's spaces, or one line saying why there is none
 (issue 13 §1, "bad input").
 
-The linear agent serves a ``Discrete`` action space and an observation space that is
-``Discrete`` (a lookup table) or a ``Box`` (tile coding, an RBF lattice, a grid table or
-chapter 3's MLP over inputs scaled to [0, 1], over the box's bounds or bounds the user
-gives).  Everything else is refused before any
-training, naming the space and what is supported.
+The Q-learners (the linear agent, or chapter 3's MLP with ``approx="mlp"``) serve a
+``Discrete`` action space and an observation space that is ``Discrete`` (a lookup table)
+or a ``Box`` (tile coding, an RBF lattice, a grid table or the MLP over inputs scaled to
+[0, 1], over the box's bounds or bounds the user gives).  Chapter 5's learners
+(``learner="ahc"``, ``"srv"``, ``"q-ahc"``: :class:`~sarsalab.agents.ac_agent.ACAgent`)
+serve a bounded ``Box`` action space over a ``Box`` observation, their networks fed the
+scaled inputs.  Everything else is refused before any training, naming the space and
+what is supported.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import Agent
 from sarsalab.agents.features import RBF, DiscreteTable, GridTable, Tiles
 from sarsalab.agents.mlp import ScaledInputs
 from sarsalab.agents.mlp_agent import MLPAgent
+from sarsalab.learners.actor_critic import STEERING_LEARNERS
 from sarsalab.validation import ConfigError
 
-__all__ = ["APPROXIMATORS", "features_for", "agent_for"]
+__all__ = ["AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "features_for", "agent_for"]
 
 APPROXIMATORS = ("tiles", "rbf", "table", "mlp")
 #: the linear agent's options that an MLPAgent does not take (one trace per weight, the
 #: thesis's accumulating kind)
 _LINEAR_ONLY = ("trace", "clear_others", "trace_floor", "initial_value", "hold_updates")
+#: chapter 5's learners, for a Box action space
+AC_LEARNERS = STEERING_LEARNERS
+#: ``learner``: "q" (the Q-learners, a Discrete action space) or one of AC_LEARNERS
+LEARNERS = ("q", *AC_LEARNERS)
 
 
 def _box_bounds(space, low, high, approx: str) -> tuple[np.ndarray, np.ndarray]:
@@ -91,17 +100,28 @@ def features_for(
     )
 
 
-def agent_for(env, approx: str = "tiles", *, feature_options: dict | None = None,
-              **agent_options) -> Agent:  # fmt: skip
-    """An :class:`Agent` for ``env``'s spaces (a Discrete action space) with the
-    featuriser :func:`features_for` makes; the other options go to :class:`Agent`."""
+def agent_for(env, approx: str = "tiles", *, learner: str = "q",
+              feature_options: dict | None = None, **agent_options):  # fmt: skip
+    """An agent for ``env``'s spaces: with ``learner="q"`` (default) an :class:`Agent`
+    (or, ``approx="mlp"``, an :class:`MLPAgent`) for a Discrete action space with the
+    featuriser :func:`features_for` makes; with ``learner`` one of :data:`AC_LEARNERS` an
+    :class:`ACAgent` for a bounded Box action space over :class:`ScaledInputs` of the
+    observation box (or the ``low`` / ``high`` of ``feature_options``; ``approx`` must be
+    "mlp").  The other options go to the agent."""
     from gymnasium import spaces
 
+    if learner not in LEARNERS:
+        raise ConfigError(
+            f"unknown learner {learner!r}; valid learners are: " + ", ".join(LEARNERS)
+        )
     act = env.action_space
+    if learner in AC_LEARNERS:
+        return _ac_agent_for(env, approx, learner, feature_options, agent_options)
     if not isinstance(act, spaces.Discrete):
         raise ConfigError(
             f"action space {act} is not supported by the Q-learners: they take a Discrete "
-            "action space (the chapter-5 learners take a Box)"
+            f"action space (the chapter-5 learners {', '.join(AC_LEARNERS)} take a Box: "
+            "learner=, --learner)"
         )
     if act.start != 0:
         raise ConfigError(f"action space {act} must start at 0")
@@ -117,3 +137,41 @@ def agent_for(env, approx: str = "tiles", *, feature_options: dict | None = None
         opts = {k: v for k, v in agent_options.items() if k not in _LINEAR_ONLY}
         return MLPAgent(int(act.n), feats, **opts)
     return Agent(int(act.n), feats, **agent_options)
+
+
+def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAgent:
+    from gymnasium import spaces
+
+    act = env.action_space
+    if not isinstance(act, spaces.Box):
+        raise ConfigError(
+            f"action space {act} is not supported by learner {learner!r}: the chapter-5 "
+            "learners take a bounded Box action space (the Q-learners, learner 'q', take a "
+            "Discrete one)"
+        )
+    if len(act.shape) != 1:
+        raise ConfigError(f"action space {act} has shape {act.shape}; {learner} takes a flat Box")
+    lo = np.asarray(act.low, dtype=np.float64)
+    hi = np.asarray(act.high, dtype=np.float64)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ConfigError(
+            f"action space {act} is unbounded; learner {learner!r} scales its actions to the "
+            "bounds, so it needs a Box with finite low and high"
+        )
+    if approx != "mlp":
+        raise ConfigError(
+            f"learner {learner!r} is made of MLPs over scaled inputs: approx must be 'mlp', "
+            f"not {approx!r}"
+        )
+    obs = env.observation_space
+    if not isinstance(obs, spaces.Box):
+        raise ConfigError(
+            f"observation space {obs} is not supported by learner {learner!r}: it takes a "
+            "flat Box observation"
+        )
+    fo = dict(feature_options or {})
+    extra = sorted(set(fo) - {"low", "high"})
+    if extra:
+        raise ConfigError(f"{', '.join(extra)}: the scaled inputs take only low and high")
+    olo, ohi = _box_bounds(obs, fo.get("low"), fo.get("high"), approx)
+    return ACAgent(lo, hi, ScaledInputs(olo, ohi), learner=learner, **agent_options)
