@@ -318,7 +318,7 @@ _ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "crash_radius", "an
                "jump", "hidden", "architecture", "max_steps", "world_kind", "learner",
                "task")  # fmt: skip
 _GYM_ONLY = ("approx", "trace", "epsilon", "episodes", "steps", "tilings", "tiles",
-             "hashed_size", "low", "high", "initial_value", "engine")  # fmt: skip
+             "hashed_size", "low", "high", "initial_value", "engine", "reward_scale")  # fmt: skip
 _TRACK_ONLY = ("track", "tau", "threshold")
 
 
@@ -333,7 +333,9 @@ def _refuse_other_world(args, names: tuple[str, ...], world: str, other: str) ->
 
 def cmd_train(args) -> int:
     if args.world == "gym":
-        not_gym = _TRACK_ONLY + tuple(n for n in _ROBOT_ONLY if n != "gamma")
+        not_gym = _TRACK_ONLY + tuple(
+            n for n in _ROBOT_ONLY if n not in ("gamma", "learner", "hidden")
+        )
         _refuse_other_world(args, not_gym, "gym", "racetrack|robot")
         return cmd_train_gym(args)
     if args.env_id is not None:
@@ -384,15 +386,40 @@ def cmd_train(args) -> int:
 
 
 def cmd_train_gym(args) -> int:
-    """`sarsalab train gym ENV_ID`: the step-wise agent on a Gymnasium environment."""
+    """`sarsalab train gym ENV_ID`: the step-wise agent on a Gymnasium environment (the
+    Q-learners for a Discrete action space; with --learner ahc|srv|q-ahc chapter 5's
+    ACAgent for a Box, through Gymnasium's environment over the MLP's scaled inputs)."""
+    import math
+
     import gymnasium
     import numpy as np
 
     import sarsalab.envs  # noqa: F401 (registers sarsalab's own ids)
     from sarsalab.agents import SOLVED, evaluate, fit, solved_at
     from sarsalab.agents.io import save_agent
-    from sarsalab.agents.spaces import agent_for
+    from sarsalab.agents.spaces import AC_LEARNERS, LEARNERS, agent_for
 
+    learner = args.learner or "q"
+    if learner not in LEARNERS:
+        raise ConfigError(
+            f"--learner {learner!r}: `train gym` takes one of {', '.join(LEARNERS)} (q: the "
+            "Q-learners for a Discrete action space; the others chapter 5's for a Box)"
+        )
+    ac = learner in AC_LEARNERS
+    if ac:
+        for name, given in (("--rule", args.rule != "modified"), ("--trace", args.trace),
+                            ("--policy", args.policy), ("--epsilon", args.epsilon is not None),
+                            ("--initial-value", args.initial_value is not None),
+                            ("--tilings", args.tilings), ("--tiles", args.tiles),
+                            ("--hashed-size", args.hashed_size is not None)):  # fmt: skip
+            if given:
+                raise ConfigError(f"{name} applies to --learner q, not to {learner!r}")
+        if args.approx not in (None, "mlp"):
+            raise ConfigError(
+                f"--learner {learner} is made of MLPs: --approx mlp, not {args.approx}"
+            )
+        if args.engine == "twin":
+            raise ConfigError(f"--learner {learner} runs through Gymnasium: --engine gymnasium")
     if args.env_id is None:
         raise ConfigError("`sarsalab train gym` needs an environment id, e.g. CartPole-v1")
     if args.episodes is not None and args.steps is not None:
@@ -401,6 +428,17 @@ def cmd_train_gym(args) -> int:
         env = gymnasium.make(args.env_id)
     except gymnasium.error.Error as e:
         raise ConfigError(f"unknown or unusable environment {args.env_id!r}: {e}") from None
+    approx = args.approx or ("mlp" if ac else None)
+    scale = 1.0 if args.reward_scale is None else float(args.reward_scale)
+    if args.reward_scale is not None:
+        if approx != "mlp":
+            raise ConfigError(
+                "--reward-scale is for the sigmoid networks (--approx mlp or --learner "
+                "ahc|srv|q-ahc), whose values lie in (0, 1)"
+            )
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise ConfigError(f"--reward-scale must be a finite number > 0, got {scale}")
+        env = gymnasium.wrappers.TransformReward(env, lambda r: scale * r)
     feature_options = {}
     for opt in ("low", "high"):
         if getattr(args, opt) is not None:
@@ -412,18 +450,27 @@ def cmd_train_gym(args) -> int:
     if args.hashed_size is not None:
         feature_options["hashed_size"] = args.hashed_size or None
     discrete_obs = isinstance(env.observation_space, gymnasium.spaces.Discrete)
-    approx = args.approx or ("table" if discrete_obs else "tiles")
+    approx = approx or ("table" if discrete_obs else "tiles")
     n_tilings = feature_options.get("n_tilings", 8) if approx == "tiles" else 1
     eta = (0.5 / n_tilings) if args.eta is None else args.eta
     if approx == "mlp":  # the MLP takes only the input bounds
         feature_options = {k: v for k, v in feature_options.items() if k in ("low", "high")}
-    agent = agent_for(
+    hidden = {} if args.hidden is None else {"hidden": args.hidden}
+    if ac:  # chapter 5's defaults (the robot's) unless given
+        ac_opts = {k: v for k, v in (("eta", args.eta), ("lam", args.lam),
+                                      ("gamma", args.gamma)) if v is not None}  # fmt: skip
+        agent = agent_for(env, "mlp", learner=learner, feature_options=feature_options,
+                          seed=args.seed, **ac_opts, **hidden)  # fmt: skip
+    elif hidden and approx != "mlp":
+        raise ConfigError("--hidden applies to --approx mlp (the networks' hidden units)")
+    else:
+        agent = agent_for(
         env, approx, feature_options=feature_options, rule=args.rule,
         trace=args.trace or {"rbf": "accumulating", "mlp": None}.get(approx, "replacing"),
         policy=args.policy or "epsilon-greedy", eta=eta,
         lam=0.9 if args.lam is None else args.lam, gamma=1.0 if args.gamma is None else args.gamma,
         epsilon=0.0 if args.epsilon is None else args.epsilon, seed=args.seed,
-        initial_value=args.initial_value or 0.0,
+        initial_value=args.initial_value or 0.0, **hidden,
     )  # fmt: skip
     episodes = args.episodes if args.steps is None else None
     if episodes is None and args.steps is None:
@@ -454,6 +501,8 @@ def cmd_train_gym(args) -> int:
     out = {
         "env_id": args.env_id,
         "engine": engine,
+        "learner": learner,
+        "reward_scale": scale,
         "agent": agent.config,
         "features": agent.inputs.spec()
         if approx == "mlp"
@@ -913,7 +962,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "world", nargs="?", default="racetrack", choices=["racetrack", "robot", "gym"],
         help="racetrack (default), robot, or gym ENV_ID (any Gymnasium environment with a "
-        "Discrete action space)",
+        "Discrete action space, or a bounded Box one with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument("env_id", nargs="?", default=None, help="gym: the environment id")
     p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
@@ -985,11 +1034,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument("--low", default=None, help="observation bounds, comma-separated")
     g.add_argument("--high", default=None, help="observation bounds, comma-separated")
+    g.add_argument(
+        "--reward-scale", type=float, default=None,
+        help="multiply every reward by this (default 1; --approx mlp and --learner "
+        "ahc|srv|q-ahc only: their sigmoid values lie in (0, 1)); the returns reported are "
+        "of the scaled rewards",
+    )  # fmt: skip
     g = p.add_argument_group("robot only")
     g.add_argument(
         "--learner", default=None,
         help="q (chapter 4's Q-learner, default), or a chapter-5 learner: ahc, srv, q-ahc, "
-        "vector-ahc, separate-q-ahc, combined-q-ahc, grouped-q-ahc",
+        "vector-ahc, separate-q-ahc, combined-q-ahc, grouped-q-ahc; gym: q (the Q-learners, "
+        "Discrete actions) or ahc, srv, q-ahc (a bounded Box of actions, the MLP's inputs, "
+        "the gymnasium engine)",
     )  # fmt: skip
     g.add_argument(
         "--task", default=None,
