@@ -267,3 +267,22 @@ def test_save_load_round_trip(tmp_path):
         g = agent.greedy_action(obs)
         assert np.array_equal(loaded.greedy_action(obs), g)
         assert np.all(g >= [-2.0, 0.0]) and np.all(g <= [2.0, 1.0])
+
+
+def test_cli_train_gym_learner(tmp_path, capsys):
+    import json
+
+    pytest.importorskip("gymnasium")
+    from sarsalab.cli import main
+
+    path = tmp_path / "srv.npz"
+    argv = ["train", "gym", "Pendulum-v1", "--learner", "srv", "--episodes", "1", "--hidden",
+            "2", "--reward-scale", "0.002", "--save", str(path), "--json"]  # fmt: skip
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["learner"] == "srv" and out["engine"] == "gymnasium" and out["steps"] == 200
+    assert out["agent"]["hidden"] == 2 and out["reward_scale"] == 0.002
+    agent, _ = load_agent(path)
+    assert agent.params.learner == "srv"
+    assert main(["train", "gym", "CartPole-v1", "--learner", "q-ahc", "--episodes", "1"]) == 2
+    assert "Discrete(2)" in capsys.readouterr().err
