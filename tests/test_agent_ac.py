@@ -222,6 +222,8 @@ def test_refusals():
         agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "mlp", learner="q")
     with pytest.raises(ConfigError, match="approx must be 'mlp'"):
         agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "tiles", learner="srv")
+    with pytest.raises(ConfigError, match="trace: not options of learner 'ahc'"):
+        agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "mlp", learner="ahc", trace="dutch")
     with pytest.raises(ConfigError, match="action component 0"):
         ACAgent([-np.inf], [1.0], UNIT)
     with pytest.raises(ConfigError, match="action component 1"):
