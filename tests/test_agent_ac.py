@@ -26,7 +26,8 @@ N_IN = 3
 UNIT = ScaledInputs(np.zeros(N_IN), np.ones(N_IN))
 LOW, HIGH = np.array([-2.0, 0.5]), np.array([2.0, 3.0])
 # tiny nets (hidden 2) so the whole file runs in seconds; one compiled kernel serves all
-CASES = [("ahc", 1), ("srv", 2), ("q-ahc", 2)]
+CASES = [("ahc", 1, {}), ("srv", 2, {}), ("q-ahc", 2, {}), ("q-ahc", 2, {"spread": True}),
+         ("q-ahc", 1, {"restart": True, "restart_after": 4, "partition": True})]  # fmt: skip
 
 
 def _agent(learner: str, n_comp: int, **kw) -> ACAgent:
@@ -84,9 +85,9 @@ def _drive(agent: ACAgent, X, R, TERM, given=None):
 # are checked next, against a plain-Python replay of its random stream.
 
 
-@pytest.mark.parametrize(("learner", "n_comp"), CASES)
-def test_given_draws_reproduce_sequence_updates(learner, n_comp):
-    agent = _agent(learner, n_comp)
+@pytest.mark.parametrize(("learner", "n_comp", "kw"), CASES)
+def test_given_draws_reproduce_sequence_updates(learner, n_comp, kw):
+    agent = _agent(learner, n_comp, **kw)
     X, R, TERM = _sequence()
     rng = np.random.default_rng(11)
     O = rng.integers(0, agent.architecture.sys_n[0], (len(X), 1))  # noqa: E741
@@ -95,12 +96,18 @@ def test_given_draws_reproduce_sequence_updates(learner, n_comp):
     w0 = agent.weights.copy()
     W, D, A, _ = _drive(agent, X, R, TERM, given=(O, NZ))
     params = agent.params
-    Ws, Ds, Us = sequence_updates(params, w0, X, O, NZ, R, TERM, n_comp, n_in=N_IN)
+    info: dict = {}
+    Ws, Ds, Us = sequence_updates(params, w0, X, O, NZ, R, TERM, n_comp, n_in=N_IN,
+                                  restart_seed=3, info=info)  # fmt: skip
     assert np.array_equal(W, Ws)
     assert np.array_equal(D, Ds)
     lo, hi = LOW[:n_comp], HIGH[:n_comp]
     assert np.array_equal(A, lo + (hi - lo) * Us)
-    Wr, Dr, Ur = ac_reference(params, agent.architecture, agent.layout, w0, X, O, NZ, R, TERM)
+    if params.restart:  # the same restarts (the agent counts them all in one row)
+        assert info["restarts"].sum() > 0
+        assert np.array_equal(agent._restart.counts[0], info["restarts"].sum(0))
+    Wr, Dr, Ur = ac_reference(params, agent.architecture, agent.layout, w0, X, O, NZ, R, TERM,
+                              restart_seed=3)  # fmt: skip
     np.testing.assert_allclose(W, Wr, rtol=0, atol=1e-12)
     np.testing.assert_allclose(D, Dr, rtol=0, atol=1e-12)
     np.testing.assert_allclose(A, lo + (hi - lo) * Ur, rtol=0, atol=1e-12)
