@@ -106,8 +106,10 @@ def run(store: str, readings: list[str]) -> str:
     if isinstance(summ, str):
         missing.append(f"- fig4.4 (×10): {summ}")
     else:
-        head = ("| fig. 4.4 | robots over 0.95 after 1 M updates, per seed | mean | "
-                "95 % for one robot | thesis | inside |")
+        head = (
+            "| fig. 4.4 | robots over 0.95 after 1 M updates, per seed | mean | "
+            "95 % for one robot | thesis | inside |"
+        )
         lines += ["", head, "|---|---|---|---|---|---|"]
         for g in summ["groups"]:
             iv = g.get("above_095_after_updates_interval")
