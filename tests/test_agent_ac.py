@@ -78,8 +78,8 @@ def _drive(agent: ACAgent, X, R, TERM, given=None):
 #
 # The draws are the only part of a step that a given sequence cannot fix, so the agent has a
 # hook (_give) taking each row's options and normals, as sequence_updates does: then every
-# other part of the agent (scaling the inputs and the actions, the order of _act and
-# _td_update, the swap of the two passes, traces cleared at begin and at the trial's end)
+# other part of the agent (scaling the inputs and the actions, the order of act and
+# td_update, the swap of the two passes, traces cleared at begin and at the trial's end)
 # must give sequence_updates' weights to the bit, and those of the plain-NumPy reference,
 # written again from the thesis and sharing no compiled code (1e-12).  The agent's own draws
 # are checked next, against a plain-Python replay of its random stream.

@@ -1,4 +1,4 @@
-"""The fused loop (sarsalab.learners.fused, issue 13 §2): an agent run on a compiled twin in
+"""The fused loop (sarsalab.agents.fused, issue 13 §2): an agent run on a compiled twin in
 one compiled call equals, bit for bit, the same agent driven one step at a time from Python
 over the twin's kernels, and over Gymnasium's own environment started from the twin's
 start states; and ``sarsalab bench gym`` runs."""
@@ -13,8 +13,8 @@ import pytest
 
 from sarsalab import _rng
 from sarsalab.agents import Agent, Tiles
+from sarsalab.agents.fused import NO_TIME_LIMIT, fit_twin, make_fused
 from sarsalab.envs.classic import TWINS, time_limit_truncated
-from sarsalab.learners.fused import NO_TIME_LIMIT, fit_twin, make_fused
 from sarsalab.validation import ConfigError
 
 #: the agent's kernels are compiled per featuriser and not cached on disk: one worker

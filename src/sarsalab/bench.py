@@ -290,7 +290,7 @@ def bench_gym(
     """Agent steps per second of SARSA(lambda) (rule "modified", replacing traces, 8 tilings
     of 8 x 8 hashed into 4096, eta 0.5/8, lambda 0.9, epsilon 0) on MountainCar-v0, from
     scratch over the first episodes that make at least ``steps`` steps, four ways: fused
-    with the compiled twin (:func:`sarsalab.learners.fused.fit_twin`), step-wise over the
+    with the compiled twin (:func:`sarsalab.agents.fused.fit_twin`), step-wise over the
     twin (a Python loop calling the twin's kernels and ``Agent.step``), step-wise over
     Gymnasium's env (its start states the twin's, so the same episodes), and Gymnasium's
     ``env.step`` alone on the same actions; beside the plain-NumPy twin of agent and car
@@ -299,7 +299,7 @@ def bench_gym(
     ``repeats``."""
     import gymnasium as gym
 
-    from sarsalab.learners.fused import fit_twin
+    from sarsalab.agents.fused import fit_twin
     from sarsalab.reference.agent import py_sarsa_mountain_car
 
     # warm-up (compiles the agent's kernels and the fused loop) and the number of episodes:

@@ -488,7 +488,7 @@ def cmd_train_gym(args) -> int:
         raise ConfigError("--steps runs through Gymnasium's environment: add --engine gymnasium")
     t0 = time.perf_counter()
     if engine == "twin":
-        from sarsalab.learners.fused import fit_twin
+        from sarsalab.agents.fused import fit_twin
 
         res = fit_twin(args.env_id, agent, episodes=episodes, seed=args.seed)
     else:

@@ -18,10 +18,10 @@ step for step::
 
     begin(x_0):  e = 0 (and the restart remedy's trial start);  T = the option selector's
                  temperature of this episode (t_start to t_end over t_trials episodes);
-                 _act at x_0 (options, sampled actions, the gradients g_0)
+                 act at x_0 (options, sampled actions, the gradients g_0)
     step(r_t, x_{t+1}):
-        not terminated: _act at x_{t+1} (with the weights before the update)
-        _td_update: each system's TD error (eqs. 5.1, 5.6; no bootstrap if terminated),
+        not terminated: act at x_{t+1} (with the weights before the update)
+        td_update: each system's TD error (eqs. 5.1, 5.6; no bootstrap if terminated),
                     w += eps (g_t + e);  e = gamma lambda (e + g_t)
         the two passes swap;  terminated or truncated: e = 0 (a truncated step still
         bootstraps from x_{t+1}, as :class:`~sarsalab.agents.mlp_agent.MLPAgent`; the robot
@@ -53,7 +53,7 @@ from sarsalab.learners import robot_core as core
 from sarsalab.learners.connectionist import Net
 from sarsalab.validation import ConfigError, check_choice, check_int
 
-__all__ = ["ACAgent", "ACState"]
+__all__ = ["ACAgent", "ACSpec", "ACState"]
 
 #: the random stream of the greedy action's ties (the robot's EVAL_AGENT): greedy_action
 #: never moves the training draws
@@ -112,11 +112,24 @@ def _clear(net, st):
     st.ints[S_LIVE] = 0
 
 
+class ACSpec(NamedTuple):
+    """What a run never changes: the sizes ``dims`` (:func:`~sarsalab.learners.actor_critic.
+    dims_of`), the architecture's ``tables``, the constants ``hyper``, and the input
+    coding's ``kind`` and arrays ``cod`` (:mod:`sarsalab.agents.mlp`)."""
+
+    dims: tuple
+    tables: AC.Tables
+    hyper: AC.ACHyper
+    kind: int
+    cod: M.Coding
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _begin(dims, tables, hyper, kind, cod, net, st, shared, rs_on, restart, obs, action):
+def _begin(spec, net, st, shared, rs_on, restart, obs, action):
     """The first action of an episode into ``action`` (traces cleared, the restart
     remedy's trial start, this episode's temperature); 0, or -3 for a non-finite
     observation."""
+    dims, tables, hyper, kind, cod = spec
     if not L.finite(obs):
         st.ints[S_DIVERGED] = st.ints[S_STEPS]
         return -3
@@ -130,7 +143,7 @@ def _begin(dims, tables, hyper, kind, cod, net, st, shared, rs_on, restart, obs,
     st.ints[S_EPISODES] += 1
     ps = _pass(st, st.ints[S_SLOT])
     M.encode_inputs(kind, obs, cod, ps.x)
-    st.ints[S_ACTIVE] = AC._act(dims, tables, hyper, net.w, ps, shared, _draw(st), rs_on, restart)
+    st.ints[S_ACTIVE] = AC.act(dims, tables, hyper, net.w, ps, shared, _draw(st), rs_on, restart)
     st.ints[S_GIVEN] = 0
     _to_action(hyper, ps.u, action)
     return 0
@@ -138,16 +151,16 @@ def _begin(dims, tables, hyper, kind, cod, net, st, shared, rs_on, restart, obs,
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _restart_start(w, nb, n_el, tables, restart):
-    AC._restart_elements(w, nb, n_el, tables, restart, 0)
+    AC.restart_elements(w, nb, n_el, tables, restart, 0)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _step(dims, tables, hyper, kind, cod, net, st, shared, rs_on, restart, obs, r, terminated,
-          truncated, action):  # fmt: skip
+def _step(spec, net, st, shared, rs_on, restart, obs, r, terminated, truncated, action):
     """Learn from ``(x_t, u_t) -> r -> obs`` and write the next action into ``action``:
     0, 1 after a terminal step (``action`` unchanged), -2 when a TD error is not finite
     (nothing changed) or a weight is beyond 1e15 at the episode's end, -3 for a non-finite
     observation."""
+    dims, tables, hyper, kind, cod = spec
     if not L.finite(obs):
         st.ints[S_DIVERGED] = st.ints[S_STEPS]
         return -3
@@ -158,9 +171,9 @@ def _step(dims, tables, hyper, kind, cod, net, st, shared, rs_on, restart, obs, 
     act_n = 0
     if not terminated:
         M.encode_inputs(kind, obs, cod, pn.x)
-        act_n = AC._act(dims, tables, hyper, net.w, pn, shared, _draw(st), rs_on, restart)
+        act_n = AC.act(dims, tables, hyper, net.w, pn, shared, _draw(st), rs_on, restart)
     st.ints[S_GIVEN] = 0
-    ok, live = AC._td_update(dims, tables, hyper, net, pt, pn, shared.d, r, terminated,
+    ok, live = AC.td_update(dims, tables, hyper, net, pt, pn, shared.d, r, terminated,
                              st.ints[S_ACTIVE], st.ints[S_LIVE])  # fmt: skip
     if not ok:
         st.ints[S_DIVERGED] = st.ints[S_STEPS]
@@ -186,7 +199,7 @@ def _greedy(dims, tables, hyper, kind, cod, w, ps, shared, rng, restart, obs, ac
     learning; ``ps`` is scratch, ties of the greedy option drawn from ``rng``)."""
     M.encode_inputs(kind, obs, cod, ps.x)
     draw = AC.Draw(0.0, rng, False, False, ps.opt, ps.u)
-    AC._act(dims, tables, hyper, w, ps, shared, draw, False, restart)
+    AC.act(dims, tables, hyper, w, ps, shared, draw, False, restart)
     _to_action(hyper, ps.u, action)
 
 
@@ -285,10 +298,10 @@ class ACAgent(StepIO):
         )  # fmt: skip
         n_comp, n_in = lo.shape[0], inputs.n_inputs
         arch = params.architecture(n_comp)
-        if arch.n_nets > AC._MAX_NETS:
+        if arch.n_nets > AC.MAX_NETS:
             raise ConfigError(
                 f"elements: {learner} over {n_comp} action components needs {arch.n_nets} "
-                f"networks; at most {AC._MAX_NETS}"
+                f"networks; at most {AC.MAX_NETS}"
             )
         self.params = params
         self.architecture = arch
@@ -327,8 +340,8 @@ class ACAgent(StepIO):
     # the three calls of an episode ----------------------------------------------------------
 
     def _common(self) -> tuple:
-        return (self._dims, self._tables, self._hy, self._kind, self._cod, self._net, self._st,
-                self._shared, self.params.restart, self._restart)  # fmt: skip
+        return (ACSpec(self._dims, self._tables, self._hy, self._kind, self._cod), self._net,
+                self._st, self._shared, self.params.restart, self._restart)  # fmt: skip
 
     def begin(self, obs: ArrayLike) -> np.ndarray:
         """The first action of an episode from its first observation (the agent's buffer,

@@ -2,7 +2,7 @@
 an integer kind.
 
 A kind is a compile-time constant of the agent's kernels
-(:func:`sarsalab.agents.linear.make_kernels`, :func:`sarsalab.learners.fused.make_fused`),
+(:func:`sarsalab.agents.linear.make_kernels`, :func:`sarsalab.agents.fused.make_fused`),
 so numba prunes the other branches and caches the kernels on disk keyed by the number, as
 the MLP agent's are keyed by its layout: a kernel made around a featuriser *function*
 could not be cached (numba keys a function argument or closure by its address).

@@ -62,8 +62,8 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from sarsalab.agents import linear as L
-from sarsalab.approx.mlp import Layout, forward, forward_one, gradient, update
-from sarsalab.rules import Q_LAMBDA, SUMMATION_Q_LAMBDA, row_errors
+from sarsalab.approx.mlp import Layout, forward, gradient
+from sarsalab.learners.connectionist import online_step
 from sarsalab.validation import ConfigError, check_int
 
 __all__ = [
@@ -308,42 +308,6 @@ def clear_traces(net, st):
     for j in range(e.shape[0]):
         e[j] = 0.0
     st.ints[S_LIVE] = 0
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def online_step(dims, w, e, now, nxt, a, a2, r, finished, live, hyper):
-    """The thesis's on-line update of an action-value MLP with one trace per weight, for
-    ``x_t, a -> r -> x_{t+1}, a2`` (figs. 3.3-3.4; the module docstring of
-    :mod:`sarsalab.learners.connectionist`): the TD error by :func:`sarsalab.rules.row_errors`
-    from the values read when each action was selected, then
-    :func:`sarsalab.approx.mlp.update`; with ``corrected`` (fig. 3.2 step 5b) the values
-    and gradient at ``x_{t+1}`` are read again after the update.
-
-    ``now`` and ``nxt`` are ``(x, hid, q, p, g)`` of ``x_t`` and ``x_{t+1}`` (``p`` the
-    probabilities each action was drawn from), ``hyper`` is ``(rule, eta, gamma, lam,
-    corrected)``, ``dims`` is ``(n_in, n_hid, n_out, multi)`` and ``live`` the mask of
-    networks with non-zero traces.  Returns ``(delta_new, ok, live)``; ``ok`` is False
-    (and nothing is changed) if an error is not finite.  The robot's loop and the
-    step-wise agent both call this, so the thesis's update exists once."""
-    n_in, n_hid, n_out, multi = dims
-    rule, eta, gamma, lam, corrected = hyper
-    x_n, hid_n, q_n, p_n, g_n = nxt
-    if not finished and not corrected:  # grad Q_{t+1} at the weights it was read with
-        gradient(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2, eta, g_n)
-    d_new, d_old, decay = row_errors(
-        rule, r, gamma, finished, now[2], now[3], a, q_n, p_n, a2, n_out
-    )
-    if not (math.isfinite(d_new) and math.isfinite(d_old)):
-        return d_new, False, live
-    factor = 0.0 if finished else decay * lam
-    live = update(w, e, now[4], a, n_in, n_hid, n_out, multi, d_new, d_old, factor, live)
-    if corrected and not finished:  # fig. 3.2 step 5b
-        if rule == Q_LAMBDA or rule == SUMMATION_Q_LAMBDA:
-            forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
-        else:
-            forward_one(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2)
-        gradient(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2, eta, g_n)
-    return d_new, True, live
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)

@@ -23,7 +23,7 @@ The task and the learner, as in the book
 A run is the pure function :func:`run_config` of its configuration: episode ``e`` starts
 from the world stream of :func:`episode_seed` ``(seed, e)``, ties between equal action
 values are broken by the agent's stream of ``seed``.  Episodes run fused with the agent
-(:func:`sarsalab.learners.fused.fit_twin`), one compiled call each, so that a run stops at
+(:func:`sarsalab.agents.fused.fit_twin`), one compiled call each, so that a run stops at
 the first episode that reaches :data:`STEP_CAP` steps: that run is *diverged*, as is one
 whose TD error stops being finite (the book's curves stop where alpha is too large).
 
@@ -42,8 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sarsalab.agents import Agent, Tiles
+from sarsalab.agents.fused import fit_twin
 from sarsalab.experiments.chapter2 import run_seed
-from sarsalab.learners.fused import fit_twin
 from sarsalab.validation import ConfigError, check_choice, check_int
 
 __all__ = [

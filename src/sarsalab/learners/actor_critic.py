@@ -100,7 +100,7 @@ over every network at a state, at ``x_t`` and ``x_{t+1}``), :class:`Shared`,
 :class:`PolicyLog` and :class:`ACPolicy` (a controller for evaluation), besides chapter
 4's ``Net`` and the core's (:mod:`sarsalab.learners.robot_core`).  The sizes are
 compile-time constants of the training kernel (a ``dims`` tuple for the others).
-Q-AHC's option selection is :func:`_act`; the TD error is Modified Q's,
+Q-AHC's option selection is :func:`act`; the TD error is Modified Q's,
 :func:`sarsalab.rules.modified_q`, through :func:`sarsalab.rules.td_errors`.
 """
 
@@ -156,7 +156,7 @@ VECTOR_LEARNERS = ("vector-ahc", "separate-q-ahc", "combined-q-ahc", "grouped-q-
 LEARNERS = STEERING_LEARNERS + VECTOR_LEARNERS
 #: start_actions are averaged over this many last trials for mean_actions
 RECENT = 100
-_MAX_NETS = 62  # the active / live masks are int64 bit sets
+MAX_NETS = 62  # the active / live masks are int64 bit sets
 #: the random stream of the restart remedy's fresh networks (ids as sarsalab.envs.robot's)
 RESTART = 8
 
@@ -229,8 +229,8 @@ class ACParams:
             )
         if self.learner == "srv" and self.sigma_max == self.sigma_min:
             pass  # a constant sigma is allowed (f(V) is then flat)
-        if self.architecture(self._n_comp()).n_nets > _MAX_NETS:
-            raise ConfigError(f"elements: at most {_MAX_NETS} networks in all")
+        if self.architecture(self._n_comp()).n_nets > MAX_NETS:
+            raise ConfigError(f"elements: at most {MAX_NETS} networks in all")
 
     def _n_comp(self) -> int:
         return 1 if self.learner in STEERING_LEARNERS else 2
@@ -584,7 +584,7 @@ def _no_given(arch: Architecture) -> tuple[np.ndarray, np.ndarray]:
 def _bonus_values(out, lo, k, opt_elem, n_comp, restart, qs):
     """The restart remedy's selector values ``qs[i] = Q_i + max bonus of option i's
     elements``, the idle counts from the greedy option (first largest value) and the
-    bonuses' decay, for the system of options ``lo .. lo + k - 1`` (see :func:`_act`)."""
+    bonuses' decay, for the system of options ``lo .. lo + k - 1`` (see :func:`act`)."""
     bonus_el = restart.bonus_el
     idle = restart.idle
     best = 0
@@ -616,7 +616,7 @@ def _bonus_values(out, lo, k, opt_elem, n_comp, restart, qs):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _act(dims, tables, hyper, w, ps, shared, draw, rs_on, restart):
+def act(dims, tables, hyper, w, ps, shared, draw, rs_on, restart):
     """Select every system's option and every component's action at ``ps.x`` (into
     ``ps.opt`` and the bounded fractions ``ps.u``), leaving the networks' outputs in
     ``ps.out`` and the gradients (module docstring) in ``ps.g``; returns the bit set of the
@@ -694,7 +694,7 @@ def _fresh_net(w, lo, nb, scale, rng):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _restart_elements(w, nb, n_el, tables, restart, row):
+def restart_elements(w, nb, n_el, tables, restart, row):
     """The restart remedy at the start of a trial (module docstring): every element idle
     for ``restart.after`` steps or more gets fresh networks from ``restart.rng`` (mean
     network: ``nb`` uniforms in +-scale, then its output bias the logit of ``0.05 + 0.9 U``;
@@ -718,7 +718,7 @@ def _restart_elements(w, nb, n_el, tables, restart, row):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _td_update(dims, tables, hyper, net, now, nxt, d, r, finished, active, live):
+def td_update(dims, tables, hyper, net, now, nxt, d, r, finished, active, live):
     """Each system's TD error into ``d`` (eqs. 5.1 and 5.6: Modified Q's, from
     :mod:`sarsalab.rules`, with the option each system selects next), then every network
     ``j``: ``w += d_s (g + e); e = gamma lambda (e + g)`` (``g`` only on ``active``
@@ -837,7 +837,7 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
                 e[j] = 0.0
             live = 0
             if RESTART:
-                _restart_elements(w, nb, n_el, tables, restart, trial)
+                restart_elements(w, nb, n_el, tables, restart, trial)
             steps = max_steps
             outcome = TIMEOUT
             r = 0.0
@@ -847,7 +847,7 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
             observe(world, body, pt.x)
             _element_means(dims, tables, hyper, w, pt.x, pn.hid, pn.out, plog.mu0[trial],
                            plog.sig0[trial])  # fmt: skip
-            act_t = _act(dims, tables, hyper, w, pt, shared, draw, RESTART, restart)
+            act_t = act(dims, tables, hyper, w, pt, shared, draw, RESTART, restart)
             for t in range(max_steps):
                 for s in range(N_SYS):
                     plog.selected[trial, pt.opt[s]] += 1
@@ -861,8 +861,8 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
                     r = final_payoff(world, body, outcome)
                 else:
                     observe(world, body, pn.x)
-                    act_n = _act(dims, tables, hyper, w, pn, shared, draw, RESTART, restart)
-                ok, live = _td_update(dims, tables, hyper, net, pt, pn, shared.d, r, finished,
+                    act_n = act(dims, tables, hyper, w, pn, shared, draw, RESTART, restart)
+                ok, live = td_update(dims, tables, hyper, net, pt, pn, shared.d, r, finished,
                                       act_t, live)  # fmt: skip
                 updates += 1
                 if finished or not ok:
@@ -932,9 +932,9 @@ def _sequence(dims, tables, hyper, w, seq, out, rs_on, restart):
             net.e[:] = 0.0
             live = 0
             if rs_on:
-                _restart_elements(w, nb, n_el, tables, restart, t)
+                restart_elements(w, nb, n_el, tables, restart, t)
             pt, draw = _given(pt, X[t], base, O[t], NZ[t])
-            act_t = _act(dims, tables, hyper, w, pt, shared, draw, rs_on, restart)
+            act_t = act(dims, tables, hyper, w, pt, shared, draw, rs_on, restart)
             start = False
         for c in range(n_comp):
             out.U[t, c] = pt.u[c]
@@ -942,8 +942,8 @@ def _sequence(dims, tables, hyper, w, seq, out, rs_on, restart):
         act_n = 0
         if not finished:
             pn, draw = _given(pn, X[t + 1], base, O[t + 1], NZ[t + 1])
-            act_n = _act(dims, tables, hyper, w, pn, shared, draw, rs_on, restart)
-        _ok, live = _td_update(dims, tables, hyper, net, pt, pn, shared.d, R[t], finished,
+            act_n = act(dims, tables, hyper, w, pn, shared, draw, rs_on, restart)
+        _ok, live = td_update(dims, tables, hyper, net, pt, pn, shared.d, R[t], finished,
                                act_t, live)  # fmt: skip
         out.W[t] = w
         for s in range(n_sys):
@@ -1030,13 +1030,13 @@ def _bandit(dims, tables, hyper, w, x, a_star, width, draw, out):
                       np.zeros(n_el), np.zeros((1, n_el), dtype=np.int32))  # fmt: skip
     for i in range(out.payoff.shape[0]):
         _element_means(dims, tables, hyper, w, x, ps.hid, ps.out, out.mu[i], out.sigma[i])
-        act = _act(dims, tables, hyper, w, ps, shared, draw, False, restart)
+        active = act(dims, tables, hyper, w, ps, shared, draw, False, restart)
         r = 1.0
         for c in range(n_comp):
             dz = (ps.u[c] - a_star[c]) / width
             r *= math.exp(-0.5 * dz * dz)
         out.payoff[i] = r
-        _td_update(dims, tables, hyper, net, ps, pn, shared.d, r, True, act, 0)
+        td_update(dims, tables, hyper, net, ps, pn, shared.d, r, True, active, 0)
 
 
 def bandit_run(
@@ -1186,7 +1186,7 @@ def _choose(world, body, policy, scratch, rng, ratio):
     ps, shared = scratch
     observe(world, body, ps.x)
     draw = Draw(policy.temp, rng, policy.noise, False, ps.opt, ps.u)
-    _act(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw, False,
+    act(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw, False,
          policy.restart)  # fmt: skip
     return _world_action(world, policy.hyper, ps.u, policy.steering, ratio)
 

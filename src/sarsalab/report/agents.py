@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from sarsalab.report.plots import _set_title
+from sarsalab.report.plots import set_title
 
 __all__ = [
     "MOUNTAIN_CAR_GRID",
@@ -114,7 +114,7 @@ def learning_curve_figure(
     # below the axes: a curve can run anywhere inside them
     fig.legend(loc="outside lower center", ncols=3 if threshold is not None else 2,
                fontsize="small", frameon=False)  # fmt: skip
-    _set_title(ax, title)
+    set_title(ax, title)
     return fig
 
 
@@ -159,5 +159,5 @@ def cost_to_go_figure(xs: np.ndarray, vs: np.ndarray, cost: np.ndarray, *, title
     ax.set_zlabel("cost-to-go")
     ax.view_init(elev=30, azim=-120)
     ax.tick_params(labelsize="x-small")
-    _set_title(fig, title)
+    set_title(fig, title)
     return fig

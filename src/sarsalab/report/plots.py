@@ -49,7 +49,7 @@ _REFERENCE_GREYS = ("0.35", "0.55", "0.2", "0.7")
 _REFERENCE_DASHES: tuple[Any, ...] = ("--", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)))
 
 
-def _set_title(target: Any, text: str) -> None:
+def set_title(target: Any, text: str) -> None:
     """``target.set_title`` (an Axes) or ``target.suptitle`` (a Figure), wrapped to its width.
 
     A long title (an experiment's id and caption, its track and run count) would otherwise
@@ -258,15 +258,15 @@ def learning_curves(
         else:
             ax.legend(handles, texts, loc="upper right", fontsize="small", framealpha=0.9)
         if panel_titles is not None:
-            _set_title(ax, panel_titles[i])
+            set_title(ax, panel_titles[i])
     for col in range(ncols):  # the lowest panel of each column shows the x axis
         bottom = axes[[j for j in range(len(axes)) if j % ncols == col][-1]]
         bottom.xaxis.set_tick_params(which="both", labelbottom=True)
         bottom.set_xlabel(xlabel)
     if len(groups) == 1 and panel_titles is None:
-        _set_title(axes[0], title)
+        set_title(axes[0], title)
     else:
-        _set_title(fig, title)
+        set_title(fig, title)
     return fig
 
 
@@ -413,7 +413,7 @@ def track_trajectory(
         ax.set_xlim(min(-0.5, xmin - 0.5), max(ncols - 0.5, xmax + 0.5))
         ax.set_ylim(max(nrows - 0.5, ymax + 0.5), min(-0.5, ymin - 0.5))
     ax.set_aspect("equal")
-    _set_title(ax, title)
+    set_title(ax, title)
     if handles:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     return fig
@@ -527,7 +527,7 @@ def contour_grid(
             )
     ax.set_xlabel("η")
     ax.set_ylabel("λ")
-    _set_title(ax, title)
+    set_title(ax, title)
     return fig
 
 
@@ -655,7 +655,7 @@ def robot_trajectories(
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    _set_title(ax, title)
+    set_title(ax, title)
     if handles:
         fig.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)),
                    fontsize="small", frameon=False)  # fmt: skip
