@@ -31,12 +31,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 
-from sarsalab.experiments import chapter2, chapter4, chapter5, suttonbarto
+from sarsalab.experiments import chapter2, chapter4, chapter5, gymclassic, suttonbarto
 from sarsalab.experiments.chapter4 import LEGACY, READINGS
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.report import chapter2 as report2
 from sarsalab.report import chapter4 as report4
 from sarsalab.report import chapter5 as report5
+from sarsalab.report import gymclassic as report_gym
 from sarsalab.report import suttonbarto as report_sb
 from sarsalab.validation import ConfigError
 
@@ -53,7 +54,7 @@ __all__ = [
 #: the experiments each length or crash option belongs to, for the message that refuses it
 _OWNERS = {
     "epochs": "the race-track experiments (chapter 2)",
-    "trials": "the robot experiments (chapters 4-5) and Sutton & Barto's mountain car",
+    "trials": "the robot experiments (chapters 4-5), Sutton & Barto's mountain car and gym-classic",
     "crash": "the robot experiments (chapters 4-5)",
     "crash_radius": "the robot experiments (chapters 4-5)",
     "angle_coding": "the robot experiments (chapters 4-5)",
@@ -172,6 +173,9 @@ CHAPTERS: dict[str, Chapter] = {
             "trials",
             False,
             "Sutton & Barto's mountain-car experiments",
+        ),
+        Chapter(
+            "gymclassic", gymclassic, report_gym, "trials", False, "the gym-classic experiments"
         ),
     )
 }
