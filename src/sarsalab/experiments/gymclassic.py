@@ -166,9 +166,18 @@ SCALES = {"paper": {"runs": 10, "trials": 300_000}, "quick": {"runs": 2, "trials
 CONFIG_VERSION = 1  # bump when a change to the code changes what a stored run means
 
 #: the settings gym-classic runs, (alpha, lambda) per (env, learner): the picks of
-#: gym-classic-search at the paper scale (docs/gym_classic.md); None: not yet searched
+#: ``sarsalab report gym-classic-search`` at the paper scale, base seed 0 (search seeds
+#: 1000-1002; docs/gym_classic.md lists the whole search)
 CHOSEN: dict[tuple[str, str], tuple[float, float] | None] = {
-    (e, lr): None for e in ENVS for lr in LEARNERS
+    ("CartPole-v1", "modified-tiles"): (0.5, 0.9),
+    ("CartPole-v1", "watkins-tiles"): (1.0, 0.9),
+    ("CartPole-v1", "modified-mlp"): (1.0, 0.7),
+    ("MountainCar-v0", "modified-tiles"): (0.2, 0.9),
+    ("MountainCar-v0", "watkins-tiles"): (0.2, 0.9),
+    ("MountainCar-v0", "modified-mlp"): (0.25, 0.25),
+    ("Acrobot-v1", "modified-tiles"): (1.0, 0.9),
+    ("Acrobot-v1", "watkins-tiles"): (0.5, 0.9),
+    ("Acrobot-v1", "modified-mlp"): (0.25, 0.7),
 }
 
 
