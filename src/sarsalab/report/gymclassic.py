@@ -249,8 +249,8 @@ def figure(summ: dict) -> Figure:
         ax.grid(axis="y", alpha=0.3)
     title = (
         f"{summ['experiment']}: steps to solved, {summ['runs']} seeds each (dots; bar: median "
-        "over all seeds, shown when at least half solved; ×: not solved within the budget, "
-        "dashed; n/N: seeds solved)"
+        "over all seeds, shown when at least half solved; ×: not solved within the budget "
+        "(the dashed line); n/N: seeds solved)"
     )
     fig.suptitle(textwrap.fill(title, max(20, int(fig.get_figwidth() / 0.105))), fontsize="medium")
     return fig
