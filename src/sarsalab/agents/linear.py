@@ -204,6 +204,64 @@ def clear_traces(lin, st):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor, floor):
+    """The update with replacing traces (the active features' traces already set to 0)
+    in one pass over the live entries instead of two: each gets ``w += d_old z`` and its
+    decay together, then the active features get ``w += d_new g``, ``z = g`` and the
+    decay.  Every number is the two-pass one's: the zeroed active entries add
+    ``d_old * 0`` in the pass and drop out of the list (their ``0 * factor`` is not above
+    the floor), then come back with ``(0 + g) factor``, which is what the two passes
+    give them; only the order of the live list differs, and no sum runs over it.  The
+    list's ``pos`` is kept as a flag here (>= 0: live), which is all it is read for."""
+    z = lin.z
+    live = lin.live
+    pos = lin.pos
+    m = 0
+    n = st.ints[S_NLIVE]
+    if d_old != 0.0:
+        for j in range(n):
+            i = live[j]
+            zi = z[i]
+            w[i] += d_old * zi
+            zi *= factor
+            if abs(zi) > floor:
+                z[i] = zi
+                live[m] = i
+                m += 1
+            else:
+                z[i] = 0.0
+                pos[i] = -1
+    else:
+        for j in range(n):
+            i = live[j]
+            zi = z[i] * factor
+            if abs(zi) > floor:
+                z[i] = zi
+                live[m] = i
+                m += 1
+            else:
+                z[i] = 0.0
+                pos[i] = -1
+    for j in range(k):  # z = 0 + g, summed over repeated indices as the two passes do
+        i = base + idx[j]
+        g = eta * val[j]
+        w[i] += d_new * g
+        z[i] += g
+    for j in range(k):
+        i = base + idx[j]
+        if pos[i] < 0:  # not yet back in the list this step (a repeated index comes once)
+            zi = z[i] * factor
+            if abs(zi) > floor:
+                z[i] = zi
+                live[m] = i
+                pos[i] = m
+                m += 1
+            else:
+                z[i] = 0.0
+    st.ints[S_NLIVE] = m
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
     """The module docstring's update for the transition from slot ``cur`` with action
     ``a``: TD errors ``d_new``, ``d_old``, the rule's ``decay`` (gamma_{t+1}) and, for the
@@ -225,6 +283,9 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
         else:
             for j in range(k):
                 z[base + idx[j]] = 0.0
+        _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old,
+                          decay * hy.f[H_LAM], hy.f[H_FLOOR])  # fmt: skip
+        return
     c = 1.0
     if kind == DUTCH or kind == TRUE_ONLINE:
         for j in range(k):
