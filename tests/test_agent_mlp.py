@@ -366,3 +366,65 @@ def test_bad_construction_is_refused_by_name():
         _agent().begin([0.0, 1.0, 2.0])
     with pytest.raises(ConfigError, match="observation has 3 values"):
         CoarseCoding(UNITS, RANGES).encode([0.0, 1.0, 2.0])
+
+
+# --------------------------------------------------------------------------------------------
+# end to end: the values approach exact ones on a small chain
+
+
+class _Chain:
+    """States 0..4 (one-hot observations), the start uniform; action 1 moves right, 0 left
+    (0 stays at 0); right from state 4 ends the episode paying ``GOAL``, every other step
+    pays 0; episodes are truncated after 200 steps."""
+
+    N, GOAL, GAMMA = 5, 0.8, 0.9
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def _obs(self) -> np.ndarray:
+        return np.eye(self.N)[self.s]
+
+    def reset(self, seed=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.s, self.t = int(self.rng.integers(self.N)), 0
+        return self._obs(), {}
+
+    def step(self, a):
+        self.t += 1
+        if a == 1 and self.s == self.N - 1:
+            return self._obs(), self.GOAL, True, False, {}
+        self.s = min(self.s + 1, self.N - 1) if a == 1 else max(self.s - 1, 0)
+        return self._obs(), 0.0, False, self.t >= 200, {}
+
+    @classmethod
+    def exact_q(cls, eps: float) -> np.ndarray:
+        """The fixed point of SARSA under epsilon-greedy action: Q of the epsilon-greedy
+        policy of Q itself (epsilon = 1: the uniform policy's Q), by value iteration."""
+        n, g = cls.N, cls.GAMMA
+        q = np.zeros((n, 2))
+        for _ in range(2000):
+            v = (1 - eps) * q.max(1) + eps * q.mean(1)
+            q = np.array([[g * v[max(s - 1, 0)], cls.GOAL if s == n - 1 else g * v[s + 1]]
+                          for s in range(n)])  # fmt: skip
+        return q
+
+
+@pytest.mark.parametrize(
+    ("eps", "eta", "steps", "tol"),
+    [(0.1, 0.5, 100_000, 0.03), (1.0, 0.02, 600_000, 0.04)],  # seeds 1, 2 gave 0.010-0.012
+)
+def test_sarsa_values_approach_the_exact_ones_on_a_chain(eps, eta, steps, tol):
+    """Modified Q (SARSA(lambda)) through fit: the learned Q(s, a) of every state and action
+    within ``tol`` of the exact Q of the policy it follows (the gym-classic check that the
+    MLP's failure on CartPole is not a bug; an error in the update, the traces or the
+    bootstrap would leave it far off)."""
+    n = _Chain.N
+    inputs = ScaledInputs(np.zeros(n), np.ones(n))
+    agent = MLPAgent(2, inputs, policy="epsilon-greedy", epsilon=eps, eta=eta, lam=0.7,
+                     gamma=_Chain.GAMMA, hidden=8, seed=1)  # fmt: skip
+    out = fit(_Chain(1), agent, steps=steps, seed=1)
+    assert out.diverged is None
+    q = np.array([agent.values(np.eye(n)[s]) for s in range(n)])
+    assert np.abs(q - _Chain.exact_q(eps)).max() < tol

@@ -41,7 +41,7 @@ def test_configurations_follow_the_protocol():
     assert m["rule"] == "modified" and m["reward"] == "goal" and m["gamma"] == 0.99
     search = G.get_experiment("gym-classic-search")
     cfgs = G.experiment_configs(search, runs=10, trials=300_000)
-    assert len(cfgs) == 3 * 3 * 6
+    assert len(cfgs) == 3 * (6 + 6 + 12)  # tiles 3 x 2 settings each, the MLP 4 x 3
     seeds = {c["seed"] for cs in cfgs.values() for c in cs}
     assert seeds == {1000, 1001, 1002}
     budgets = {(c["env"], c["budget"]) for cs in cfgs.values() for c in cs}
@@ -158,7 +158,7 @@ def test_quick_scale_runs_into_a_store_and_reports(tmp_path, capsys):
     for eid in ("gym-classic", "gym-classic-search"):
         assert main(["run", eid, *small, "--workers", "1", "--no-progress", "--json"]) == 0
         out = json.loads(capsys.readouterr().out)
-        assert out["ran"] == (9 if eid == "gym-classic" else 54)
+        assert out["ran"] == (9 if eid == "gym-classic" else 72)  # 3 envs x (6 + 6 + 12)
     out_dir = tmp_path / "out"
     assert main(["report", "gym-classic", *small, "--out", str(out_dir), "--json"]) == 0
     summ = json.loads(capsys.readouterr().out)

@@ -62,10 +62,12 @@ Protocol (one run, :func:`run_config`, a pure function of its configuration)
 
 Settings search (``gym-classic-search``)
 ----------------------------------------
-Per (environment, learner) a grid of :data:`GRID`: three step sizes x two lambdas, on the
-search seeds 1000, 1001, 1002 (never an evaluation seed) with the shorter
-:data:`SEARCH_BUDGET` (CartPole-v1 60,000 steps: a solve needs at least ~48,000;
-MountainCar-v0 100,000; Acrobot-v1 60,000) and 20 evaluation episodes.  The pick is the
+Per (environment, learner) a grid of :data:`GRID`: tiles three step sizes x two lambdas,
+the MLP four x three (eta 0.1 and lambda 0.9 added to its first 3 x 2 grid after the
+first search's MLP learned nothing on CartPole; docs/gym_classic.md), on the search seeds
+1000, 1001, 1002 (never an evaluation seed) with the shorter :data:`SEARCH_BUDGET`
+(CartPole-v1 60,000 steps: a solve needs at least ~48,000; MountainCar-v0 100,000;
+Acrobot-v1 60,000) and 20 evaluation episodes.  The pick is the
 setting with the best median steps to solved over the seeds (a seed not solved counts as
 infinitely many), ties broken by the best mean final greedy return; :data:`CHOSEN` records
 the picks that ``gym-classic`` runs (the report of the search checks them against the
@@ -155,7 +157,7 @@ HIDDEN = 8
 #: the MLP's reward map per environment (see :func:`mlp_reward`)
 MLP_REWARD = {"CartPole-v1": "scaled-0.01", "MountainCar-v0": "goal", "Acrobot-v1": "goal"}
 #: the search grid per approximator: (alphas, lambdas); tiles: alpha x tilings
-GRID = {"tiles": ((0.2, 0.5, 1.0), (0.5, 0.9)), "mlp": ((0.25, 1.0, 2.0), (0.25, 0.7))}
+GRID = {"tiles": ((0.2, 0.5, 1.0), (0.5, 0.9)), "mlp": ((0.1, 0.25, 1.0, 2.0), (0.25, 0.7, 0.9))}
 SEARCH_SEED = 1000
 SEARCH_SEEDS = 3
 EVAL_EPISODES = 100
@@ -171,13 +173,13 @@ CONFIG_VERSION = 1  # bump when a change to the code changes what a stored run m
 CHOSEN: dict[tuple[str, str], tuple[float, float] | None] = {
     ("CartPole-v1", "modified-tiles"): (0.5, 0.9),
     ("CartPole-v1", "watkins-tiles"): (1.0, 0.9),
-    ("CartPole-v1", "modified-mlp"): (1.0, 0.7),
+    ("CartPole-v1", "modified-mlp"): (0.1, 0.9),
     ("MountainCar-v0", "modified-tiles"): (0.2, 0.9),
     ("MountainCar-v0", "watkins-tiles"): (0.2, 0.9),
-    ("MountainCar-v0", "modified-mlp"): (0.25, 0.25),
+    ("MountainCar-v0", "modified-mlp"): (0.1, 0.25),
     ("Acrobot-v1", "modified-tiles"): (1.0, 0.9),
     ("Acrobot-v1", "watkins-tiles"): (0.5, 0.9),
-    ("Acrobot-v1", "modified-mlp"): (0.25, 0.7),
+    ("Acrobot-v1", "modified-mlp"): (0.1, 0.25),
 }
 
 
@@ -196,8 +198,8 @@ EXPERIMENTS = {
     for e in (
         Experiment(
             "gym-classic-search",
-            "classic control: the settings search (3 alphas x 2 lambdas per env x learner, "
-            "search seeds 1000-1002, shorter budgets)",
+            "classic control: the settings search (tiles 3 alphas x 2 lambdas, MLP 4 x 3, per "
+            "env, search seeds 1000-1002, shorter budgets)",
             "search",
         ),
         Experiment(
