@@ -313,8 +313,11 @@ def wheel_check() -> int:
 
 
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in {"demo", "test", "setup", "wheel-check"}:
-        print("usage: python3 dev.py demo|test|setup|wheel-check [extra args]", file=sys.stderr)
+    if not argv or argv[0] not in {"demo", "test", "test-extended", "setup", "wheel-check"}:
+        print(
+            "usage: python3 dev.py demo|test|test-extended|setup|wheel-check [extra args]",
+            file=sys.stderr,
+        )
         return 2
     cmd, rest = argv[0], argv[1:]
     if cmd == "wheel-check":
@@ -335,7 +338,10 @@ def main(argv: list[str]) -> int:
     # kernel another one is compiling wait for it (then load it from the cache) rather than
     # compile it a second time; the extra workers keep the cores busy meanwhile.
     default = ["-n", str(2 * (os.cpu_count() or 1)), "--dist", "loadgroup"]
-    return subprocess.call([str(PY), "-m", "pytest", *(rest or default)], cwd=ROOT)
+    # test-extended: the tests marked `extended` in tests/conftest.py (every golden variant,
+    # the long learning runs, the Ray executor's failure cases), which `test` leaves out
+    selection = ["-m", "extended"] if cmd == "test-extended" else []
+    return subprocess.call([str(PY), "-m", "pytest", *(rest or default), *selection], cwd=ROOT)
 
 
 if __name__ == "__main__":

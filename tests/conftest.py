@@ -16,6 +16,79 @@ from sarsalab.envs.racetrack import Track, load_track
 
 numba_share.install()  # the xdist workers compile each kernel once between them
 
+# --------------------------------------------------------------------------------------------
+# The everyday suite and the extended one.  Most of a cold run is numba compiling kernels,
+# and some tests exist to pin *every* variant of a kernel (each golden case, each rule's
+# training loop, each chapter-5 architecture) or run a learner long enough to learn: they
+# are marked `extended` here, in one place, and `python3 dev.py test` (the README's
+# command, pytest's default `-m "not extended"`) leaves them out; `python3 dev.py
+# test-extended` runs them, and CI (.ci/run) runs both.  Every family keeps at least one
+# case in the everyday suite.
+
+#: the golden cases the everyday suite keeps (one per family and kind of kernel)
+_GOLDEN_EVERYDAY = {
+    "run_keys",
+    "gym.s0",
+    "robot.online.modified.s0",
+    "robot.replay.q-lambda.s0",
+    "robot.eval.s0",
+    "ac.q-ahc.s0",
+    "ac.eval.q-ahc.s0",
+} | {
+    f"tabular.{r}.s0"
+    for r in (
+        "one-step",
+        "standard",
+        "fixed",
+        "modified",
+        "summation",
+        "fixed-summation",
+        "q-lambda",
+        "summation-q-lambda",
+        "rtdp",
+    )  # fmt: skip
+}
+#: (file::test, the parameter ids the everyday suite keeps; None: none of them)
+_EXTENDED = {
+    "test_connectionist.py::test_training_run_matches_numpy_run": {
+        "modified-separate-False",
+        "q-lambda-multi-False",
+    },  # fmt: skip
+    "test_actor_critic.py::test_vector_learners_learn": None,
+    "test_actor_critic.py::test_restart_revives_an_unselected_element": None,
+    "test_robot5_experiments.py::test_fixed_three_action_reference_runs_on_the_steering_task": None,
+    "test_cli.py::test_bench_robot_takes_the_crash_test": None,
+    "test_fused.py::test_fused_equals_stepwise_over_the_twin_and_over_gymnasium": {
+        "MountainCar-v0"
+    },  # fmt: skip
+    "test_sweep_ray.py::test_both_executors_store_identical_results": None,
+    "test_sweep_ray.py::test_worker_that_dies_costs_only_its_run": None,
+    "test_sweep_ray.py::test_worker_killed_from_outside_is_retried": None,
+    "test_sweep_ray.py::test_ctrl_c_cancels_tasks_only_on_an_instance_not_its_own": None,
+    "test_sweep_ray.py::test_worker_that_always_dies_is_a_sweep_error_after_retries": None,
+    "test_sweep_ray.py::test_run_that_raises_is_reported_with_its_config_and_not_retried": None,
+    "test_sweep_ray.py::test_ray_progress_bar_counts_runs": None,
+    "test_sweep_ray.py::test_cli_run_on_its_own_ray_instance_matches_local_and_reports": None,
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        path = item.nodeid.split("::", 1)[0].rsplit("/", 1)[-1]
+        name = item.originalname or item.name
+        param = item.callspec.id if hasattr(item, "callspec") else None
+        key = f"{path}::{name}"
+        if key == "test_golden.py::test_case_is_bit_identical":
+            extended = param not in _GOLDEN_EVERYDAY
+        elif key in _EXTENDED:
+            keep = _EXTENDED[key]
+            extended = keep is None or param not in keep
+        else:
+            extended = False
+        if extended:
+            item.add_marker(pytest.mark.extended)
+
+
 # The property tests must not depend on the machine's speed either: no deadline per example
 # and no health check on how long input generation takes (a busy machine slows both).  Every
 # @settings in the tests inherits the rest from this profile.
