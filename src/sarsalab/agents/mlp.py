@@ -98,7 +98,9 @@ H_ETA, H_GAMMA, H_LAM, H_T0, H_TMIN, H_BETA, H_EPS = (
 # hyper.i: the linear agent's (choose reads H_POLICY, H_NACT), then the MLP's own
 H_RULE, H_POLICY, H_NACT = L.H_RULE, L.H_POLICY, L.H_NACT
 H_CORRECTED = 7
-N_HYPER_F, N_HYPER_I = 8, 8
+#: the layout's sizes (inputs, hidden units per network; the outputs are H_NACT)
+H_NIN, H_NHID = 8, 9
+N_HYPER_F, N_HYPER_I = 8, 10
 # state.ints
 S_SLOT, S_ACTION, S_STEPS, S_LIVE, S_DIVERGED = range(5)
 # state.floats (choose reads and lowers the Boltzmann temperature there)
@@ -325,11 +327,14 @@ def online_update(dims, net, hy, st, cur, a, a2, r, finished):
     return ok
 
 
-def make_kernels(n_in: int, n_hid: int, n_out: int, multi: bool, coding: int) -> tuple:
-    """``(begin, step, values)`` compiled for the layout ``n_in-n_hid-n_out`` (``multi``:
-    one shared hidden layer) and the input coding ``coding`` (``SCALED``, ``COARSE``), all
-    compile-time constants (so the loops over inputs, units and actions have fixed trip
-    counts, and numba caches the kernels on disk keyed by these numbers)::
+def make_kernels(multi: bool, coding: int) -> tuple:
+    """``(begin, step, values)`` compiled for one shared hidden layer or separate networks
+    (``multi``) and the input coding ``coding`` (``SCALED``, ``COARSE``), both compile-time
+    constants, so numba caches four kernels on disk whatever the sizes; the sizes
+    ``n_in``, ``n_hid`` and ``n_out`` are read from the constants (``H_NIN``, ``H_NHID``,
+    ``H_NACT``), the same numbers in the same order of operations as loops with fixed trip
+    counts (the robot's training loops keep theirs compile-time: they run millions of steps
+    in one call, where a step-wise agent pays a Python call per step anyway)::
 
         begin(cod, net, hy, st, obs) -> a_0
         step(cod, net, hy, st, obs, r, terminated, truncated) -> a_{t+1}
@@ -338,9 +343,7 @@ def make_kernels(n_in: int, n_hid: int, n_out: int, multi: bool, coding: int) ->
     ``step`` returns -1 after a terminal step, -2 when a TD error is not finite (nothing
     is changed), -3 for a non-finite observation (both: the run diverged, at the step
     ``st.ints[S_DIVERGED]``)."""
-    N_IN, N_HID, N_OUT, MULTI, CODING = (  # noqa: N806 (compile-time constants)
-        int(n_in), int(n_hid), int(n_out), bool(multi), int(coding),
-    )  # fmt: skip
+    MULTI, CODING = bool(multi), int(coding)  # noqa: N806 (compile-time constants)
 
     @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
     def begin(cod, net, hy, st, obs):
@@ -348,15 +351,16 @@ def make_kernels(n_in: int, n_hid: int, n_out: int, multi: bool, coding: int) ->
         observation."""
         if not L.finite(obs):
             return -3
+        n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
         clear_traces(net, st)
         cur = st.ints[S_SLOT]
         x = st.x[cur]
         hid = st.hid[cur]
         q = st.q[cur]
         encode_inputs(CODING, obs, cod, x)
-        forward(net.w, x, N_IN, N_HID, N_OUT, MULTI, hid, q)
+        forward(net.w, x, n_in, n_hid, n_out, MULTI, hid, q)
         a = L.choose(hy, st, q, st.p[cur])
-        gradient(net.w, x, N_IN, N_HID, N_OUT, MULTI, hid, q, a, hy.f[H_ETA], st.g[cur])
+        gradient(net.w, x, n_in, n_hid, n_out, MULTI, hid, q, a, hy.f[H_ETA], st.g[cur])
         st.ints[S_ACTION] = a
         return a
 
@@ -368,6 +372,7 @@ def make_kernels(n_in: int, n_hid: int, n_out: int, multi: bool, coding: int) ->
         if not L.finite(obs):
             st.ints[S_DIVERGED] = st.ints[S_STEPS]
             return -3
+        n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
         cur = st.ints[S_SLOT]
         nxt = 1 - cur
         a2 = 0
@@ -375,9 +380,9 @@ def make_kernels(n_in: int, n_hid: int, n_out: int, multi: bool, coding: int) ->
             x_n = st.x[nxt]
             q_n = st.q[nxt]
             encode_inputs(CODING, obs, cod, x_n)
-            forward(net.w, x_n, N_IN, N_HID, N_OUT, MULTI, st.hid[nxt], q_n)
+            forward(net.w, x_n, n_in, n_hid, n_out, MULTI, st.hid[nxt], q_n)
             a2 = L.choose(hy, st, q_n, st.p[nxt])
-        dims = (N_IN, N_HID, N_OUT, MULTI)
+        dims = (n_in, n_hid, n_out, MULTI)
         if not online_update(dims, net, hy, st, cur, st.ints[S_ACTION], a2, r, terminated):
             st.ints[S_DIVERGED] = st.ints[S_STEPS]
             return -2
@@ -393,10 +398,11 @@ def make_kernels(n_in: int, n_hid: int, n_out: int, multi: bool, coding: int) ->
     @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
     def values(cod, net, hy, st, obs, q_out):
         """``Q(obs, .)`` into ``q_out`` (uses the free slot's input and hidden buffers)."""
+        n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
         nxt = 1 - st.ints[S_SLOT]
         x = st.x[nxt]
         encode_inputs(CODING, obs, cod, x)
-        forward(net.w, x, N_IN, N_HID, N_OUT, MULTI, st.hid[nxt], q_out)
+        forward(net.w, x, n_in, n_hid, n_out, MULTI, st.hid[nxt], q_out)
 
     return begin, step, values
 
@@ -405,8 +411,9 @@ _KERNELS: dict = {}
 
 
 def kernels_for(layout: Layout, coding: int) -> tuple:
-    """:func:`make_kernels` for ``layout`` and ``coding``, made once per process."""
-    key = (*layout.args, int(coding))
+    """:func:`make_kernels` for ``layout``'s kind (one network or several) and ``coding``,
+    made once per process."""
+    key = (bool(layout.args[3]), int(coding))
     if key not in _KERNELS:
         _KERNELS[key] = make_kernels(*key)
     return _KERNELS[key]

@@ -103,8 +103,9 @@ class MLPAgent(StepIO):
             eta, gamma, lam, temperature, t_min, beta, epsilon,
         )  # fmt: skip
         i = np.zeros(M.N_HYPER_I, dtype=np.int64)
-        i[[M.H_RULE, M.H_POLICY, M.H_NACT, M.H_CORRECTED]] = (
+        i[[M.H_RULE, M.H_POLICY, M.H_NACT, M.H_CORRECTED, M.H_NIN, M.H_NHID]] = (
             RULES[rule][0], L.POLICIES[policy], self.n_actions, int(bool(corrected)),
+            inputs.n_inputs, int(hidden),
         )  # fmt: skip
         self._hy = L.Hyper(f, i)
         self._cod = inputs.record()
