@@ -58,6 +58,9 @@ _EXTENDED = {
     "test_actor_critic.py::test_restart_revives_an_unselected_element": None,
     "test_robot5_experiments.py::test_fixed_three_action_reference_runs_on_the_steering_task": None,
     "test_cli.py::test_bench_robot_takes_the_crash_test": None,
+    "test_agent_mlp.py::test_sarsa_values_approach_the_exact_ones_on_a_chain": {
+        "0.1-0.5-100000-0.03"
+    },  # fmt: skip
     "test_fused.py::test_fused_equals_stepwise_over_the_twin_and_over_gymnasium": {
         "MountainCar-v0"
     },  # fmt: skip

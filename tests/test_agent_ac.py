@@ -19,8 +19,6 @@ from sarsalab.learners.actor_critic import sequence_updates
 from sarsalab.reference.actor_critic import ac_reference
 from sarsalab.validation import ConfigError
 
-pytestmark = pytest.mark.xdist_group("agents")
-
 N_IN = 3
 # inputs over [0, 1]: (obs - 0) * 1 is obs to the bit, so the agent's inputs are the rows X
 UNIT = ScaledInputs(np.zeros(N_IN), np.ones(N_IN))

@@ -18,10 +18,6 @@ from sarsalab.agents.io import load_agent, save_agent  # noqa: E402
 from sarsalab.cli import EXIT_BAD_INPUT, main  # noqa: E402
 from sarsalab.report.agents import moving_mean  # noqa: E402
 
-#: the agent's kernels are compiled per featuriser and not cached on disk: one worker
-#: compiles them once for every file of the group
-pytestmark = pytest.mark.xdist_group("agents")
-
 PNG = b"\x89PNG\r\n\x1a\n"
 
 

@@ -14,10 +14,6 @@ from sarsalab.agents.io import is_agent_file, load_agent, save_agent  # noqa: E4
 from sarsalab.agents.spaces import agent_for, features_for  # noqa: E402
 from sarsalab.validation import ConfigError  # noqa: E402
 
-#: the agent's kernels are compiled per featuriser and not cached on disk: one worker
-#: compiles them once for every file of the group
-pytestmark = pytest.mark.xdist_group("agents")
-
 
 class _Spaces(gymnasium.Env):
     def __init__(self, obs, act):

@@ -15,10 +15,6 @@ from sarsalab.agents import Agent, DiscreteTable, GridTable, StateRows, fit
 from sarsalab.rules import RULES, lambda_returns, td_errors_py
 from sarsalab.validation import ConfigError
 
-#: one worker compiles the agent's kernels (one per featuriser kind) for every file of the
-#: group; the others then load them from numba's cache
-pytestmark = pytest.mark.xdist_group("agents")
-
 
 def _random_walk_episode(rng, n_states=7):
     """A random walk on 0..n-1 from the middle, reward 1 off the right end, 0 off the left."""

@@ -17,10 +17,6 @@ from sarsalab.agents.fused import NO_TIME_LIMIT, fit_twin, make_fused
 from sarsalab.envs.classic import TWINS, time_limit_truncated
 from sarsalab.validation import ConfigError
 
-#: the agent's kernels are compiled per featuriser and not cached on disk: one worker
-#: compiles them once for every file of the group
-pytestmark = pytest.mark.xdist_group("agents")
-
 #: finite boxes for the tilings (Gymnasium's CartPole velocities are unbounded; Acrobot's
 #: observation is cos/sin of the two angles and the two clipped velocities)
 BOXES = {

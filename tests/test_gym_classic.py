@@ -13,9 +13,6 @@ from sarsalab.cli import main
 from sarsalab.experiments import gymclassic as G
 from sarsalab.validation import ConfigError
 
-pytestmark = pytest.mark.xdist_group("agents")
-
-
 # --------------------------------------------------------------------------------------------
 # configurations
 

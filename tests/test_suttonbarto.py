@@ -20,10 +20,6 @@ from sarsalab.experiments.store import MissingRuns, ResultStore, config_key
 from sarsalab.experiments.sweep import run_sweep
 from sarsalab.report import suttonbarto as rep
 
-#: the agent's kernels are compiled per featuriser and not cached on disk: one worker
-#: compiles them once for every file of the group
-pytestmark = pytest.mark.xdist_group("agents")
-
 #: every key a run's configuration holds (fig 10.1's add its snapshots and grid)
 KEYS = {
     "kind", "version", "env", "time_limit", "gamma", "features", "rule", "trace",
