@@ -279,7 +279,7 @@ def test_save_load_round_trip(tmp_path):
 def test_cli_train_gym_learner(tmp_path, capsys):
     import json
 
-    pytest.importorskip("gymnasium")
+    gym = pytest.importorskip("gymnasium")
     from sarsalab.cli import main
 
     path = tmp_path / "srv.npz"
@@ -291,5 +291,11 @@ def test_cli_train_gym_learner(tmp_path, capsys):
     assert out["agent"]["hidden"] == 2 and out["reward_scale"] == 0.002
     agent, _ = load_agent(path)
     assert agent.params.learner == "srv"
+    # `sarsalab evaluate` of the saved file: the library's greedy episodes, same numbers
+    assert main(["evaluate", str(path), "--episodes", "2", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    env = gym.make("Pendulum-v1")
+    want = evaluate(env, load_agent(path)[0], episodes=2, seed=0)
+    assert ev["episodes"] == 2 and ev["mean_return"] == pytest.approx(np.mean(want.returns))
     assert main(["train", "gym", "CartPole-v1", "--learner", "q-ahc", "--episodes", "1"]) == 2
     assert "Discrete(2)" in capsys.readouterr().err

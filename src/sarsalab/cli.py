@@ -834,10 +834,17 @@ def _agent_and_env(path):
         env = gymnasium.make(env_id)
     except gymnasium.error.Error as e:
         raise ConfigError(f"{path}: its environment {env_id!r} cannot be made: {e}") from None
-    n = getattr(env.action_space, "n", None)
-    if n is None or int(n) != agent.n_actions:
-        raise ConfigError(f"{path}: the agent has {agent.n_actions} actions, {env_id}'s action "
-                          f"space is {env.action_space}")  # fmt: skip
+    space = env.action_space
+    if hasattr(agent, "action_dim"):  # a chapter-5 agent over a Box
+        shape = getattr(space, "shape", None)
+        if getattr(space, "n", None) is not None or shape != (agent.action_dim,):
+            raise ConfigError(f"{path}: the agent acts in {agent.action_dim} real components, "
+                              f"{env_id}'s action space is {space}")  # fmt: skip
+    else:
+        n = getattr(space, "n", None)
+        if n is None or int(n) != agent.n_actions:
+            raise ConfigError(f"{path}: the agent has {agent.n_actions} actions, {env_id}'s "
+                              f"action space is {space}")  # fmt: skip
     return agent, config, env
 
 
