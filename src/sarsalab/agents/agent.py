@@ -18,6 +18,7 @@ import numpy as np
 
 from sarsalab import _rng
 from sarsalab.agents import linear as L
+from sarsalab.agents.featurize import FAMILY
 from sarsalab.rules import MODIFIED, Q_LAMBDA, RULES, SUMMATION_Q_LAMBDA
 from sarsalab.validation import ConfigError, check_choice, check_range
 
@@ -64,10 +65,10 @@ class Direct:
         return out
 
 
-def _kernels(kind: int) -> tuple:
-    if kind not in _KERNELS:
-        _KERNELS[kind] = L.make_kernels(kind)
-    return _KERNELS[kind]
+def _kernels(family: int) -> tuple:
+    if family not in _KERNELS:
+        _KERNELS[family] = L.make_kernels(family)
+    return _KERNELS[family]
 
 
 class StepIO:
@@ -180,10 +181,11 @@ class Agent(StepIO):
         f[[L.H_ETA, L.H_GAMMA, L.H_LAM, L.H_T0, L.H_TMIN, L.H_BETA, L.H_EPS, L.H_FLOOR]] = (
             eta, gamma, lam, temperature, t_min, beta, epsilon, trace_floor,
         )  # fmt: skip
-        i = np.zeros(7, dtype=np.int64)
-        i[[L.H_RULE, L.H_TRACE, L.H_POLICY, L.H_NACT, L.H_NFEAT, L.H_CLEAR, L.H_HOLD]] = (
+        i = np.zeros(8, dtype=np.int64)
+        i[[L.H_RULE, L.H_TRACE, L.H_POLICY, L.H_NACT, L.H_NFEAT, L.H_CLEAR, L.H_HOLD,
+           L.H_KIND]] = (
             rid, L.TRACES[trace], L.POLICIES[policy], n, nf, int(clear_others),
-            int(hold_updates),
+            int(hold_updates), int(features.kind),
         )  # fmt: skip
         self._hy = L.Hyper(f, i)
         self._feat = features.record()
@@ -201,7 +203,7 @@ class Agent(StepIO):
             np.zeros((2, k), dtype=np.int64), np.zeros((2, k)), np.zeros(2, dtype=np.int64),
             np.zeros((2, n)), np.zeros((2, n)), ints, floats, _rng.make_stream(seed, _rng.AGENT),
         )  # fmt: skip
-        begin, step, values = _kernels(features.kind)
+        begin, step, values = _kernels(FAMILY[features.kind])
         self._begin, self._step, self._values = Direct(begin), Direct(step), Direct(values)
         self._obs = np.zeros(features.n_obs)
 

@@ -1,7 +1,7 @@
 """The featurisers' compiled kernels, one per kind, and :func:`featurize`, which picks one by
 an integer kind.
 
-A kind is a compile-time constant of the agent's kernels
+A kind's family (:data:`FAMILY`) is a compile-time constant of the agent's kernels
 (:func:`sarsalab.agents.linear.make_kernels`, :func:`sarsalab.agents.fused.make_fused`),
 so numba prunes the other branches and caches the kernels on disk keyed by the number, as
 the MLP agent's are keyed by its layout: a kernel made around a featuriser *function*
@@ -22,6 +22,11 @@ from sarsalab.approx.tiles import active_tiles, rbf_features
 
 #: the featuriser kinds (:mod:`sarsalab.agents.features`' classes carry one as ``kind``)
 DISCRETE, GRID, TILES, RBF_PLAIN, RBF_NORMALIZED, ROWS = range(6)
+#: the kernels' families: kinds whose records have the same type share one compiled kernel
+#: and are told apart at run time (a branch a step), so three kernels serve six kinds
+FEATURES, TILE_CODING, RBF_LATTICE = range(3)
+FAMILY = {DISCRETE: FEATURES, GRID: FEATURES, ROWS: FEATURES, TILES: TILE_CODING,
+          RBF_PLAIN: RBF_LATTICE, RBF_NORMALIZED: RBF_LATTICE}  # fmt: skip
 KINDS = {"table": DISCRETE, "grid": GRID, "tiles": TILES, "rbf": RBF_PLAIN,
          "rbf-normalized": RBF_NORMALIZED, "rows": ROWS}  # fmt: skip
 
@@ -84,17 +89,16 @@ def rbf(obs, lat, normalized, idx_out, val_out):
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def featurize(kind, obs, feat, idx_out, val_out):
-    """The active features of ``obs`` by the featuriser ``kind`` (a compile-time constant
-    where it is called, so only its branch is compiled); returns their number."""
+def featurize(family, kind, obs, feat, idx_out, val_out):
+    """The active features of ``obs`` by the featuriser ``kind`` of the ``family`` (a
+    compile-time constant where it is called, so only its branch is compiled; ``kind`` is
+    read at run time within it); returns their number."""
+    if family == TILE_CODING:
+        return tiles(obs, feat, idx_out, val_out)
+    if family == RBF_LATTICE:
+        return rbf(obs, feat, kind == RBF_NORMALIZED, idx_out, val_out)
     if kind == DISCRETE:
         return discrete(obs, feat, idx_out, val_out)
     if kind == GRID:
         return grid(obs, feat, idx_out, val_out)
-    if kind == TILES:
-        return tiles(obs, feat, idx_out, val_out)
-    if kind == ROWS:
-        return rows(obs, feat, idx_out, val_out)
-    if kind == RBF_NORMALIZED:
-        return rbf(obs, feat, True, idx_out, val_out)
-    return rbf(obs, feat, False, idx_out, val_out)
+    return rows(obs, feat, idx_out, val_out)

@@ -39,6 +39,7 @@ from numba import njit
 from sarsalab import _rng
 from sarsalab.agents import linear as L
 from sarsalab.agents.agent import Agent, FitResult
+from sarsalab.agents.featurize import FAMILY
 from sarsalab.envs.classic import (
     TWINS,
     ClassicTwin,
@@ -54,7 +55,7 @@ __all__ = ["NO_TIME_LIMIT", "fit_twin", "make_fused"]
 #: a ``max_steps`` that never truncates (Sutton & Barto's mountain car)
 NO_TIME_LIMIT = 2**62
 
-#: (twin number, featuriser kind) -> the fused loop
+#: (twin number, featuriser family) -> the fused loop
 _FUSED: dict = {}
 
 
@@ -66,19 +67,19 @@ def make_fused(twin: ClassicTwin, kind: int) -> Callable:
     the number of episodes run, or ``-(k + 1)`` when the agent diverged in episode ``k``
     (whose steps so far and return are then in ``out_lengths[k]``, ``out_returns[k]``).
 
-    The twin's number and the kind are compile-time constants of the loop, which calls the
+    The twin's number and the kind's family are compile-time constants of the loop, which calls the
     twin's kernels (:func:`sarsalab.envs.classic.twin_step` ...) and the agent's
     (:func:`sarsalab.agents.linear.learn_step` ...), the same ones the step-wise agent
     calls; numba caches it on disk keyed by the two numbers.  Loops are kept per
-    ``(twin.index, kind)``."""
-    key = (int(twin.index), int(kind))
+    ``(twin.index, family of kind)``."""
+    key = (int(twin.index), FAMILY[int(kind)])
     if key not in _FUSED:
         _FUSED[key] = _make_run(*key)
     return _FUSED[key]
 
 
-def _make_run(twin_index: int, kind: int) -> Callable:
-    TWIN, KIND = twin_index, kind  # noqa: N806 (compile-time constants)
+def _make_run(twin_index: int, family: int) -> Callable:
+    TWIN, FAM = twin_index, family  # noqa: N806 (compile-time constants)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def run(feat, lin, hy, st, env_state, obs, env_rng, max_steps, out_lengths, out_returns):
@@ -88,7 +89,7 @@ def _make_run(twin_index: int, kind: int) -> Callable:
         for e in range(n_episodes):
             twin_reset(TWIN, env_state, env_rng)
             twin_observe(TWIN, env_state, obs)
-            a = L.begin_episode(KIND, feat, lin, hy, st, obs)
+            a = L.begin_episode(FAM, feat, lin, hy, st, obs)
             t = 0
             ret = 0.0
             while True:
@@ -96,7 +97,7 @@ def _make_run(twin_index: int, kind: int) -> Callable:
                 t += 1
                 ret += r
                 truncated = time_limit_truncated(t, max_steps)
-                a = L.learn_step(KIND, feat, lin, hy, st, obs, r, terminated, truncated)
+                a = L.learn_step(FAM, feat, lin, hy, st, obs, r, terminated, truncated)
                 if a <= -2:  # diverged (a TD error or the state not finite): cut here
                     out_lengths[e] = t
                     out_returns[e] = ret

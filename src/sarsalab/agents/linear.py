@@ -55,7 +55,7 @@ POLICIES = {"boltzmann": BOLTZMANN, "epsilon-greedy": EPSILON_GREEDY, "greedy": 
 # hyper.f
 H_ETA, H_GAMMA, H_LAM, H_T0, H_TMIN, H_BETA, H_EPS, H_FLOOR = range(8)
 # hyper.i
-H_RULE, H_TRACE, H_POLICY, H_NACT, H_NFEAT, H_CLEAR, H_HOLD = range(7)
+H_RULE, H_TRACE, H_POLICY, H_NACT, H_NFEAT, H_CLEAR, H_HOLD, H_KIND = range(8)
 # state.ints
 S_SLOT, S_ACTION, S_STEPS, S_NLIVE, S_DIVERGED = range(5)
 # state.floats
@@ -322,14 +322,15 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def begin_episode(kind, feat, lin, hy, st, obs):
-    """The first action of an episode (traces cleared) with the featuriser ``kind``
-    (:mod:`sarsalab.agents.featurize`); -3 for a non-finite observation."""
+def begin_episode(family, feat, lin, hy, st, obs):
+    """The first action of an episode (traces cleared) with a featuriser of the ``family``
+    (:mod:`sarsalab.agents.featurize`; its kind is ``hy.i[H_KIND]``); -3 for a non-finite
+    observation."""
     if not finite(obs):
         return -3
     clear_traces(lin, st)
     cur = st.ints[S_SLOT]
-    st.kk[cur] = featurize(kind, obs, feat, st.idx[cur], st.val[cur])
+    st.kk[cur] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
     q = st.q[cur]
     q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], hy.i[H_NACT], hy.i[H_NFEAT], q)
     a = choose(hy, st, q, st.p[cur])
@@ -339,7 +340,7 @@ def begin_episode(kind, feat, lin, hy, st, obs):
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def learn_step(kind, feat, lin, hy, st, obs, r, terminated, truncated):
+def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
     """Learn from ``(x_t, a_t) -> r -> obs`` and return ``a_{t+1}`` (-1 after a terminal
     step; -2 when a TD error stops being finite, -3 for a non-finite observation: the run
     then diverged)."""
@@ -363,7 +364,7 @@ def learn_step(kind, feat, lin, hy, st, obs, r, terminated, truncated):
     next_sel = next_max = next_exp = 0.0
     next_p = 1.0
     if not terminated:
-        st.kk[nxt] = featurize(kind, obs, feat, st.idx[nxt], st.val[nxt])
+        st.kk[nxt] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
         q_n = st.q[nxt]
         q_row(lin.w, st.idx[nxt], st.val[nxt], st.kk[nxt], n, nf, q_n)
         a2 = choose(hy, st, q_n, st.p[nxt])
@@ -391,36 +392,36 @@ def learn_step(kind, feat, lin, hy, st, obs, r, terminated, truncated):
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def action_values(kind, feat, lin, hy, st, obs, q_out):
+def action_values(family, feat, lin, hy, st, obs, q_out):
     """``Q(obs, .)`` into ``q_out`` (uses the next slot's feature buffers)."""
     nxt = 1 - st.ints[S_SLOT]
-    k = featurize(kind, obs, feat, st.idx[nxt], st.val[nxt])
+    k = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
     q_row(lin.w, st.idx[nxt], st.val[nxt], k, hy.i[H_NACT], hy.i[H_NFEAT], q_out)
 
 
-def make_kernels(kind: int) -> tuple:
-    """``(begin, step, values)`` for the featuriser ``kind``
-    (:mod:`sarsalab.agents.featurize`), a compile-time constant, so numba compiles only
-    that featuriser's branch and caches the kernels on disk keyed by the number::
+def make_kernels(family: int) -> tuple:
+    """``(begin, step, values)`` for a featuriser ``family``
+    (:data:`sarsalab.agents.featurize.FAMILY` of its kind), a compile-time constant, so numba
+    compiles only that family's branch and caches the kernels on disk keyed by the number::
 
         begin(feat, lin, hy, st, obs) -> a_0
         step(feat, lin, hy, st, obs, r, terminated, truncated) -> a_{t+1}
         values(feat, lin, hy, st, obs, q_out)
 
     (:func:`begin_episode`, :func:`learn_step`, :func:`action_values`; a loop that fuses
-    the agent with a world calls those with its own constant kind)."""
-    KIND = int(kind)  # noqa: N806 (a compile-time constant)
+    the agent with a world calls those with its own constant family)."""
+    FAMILY = int(family)  # noqa: N806 (a compile-time constant)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def begin(feat, lin, hy, st, obs):
-        return begin_episode(KIND, feat, lin, hy, st, obs)
+        return begin_episode(FAMILY, feat, lin, hy, st, obs)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def step(feat, lin, hy, st, obs, r, terminated, truncated):
-        return learn_step(KIND, feat, lin, hy, st, obs, r, terminated, truncated)
+        return learn_step(FAMILY, feat, lin, hy, st, obs, r, terminated, truncated)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def values(feat, lin, hy, st, obs, q_out):
-        action_values(KIND, feat, lin, hy, st, obs, q_out)
+        action_values(FAMILY, feat, lin, hy, st, obs, q_out)
 
     return begin, step, values
