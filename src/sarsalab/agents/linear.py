@@ -218,6 +218,8 @@ def _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor, 
     pos = lin.pos
     m = 0
     n = st.ints[S_NLIVE]
+    # two copies of the loop, with and without the weight step: one loop with the test
+    # inside measured 4 % slower on `bench gym` (numba did not take the test out)
     if d_old != 0.0:
         for j in range(n):
             i = live[j]
