@@ -312,6 +312,19 @@ def wheel_check() -> int:
     return 0
 
 
+def _say_if_no_browser() -> None:
+    """One line when the browser tests (tests/browser.py) will be skipped, and why."""
+    probe = (
+        "import sys; sys.path.insert(0, 'tests'); import browser; print(browser.why_not() or '')"
+    )
+    why = subprocess.run([str(PY), "-c", probe], cwd=ROOT, capture_output=True, text=True)
+    reason = why.stdout.strip()
+    if why.returncode != 0:
+        reason = "could not look for Chromium: " + (why.stderr.strip().splitlines() or ["?"])[-1]
+    if reason:
+        print(f"dev.py: the browser tests will be skipped: {reason}", flush=True)
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] not in {"demo", "test", "test-extended", "setup", "wheel-check"}:
         print(
@@ -341,6 +354,7 @@ def main(argv: list[str]) -> int:
     # test-extended: the tests marked `extended` in tests/conftest.py (every golden variant,
     # the long learning runs, the Ray executor's failure cases), which `test` leaves out
     selection = ["-m", "extended"] if cmd == "test-extended" else []
+    _say_if_no_browser()
     return subprocess.call([str(PY), "-m", "pytest", *(rest or default), *selection], cwd=ROOT)
 
 

@@ -146,3 +146,37 @@ def capture_figures(monkeypatch, module) -> dict:
 
     monkeypatch.setattr(module, "save_figure", save)
     return figs
+
+
+# --------------------------------------------------------------------------------------------
+# Headless Chromium (tests/browser.py): one browser per test process, a fresh page per test.
+# Skipped, with the reason, where Chromium or Playwright is missing; `dev.py test` says so
+# in one line before it starts pytest.
+
+
+@pytest.fixture(scope="session")
+def _chromium():
+    import browser
+
+    reason = browser.why_not()
+    if reason is not None:
+        pytest.skip(f"browser tests: {reason}")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=browser.chromium_path(), args=list(browser.FLAGS))
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@pytest.fixture
+def browser_page(_chromium):
+    """A new page of 1200 x 900 CSS pixels in its own context (no shared storage)."""
+    context = _chromium.new_context(viewport={"width": 1200, "height": 900})
+    page = context.new_page()
+    try:
+        yield page
+    finally:
+        context.close()
