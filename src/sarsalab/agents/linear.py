@@ -204,6 +204,62 @@ def clear_traces(lin, st):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _replacing_update_no_floor(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor):
+    """:func:`_replacing_update` with no floor (the default) and a non-zero decay, the
+    same numbers with less work per live entry: nothing falls to the floor then but an
+    underflow to exactly 0, and a 0 left in the list changes no number (``w += d_old * 0``
+    leaves ``w``, ``0 * factor`` is 0), so the pass neither tests nor moves an entry; the
+    zeros (underflows, and the traces the replacing cleared) leave the list every 1024
+    steps.  The active features, already 0, pass through unchanged (as there), then get
+    their ``g`` (summed over repeated indices) and one decay each."""
+    z = lin.z
+    live = lin.live
+    pos = lin.pos
+    n = st.ints[S_NLIVE]
+    if d_old != 0.0:
+        for j in range(n):
+            i = live[j]
+            zi = z[i]
+            w[i] += d_old * zi
+            z[i] = zi * factor
+    else:
+        for j in range(n):
+            z[live[j]] *= factor
+    for j in range(k):
+        i = base + idx[j]
+        g = eta * val[j]
+        w[i] += d_new * g
+        z[i] += g
+    m = n
+    for j in range(k):
+        f = idx[j]
+        repeated = False
+        for jj in range(j):
+            if idx[jj] == f:
+                repeated = True
+        if repeated:
+            continue
+        i = base + f
+        z[i] *= factor
+        if pos[i] < 0:
+            live[m] = i
+            pos[i] = m
+            m += 1
+    if (st.ints[S_STEPS] & 1023) == 1023:
+        n = m
+        m = 0
+        for j in range(n):
+            i = live[j]
+            if z[i] != 0.0:
+                live[m] = i
+                pos[i] = m
+                m += 1
+            else:
+                pos[i] = -1
+    st.ints[S_NLIVE] = m
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor, floor):
     """The update with replacing traces (the active features' traces already set to 0)
     in one pass over the live entries instead of two: each gets ``w += d_old z`` and its
@@ -220,6 +276,9 @@ def _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor, 
     n = st.ints[S_NLIVE]
     # two copies of the loop, with and without the weight step: one loop with the test
     # inside measured 4 % slower on `bench gym` (numba did not take the test out)
+    if floor == 0.0 and factor != 0.0:
+        _replacing_update_no_floor(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor)
+        return
     if d_old != 0.0:
         for j in range(n):
             i = live[j]
