@@ -220,6 +220,36 @@ def test_compiled_agent_equals_the_plain_twin(rule, trace, clear):
     assert np.abs(agent.weights).max() > 0.1  # it learnt something
 
 
+@pytest.mark.parametrize("clear", [False, True])
+def test_replacing_traces_over_long_episodes_equal_the_plain_twin(clear):
+    """Episodes of 2,500 steps with lambda gamma = 0.15: old traces underflow to exactly 0
+    (0.15^k leaves the doubles after about 380 steps) and the live list is compacted every
+    1,024 steps, which must change no number."""
+    n_states, n_act = 9, 3
+    agent = Agent(n_act, DiscreteTable(n_states), rule="modified", trace="replacing",
+                  eta=0.05, lam=0.3, gamma=0.5, epsilon=0.3, clear_others=clear,
+                  seed=7)  # fmt: skip
+    slow = SlowAgent(n_act, np.eye(n_states), "modified", "replacing", 0.05, 0.3, 0.5, 0.3, clear)
+    rng_env = np.random.default_rng(2)
+    underflowed = 0
+    for _ in range(3):
+        s = 4
+        a = agent.begin([s])
+        slow.begin(s, a)
+        for t in range(2500):
+            s2 = int(rng_env.integers(n_states))  # no terminal state: truncated at the end
+            r = float(rng_env.normal())
+            last = t == 2499
+            a2 = agent.step(r, [s2], False, last)
+            slow.step(r, s2, a2, False)
+            underflowed += int(np.count_nonzero((slow.z == 0) & (np.abs(slow.w) > 0)) > 0)
+            s, a = s2, a2
+        agent.end()
+        slow.z[:] = 0.0
+    np.testing.assert_allclose(agent.weights, slow.w, rtol=1e-12, atol=1e-12)
+    assert underflowed > 0
+
+
 def test_lambda_zero_makes_every_trace_the_same():
     out = []
     for trace in ("accumulating", "replacing", "dutch", "true-online"):
