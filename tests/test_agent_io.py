@@ -53,6 +53,14 @@ def test_a_saved_agent_loads_without_pickle_and_acts_the_same(tmp_path):
     for _ in range(50):  # the same index table: the same values everywhere
         x = rng.uniform(env.observation_space.low, env.observation_space.high)
         np.testing.assert_array_equal(back.values(x), agent.values(x))
+    # a file written before the tile coder kept its memo (a cache) loads, acting the same
+    with np.load(path, allow_pickle=False) as z:
+        old = {k: z[k] for k in z.files if k != "feat.memo"}
+    np.savez(tmp_path / "old.npz", **old)
+    before, _ = load_agent(tmp_path / "old.npz")
+    for _ in range(20):
+        x = rng.uniform(env.observation_space.low, env.observation_space.high)
+        np.testing.assert_array_equal(before.values(x), agent.values(x))
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
     with pytest.raises(ConfigError, match="not an agent file"):

@@ -93,6 +93,26 @@ def test_hashed_coder_gives_tiles3s_indices_on_the_mountain_car_box():
     assert T.iht_overflows(coder.iht) == 0
 
 
+def test_the_memo_changes_no_index_nor_count_even_when_the_table_overflows():
+    """active_tiles' memo of a hashed coder (a point in the box looked up by its unhashed
+    cells) against the same coder without one, on points inside and outside the box,
+    revisited, with a table small enough to overflow: the same indices and the same
+    stored and overflow counts, look-up after look-up."""
+    spec = T.TileCoding(4, (6, 5), MC_LOW, MC_HIGH, hashed_size=90)
+    with_memo = spec.arrays()
+    plain = spec.arrays()._replace(memo=np.empty(0, dtype=np.int64))
+    assert with_memo.memo.shape == (4 * 7 * 6,)
+    rng = np.random.default_rng(3)
+    pts = box_points(rng, 400, MC_LOW, MC_HIGH, margin=0.15)
+    pts = np.concatenate([pts, pts[rng.integers(0, 400, 800)]])  # revisits: memo hits
+    for x in pts:
+        assert active(with_memo, x).tolist() == active(plain, x).tolist()
+        assert with_memo.iht.state.tolist() == plain.iht.state.tolist()
+    assert T.iht_count(plain.iht) == 90 and T.iht_overflows(plain.iht) > 100
+    kept = with_memo.memo[with_memo.memo >= 0]
+    assert 0 < kept.size < with_memo.memo.size and kept.max() < 90
+
+
 def test_hashed_tiles_with_ints_match_tiles3_until_overflow_and_stored_tuples_after():
     n, size = 8, 700
     iht = T.new_iht(size, 1 + 2 + 1)

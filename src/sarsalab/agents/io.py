@@ -58,6 +58,10 @@ def save_agent(path: str | os.PathLike[str], agent: Agent, *, env_id: str,
     return atomic_write_bytes(path, buf.getvalue())
 
 
+#: featuriser arrays that only cache what the others determine (a tile coder's memo)
+_CACHES = {"feat.memo"}
+
+
 def _leaves(record, prefix: str):
     """``(dotted name, array)`` of every array in a (nested) named tuple of arrays."""
     for name, part in zip(record._fields, record, strict=True):
@@ -120,6 +124,8 @@ def load_agent(path: str | os.PathLike[str]) -> tuple[Agent, dict[str, Any]]:
     agent.weights[...] = w
     for name, arr in _leaves(record, "feat"):
         saved = files.get(name)
+        if saved is None and name in _CACHES:
+            continue  # a file written before the cache existed: it starts empty
         if saved is None or saved.shape != arr.shape or saved.dtype != arr.dtype:
             raise ConfigError(f"{path}: the featuriser's array {name!r} is missing or reshaped")
         arr[...] = saved

@@ -128,6 +128,8 @@ from sarsalab.validation import ConfigError, check_choice, check_int, check_rang
 SIGMA_UNITS = ("spacing", "input")
 #: the largest feature count accepted (an index must fit int64 with room to spare)
 MAX_SIZE = 1 << 62
+#: the most unhashed-grid cells a hashed coder keeps a memo of (8 MB of int64)
+MEMO_MAX = 1 << 20
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -167,11 +169,14 @@ class IHT(NamedTuple):
 
 
 class TileCoder(NamedTuple):
-    """What :func:`active_tiles` takes: the :class:`Grid` and an :class:`IHT` (empty,
-    ``size`` 0, for the unhashed grid)."""
+    """What :func:`active_tiles` takes: the :class:`Grid`, an :class:`IHT` (empty,
+    ``size`` 0, for the unhashed grid) and, for a hashed coder of a box, ``memo``: the IHT's
+    index of each unhashed-grid feature's coordinate tuple (-1 not known yet; empty when the
+    grid is too large to keep, :data:`MEMO_MAX`).  See :func:`active_tiles`."""
 
     grid: Grid
     iht: IHT
+    memo: np.ndarray
 
 
 class Lattice(NamedTuple):
@@ -337,13 +342,62 @@ def grid_tiles(grid: Grid, x: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _in_box(grid: Grid, x: np.ndarray) -> bool:
+    """``0 <= (x_k - low_k) scale_k <= tiles_k`` for every input (False for NaN): the
+    point needs no clipping, so its unhashed cells name its hashed tuples one to one."""
+    for k in range(grid.low.shape[0]):
+        s = (x[k] - grid.low[k]) * grid.scale[k]
+        if not (s >= 0.0 and s <= grid.tiles[k]):
+            return False
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _hashed_tiling(grid: Grid, iht: IHT, x: np.ndarray, i: int) -> int:
+    """:func:`box_hashed_tiles`'s index for tiling ``i`` alone."""
+    coords = iht.coords
+    n = grid.base.shape[0]
+    coords[0] = i
+    b = i
+    for k in range(grid.low.shape[0]):
+        q = np.int64(math.floor((x[k] - grid.low[k]) * grid.scale[k] * n))
+        coords[1 + k] = (q + b) // n
+        b += 2 * i
+    return iht_index(iht, False)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def active_tiles(coder: TileCoder, x: np.ndarray, out: np.ndarray) -> None:
     """The active indices of a :class:`TileCoder` for the point ``x`` into ``out``: the
-    hashed table's when it has a size, else the unhashed grid's."""
-    if coder.iht.keys.shape[0] > 0:
-        box_hashed_tiles(coder.grid, coder.iht, x, out, False)
-    else:
+    hashed table's when it has a size, else the unhashed grid's.
+
+    A hashed coder with a ``memo`` looks a point inside its box up by its unhashed cells
+    first: tiling ``i``'s cell ``c`` and its hashed tuple ``(i, c_k + (i (2k + 1)) // n)``
+    (module docstring) determine each other, so ``memo[i * cells + flat(c)]`` can keep the
+    table's index of the tuple once the table has given it one.  A miss asks the table, in
+    tiling order as :func:`box_hashed_tiles` does, so every index is the same as without
+    the memo, stored tuples are counted the same, and a tuple the full table could not
+    store (an overflow) is never kept, so it is asked for, and counted, every time.  It
+    saves the hashing and probing, most of a hashed coder's time."""
+    iht = coder.iht
+    if iht.keys.shape[0] == 0:
         grid_tiles(coder.grid, x, out)
+        return
+    memo = coder.memo
+    grid = coder.grid
+    if memo.shape[0] == 0 or not _in_box(grid, x):
+        box_hashed_tiles(grid, iht, x, out, False)
+        return
+    grid_tiles(grid, x, out)
+    for i in range(grid.base.shape[0]):
+        cell = out[i]
+        e = memo[cell]
+        if e < 0:
+            overflows = iht.state[1]
+            e = _hashed_tiling(grid, iht, x, i)
+            if iht.state[1] == overflows:
+                memo[cell] = e
+        out[i] = e
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -519,7 +573,13 @@ class TileCoding:
     def arrays(self) -> TileCoder:
         """A fresh :class:`TileCoder` for :func:`active_tiles` (a hashed coding's table
         starts empty and fills as points are coded: one coder per learner)."""
-        return TileCoder(self.grid(), new_iht(self.hashed_size or 0, 1 + self.dims))
+        cells = self.n_tilings * self.cells
+        memo = cells if self.hashed_size and cells <= MEMO_MAX else 0
+        return TileCoder(
+            self.grid(),
+            new_iht(self.hashed_size or 0, 1 + self.dims),
+            np.full(memo, -1, dtype=np.int64),
+        )
 
     def weights(self, n_actions: int = 1, value: float = 0.0) -> np.ndarray:
         """Weights ``(n_actions, size)`` all equal to ``value``."""
