@@ -1,0 +1,79 @@
+# The documentation site: `python3 dev.py docs` (= mkdocs build --strict, into site/).
+site_name: sarsalab
+site_description: >-
+  Rummery (1995), Problem Solving with Reinforcement Learning, as fast, tested software
+docs_dir: docs
+site_dir: site
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+  palette:
+    primary: indigo
+
+# The scripts that made some of the reproduction pages' numbers are code, not pages.
+exclude_docs: |
+  scripts/
+
+nav:
+  - Getting started: index.md
+  - Reproducing a table: reproducing.md
+  - Training the robot: robot.md
+  - Your own Gymnasium env: gym.md
+  - Running on Ray: cluster.md
+  - Thesis → code map: thesis_map.md
+  - Reproduction:
+      - The thesis beside ours: reproduction.md
+      - The robot world's readings: readings.md
+      - The classic-control table: gym_classic.md
+      # - Today's agents on the thesis's tasks: modern.md   (issue 14 §5; comes with that page)
+  - Design: design.md
+  - API reference:
+      - api/index.md
+      - sarsalab: api/sarsalab.md
+      - rules: api/rules.md
+      - policy: api/policy.md
+      - approx: api/approx.md
+      - agents: api/agents.md
+      - envs: api/envs.md
+      - envs.robot: api/robot.md
+      - learners: api/learners.md
+      - experiments: api/experiments.md
+      - io: api/io.md
+      - solvers: api/solvers.md
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+  - pymdownx.inlinehilite
+
+plugins:
+  - search
+  - autorefs
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
+
+# Every kind of broken link is a warning (so an error under --strict), anchors included.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
