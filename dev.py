@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
-"""One-command entry points for a fresh clone: ``python3 dev.py demo``, ``python3 dev.py test``
-and ``python3 dev.py wheel-check``.
+"""One-command entry points for a fresh clone: ``python3 dev.py demo``, ``python3 dev.py test``,
+``python3 dev.py docs`` and ``python3 dev.py wheel-check``.
 
 ``demo`` and ``test`` first make sure the project's virtual environment (``.venv``) exists and
 holds the package with its test extra, installing whatever is missing, then run the job inside
-it.  ``wheel-check`` does not use ``.venv`` (its editable install would hide files missing from
-the wheel): it builds the wheel, installs it into a fresh virtual environment in a temporary
-directory and runs short ``sarsalab`` jobs there, outside the checkout, that need every kind of
-package data.  Nothing but Python 3.10+ is needed beforehand.
+it.  ``docs`` does the same with the docs extra as well (``.[test,docs]``, recorded by a stamp
+of its own), then builds the documentation site with ``mkdocs build --strict`` (every warning an
+error) into ``site/``.  ``wheel-check`` does not use ``.venv`` (its editable install would hide
+files missing from the wheel): it builds the wheel, installs it into a fresh virtual environment
+in a temporary directory and runs short ``sarsalab`` jobs there, outside the checkout, that need
+every kind of package data.  Nothing but Python 3.10+ is needed beforehand.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PY = BIN / ("python.exe" if os.name == "nt" else "python")
 STAMP = VENV / ".sarsalab-installed"
+#: the docs extra has a stamp of its own, so `demo` and `test` never install it
+DOCS_STAMP = VENV / ".sarsalab-docs-installed"
+SITE = ROOT / "site"
 
 
 def _fingerprint() -> str:
@@ -64,6 +69,47 @@ def ensure_env() -> None:
         check=True,
     )
     STAMP.write_text(_fingerprint())
+
+
+def ensure_docs_env() -> None:
+    """ensure_env, then the docs extra (mkdocs, mkdocstrings) into .venv when needed."""
+    ensure_env()
+    if DOCS_STAMP.exists() and DOCS_STAMP.read_text() == _fingerprint():
+        return
+    print("dev.py: installing the docs extra (mkdocs, mkdocstrings) into .venv", flush=True)
+    subprocess.run(
+        [
+            str(PY),
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "-e",
+            f"{ROOT}[test,docs]",
+        ],
+        check=True,
+    )
+    DOCS_STAMP.write_text(_fingerprint())
+
+
+def docs() -> int:
+    """Build the documentation site into site/ with every warning an error."""
+    ensure_docs_env()
+    t0 = time.monotonic()
+    # mkdocs-material prints a banner about MkDocs 2.0 on every build; it is not a warning of
+    # this build (strict mode does not count it), only noise in the log
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
+    rc = subprocess.call(
+        [str(PY), "-m", "mkdocs", "build", "--strict", "--site-dir", str(SITE)], cwd=ROOT, env=env
+    )
+    if rc == 0:
+        print(
+            f"dev.py: the site is in {SITE} (open {SITE / 'index.html'}), built in "
+            f"{time.monotonic() - t0:.1f} s with no warnings",
+            flush=True,
+        )
+    return rc
 
 
 # ---------------------------------------------------------------------------------------------
@@ -326,18 +372,18 @@ def _say_if_no_browser() -> None:
 
 
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in {"demo", "test", "test-extended", "setup", "wheel-check"}:
+    if not argv or argv[0] not in {"demo", "test", "test-extended", "setup", "docs", "wheel-check"}:
         print(
-            "usage: python3 dev.py demo|test|test-extended|setup|wheel-check [extra args]",
+            "usage: python3 dev.py demo|test|test-extended|setup|docs|wheel-check [extra args]",
             file=sys.stderr,
         )
         return 2
     cmd, rest = argv[0], argv[1:]
-    if cmd == "wheel-check":
+    if cmd in ("wheel-check", "docs"):
         if rest:
-            print("usage: python3 dev.py wheel-check (no arguments)", file=sys.stderr)
+            print(f"usage: python3 dev.py {cmd} (no arguments)", file=sys.stderr)
             return 2
-        return wheel_check()
+        return wheel_check() if cmd == "wheel-check" else docs()
     ensure_env()
     if cmd == "setup":
         return 0
