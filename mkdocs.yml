@@ -14,9 +14,11 @@ theme:
   palette:
     primary: indigo
 
-# The scripts that made some of the reproduction pages' numbers are code, not pages.
+# The scripts that made some of the reproduction pages' numbers, and the griffe extension
+# below, are code, not pages.
 exclude_docs: |
   scripts/
+  _ext/
 
 nav:
   - Getting started: index.md
@@ -63,7 +65,13 @@ plugins:
         python:
           paths: [src]
           options:
+            # The docstrings are free prose with reST roles; the sphinx parser finds no field
+            # lists in them and warns about nothing (google, numpy and none warn about
+            # nothing either).  The extension shows their roles as links and their doctest
+            # lines as code (docs/_ext/rst_roles.py).
             docstring_style: sphinx
+            extensions:
+              - docs/_ext/rst_roles.py
             show_source: false
             show_root_heading: true
             show_root_full_path: true
