@@ -79,7 +79,8 @@ plugins:
             filters: ["!^_"]
             heading_level: 2
 
-# Every kind of broken link is a warning (so an error under --strict), anchors included.
+# Every kind of broken link is a warning (so an error under --strict), anchors included;
+# so is a page in docs/ that the nav above leaves out (add new pages to the nav).
 validation:
   omitted_files: warn
   absolute_links: warn
