@@ -581,6 +581,27 @@ class ResultStore:
             )
         return done
 
+    def run_times(self, keys: Iterable[str]) -> dict[str, Any]:
+        """What the stored runs among ``keys`` cost, without loading them: ``runs`` (how
+        many are stored), ``wall_time`` (the sum of their wall times, seconds), ``first``
+        and ``last`` (the earliest and latest ``created``, None if none is stored)."""
+        wanted = list(dict.fromkeys(keys))
+        n, total, first, last = 0, 0.0, None, None
+        conn = self._connection
+        for chunk in _chunks(wanted):
+            marks = ",".join("?" * len(chunk))
+            c, s, lo, hi = conn.execute(
+                "SELECT COUNT(*), TOTAL(wall_time), MIN(created), MAX(created) "
+                f"FROM runs WHERE key IN ({marks})",
+                chunk,
+            ).fetchone()
+            n += int(c)
+            total += float(s)
+            if lo is not None:
+                first = lo if first is None else min(first, lo)
+                last = hi if last is None else max(last, hi)
+        return {"runs": n, "wall_time": total, "first": first, "last": last}
+
     def get(self, key: str) -> StoredRun | None:
         """Return the stored run with this key, or None."""
         runs = self._load("WHERE r.key = ?", (key,))
