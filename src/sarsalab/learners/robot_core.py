@@ -426,9 +426,10 @@ def drive_trajectories(
     their order instead.  Returns ``paths`` (one ``(n, 3)`` array of poses x, y, heading
     per start, start and end included), ``outcomes``, ``steps``, ``size``, ``goal``,
     ``segments``, ``polygons`` (vertex arrays) and ``circles`` of the room, ``room`` (its
-    arrays) and, for the catcher, ``targets`` (the target's paths) and ``target_goals``
+    arrays) and, for the catcher, ``targets`` (the target's paths), ``target_goals``
     (per start, the ``(m, 2)`` goals the target headed for in turn; the room's goal is the
-    first).
+    first) and ``target_goal_steps`` (per start, the ``(n, 2)`` goal the target headed for
+    at each row of its path).
     """
     starts = check_int("starts", starts, 1, 10_000)
     seed = check_seed(seed)
@@ -449,7 +450,7 @@ def drive_trajectories(
     # a room file's own start poses are taken in their order (then again from the first),
     # so that `show --starts K` shows each of them, as figs. 4.11-4.12 do
     listed = int(meta[M_NSTARTS]) if w.wp[W_KIND] == FIXED else 0
-    paths, targets, target_goals, outcomes, lengths = [], [], [], [], []
+    paths, targets, target_goals, goal_steps, outcomes, lengths = [], [], [], [], [], []
     for k in range(starts):
         if k > 0:
             meta[M_GOAL_X], meta[M_GOAL_Y] = goal
@@ -462,6 +463,7 @@ def drive_trajectories(
         paths.append(rec.path[: n + 1].copy())
         targets.append(rec.target_path[: n + 1].copy())
         g = rec.target_goals[: n + 1]
+        goal_steps.append(g.copy())
         keep = np.ones(len(g), dtype=bool)
         keep[1:] = (g[1:] != g[:-1]).any(axis=1)
         target_goals.append(g[keep].copy())
@@ -482,4 +484,5 @@ def drive_trajectories(
     if catcher:
         res["targets"] = targets
         res["target_goals"] = target_goals
+        res["target_goal_steps"] = goal_steps
     return res
