@@ -346,7 +346,7 @@ def cmd_train(args) -> int:
     _refuse_other_world(args, _ROBOT_ONLY, "the race track", "robot")
     import numpy as np
 
-    from sarsalab.envs.racetrack import load_track
+    from sarsalab.envs.racetrack import BUILTIN_TRACKS, load_track
     from sarsalab.learners.tabular import evaluate_greedy, train
     from sarsalab.solvers import optimal_expected_steps
 
@@ -379,7 +379,10 @@ def cmd_train(args) -> int:
         from sarsalab.io import atomic_write_bytes
 
         buf = io.BytesIO()
-        np.savez_compressed(buf, q=res.q, steps=res.steps, params=np.array(json.dumps(res.params)))
+        # the track too (`sarsalab show q.npz --html`): a built-in's name or the file's path
+        named = track.name if track.name in BUILTIN_TRACKS else str(Path(track.name).resolve())
+        np.savez_compressed(buf, q=res.q, steps=res.steps, params=np.array(json.dumps(res.params)),
+                            track=np.array(named))  # fmt: skip
         atomic_write_bytes(args.save, buf.getvalue())
         out["saved"] = str(args.save)
     return _emit(args, out, lambda o: "\n".join(f"{k:<26} {v}" for k, v in o.items()))
