@@ -760,34 +760,132 @@ def format_evaluation(o: dict) -> str:
 
 def cmd_show(args) -> int:
     """`sarsalab show FILE`: a saved step-wise agent's learning curve (and mountain car's
-    cost-to-go), or a saved robot controller's trajectories in a room."""
-    from sarsalab.io import save_figure
-    from sarsalab.report.robot_runs import trajectory_figure
+    cost-to-go), a saved robot controller's trajectories in a room (--out PNG) or their
+    replay (--html), or a race-track table's greedy runs (--html)."""
+    from sarsalab.report import replay
 
+    p = Path(args.file)
+    if p.is_file() and replay.is_table_file(p):
+        return _show_table(args)
+    if args.track is not None:
+        raise ConfigError(f"--track applies to a race-track table (`sarsalab train --save`); "
+                          f"{p} is not one")  # fmt: skip
+    if args.html is not None and p.is_file():
+        from sarsalab.agents.io import is_agent_file
+
+        if is_agent_file(p):
+            raise ConfigError(f"--html replays a robot controller or a race-track table; {p} "
+                              "is an agent file (`sarsalab train gym --save`), which has no "
+                              "replay: `sarsalab show AGENT` draws its learning curve")  # fmt: skip
     if _saved_agent(args, "show"):
         return _show_agent(args)
-    if args.out is None:
-        raise ConfigError("`sarsalab show` of a robot controller needs --out PICTURE.png")
+    if args.out is None and args.html is None:
+        raise ConfigError("`sarsalab show` of a robot controller needs --out PICTURE.png or "
+                          "--html REPLAY.html")  # fmt: skip
+    if args.rooms is not None and args.html is None:
+        raise ConfigError("--rooms applies to --html (the picture of --out draws one room, "
+                          "the one of --seed)")  # fmt: skip
     if args.starts is None:
         args.starts = 4
     ctrl, params, _, trajectories, extra, world = _controller_and_world(args)
-    paths = trajectories(
-        world,
-        ctrl.weights,
-        params,
-        seed=args.seed,
-        starts=args.starts,
-        max_steps=world.max_steps,
-        temperature=args.temperature,
-        **extra,
+    out = {"controller": ctrl.path, "picture": None, "replay": None, "starts": args.starts}
+    if args.out is not None:
+        from sarsalab.io import save_figure
+        from sarsalab.report.robot_runs import trajectory_figure
+
+        paths = trajectories(
+            world,
+            ctrl.weights,
+            params,
+            seed=args.seed,
+            starts=args.starts,
+            max_steps=world.max_steps,
+            temperature=args.temperature,
+            **extra,
+        )
+        title = f"{Path(ctrl.path).name}: {world.kind} room" + (
+            f" {Path(args.room_file).stem}" if args.room_file else f", seed {args.seed}"
+        )
+        out["picture"] = str(save_figure(trajectory_figure(paths, title=title), args.out))
+    if args.html is not None:
+        n_rooms = args.rooms if args.rooms is not None else 1 if world.kind == "file" else 3
+        data = replay.robot_replay(
+            world, ctrl.weights, params, trajectories, seed=args.seed, rooms=n_rooms,
+            starts=args.starts, temperature=args.temperature,
+            target_speed=extra.get("target_speed"),
+            title=f"{Path(ctrl.path).name}: " + ("catcher replay" if extra else "replay"),
+            about=_replay_about(ctrl, world, args, n_rooms),
+        )  # fmt: skip
+        out["replay"] = str(replay.write_replay(args.html, data))
+        out["rooms"] = replay.replay_summary(data)
+    return _emit(args, out, format_show)
+
+
+def _replay_about(ctrl, world, args, n_rooms: int) -> str:
+    """The line under a robot replay's title: the controller and the rooms."""
+    p = ctrl.params
+    seeds = ", ".join(str(args.seed + i) for i in range(n_rooms))
+    return (
+        f"{_describe_learner(p)}, eta = {p.get('eta')}, lambda = {p.get('lam')}, trained "
+        f"{ctrl.n_trials:,} trials (seed {ctrl.seed}); {world.kind} rooms"
+        + (f" ({Path(world.room_file).stem})" if world.room_file else "")
+        + f", {world.task} task, crash test {world.crash}; "
+        + (f"T = {args.temperature}" if args.temperature else "greedy")
+        + (f"; catcher, target speed {args.target_speed} d" if args.target_speed is not None
+           else "")
+        + f"; at most {world.max_steps} steps; rooms of seeds {seeds} "
+        f"(`sarsalab show {Path(ctrl.path).name} --seed S --out x.png` draws room S)"
+    )  # fmt: skip
+
+
+def format_show(o: dict) -> str:
+    lines = [f"wrote: {o['picture']}"] if o.get("picture") else []
+    if o.get("replay"):
+        runs = [x for r in o["rooms"] for x in r["outcomes"]]
+        counts = ", ".join(f"{k} {runs.count(k)}" for k in dict.fromkeys(runs))
+        lines.append(f"wrote: {o['replay']} ({len(o['rooms'])} room(s) x {o['starts']} "
+                     f"start(s): {counts})"  # fmt: skip
+                     if "track" not in o else
+                     f"wrote: {o['replay']} ({o['track']} track, {len(runs)} start cell(s): "
+                     f"{counts})")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _show_table(args) -> int:
+    """`sarsalab show TABLE --html REPLAY.html`: greedy runs of a race-track table (saved
+    by `sarsalab train --save`) from the start cells, as a replay page."""
+    from sarsalab.report import replay
+
+    p = Path(args.file)
+    # show's options that do not apply to a table (max-steps and starts do), and "not given"
+    not_for_tables = [(n, u) for n, u in _ROBOT_VIEW_ONLY if n not in ("max_steps", "starts")]
+    for name, unset in (*not_for_tables, ("out", None)):
+        if getattr(args, name, unset) != unset:
+            opt = "--world" if name == "world_kind" else "--" + name.replace("_", "-")
+            raise ConfigError(f"{opt} applies to a robot controller; {p} is a race-track table "
+                              "(`sarsalab show TABLE --html REPLAY.html` takes --track, "
+                              "--starts, --max-steps, --seed and --json)")  # fmt: skip
+    if args.html is None:
+        raise ConfigError(f"{p} is a race-track table: `sarsalab show` replays it with "
+                          "--html REPLAY.html")  # fmt: skip
+    track, q, params = replay.load_table(p, args.track)
+    max_steps = 500 if args.max_steps is None else args.max_steps
+    about = (
+        f"{params.get('rule', '?')}, lambda = {params.get('lam')}, alpha0 = "
+        f"{params.get('alpha0')}; greedy runs (ties at random), slip {track.slip:g}, seed "
+        f"{args.seed}; at most {max_steps:,} steps"
     )
-    title = f"{Path(ctrl.path).name}: {world.kind} room" + (
-        f" {Path(args.room_file).stem}" if args.room_file else f", seed {args.seed}"
-    )
-    fig = trajectory_figure(paths, title=title)
-    saved = save_figure(fig, args.out)
-    out = {"controller": ctrl.path, "picture": str(saved), "starts": args.starts}
-    return _emit(args, out, lambda o: f"wrote: {o['picture']}")
+    data = replay.racetrack_replay(track, q, seed=args.seed, starts=args.starts,
+                                   max_steps=max_steps, title=f"{p.name}: race-track replay",
+                                   about=about)  # fmt: skip
+    out = {
+        "table": str(p),
+        "track": track.name,
+        "replay": str(replay.write_replay(args.html, data)),
+        "starts": len(data["rooms"][0]["runs"]),
+        "rooms": replay.replay_summary(data),
+    }
+    return _emit(args, out, format_show)
 
 
 # the saved step-wise agents (`sarsalab train gym ENV_ID --save`) in evaluate and show
@@ -1188,8 +1286,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument(
         "--save",
-        help="race track: write Q and steps to this .npz; robot: write the controller file "
-        "(for `evaluate` and `show`); without it nothing is written",
+        help="race track: write Q, the steps and the track to this .npz (for `show --html`); "
+        "robot: write the controller file (for `evaluate` and `show`); without it nothing is "
+        "written",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     g = p.add_argument_group("race track only")
@@ -1325,16 +1424,35 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "show",
-        help="draw a saved agent's learning curve (and mountain car's cost-to-go), or a saved "
-        "robot controller's trajectories in a room",
+        help="draw a saved agent's learning curve (and mountain car's cost-to-go), a saved "
+        "robot controller's trajectories in a room, or replay a controller or a race-track "
+        "table (--html)",
     )
     robot = robot_view_options(p)
-    robot.add_argument("--starts", type=int, default=None, help="start poses to draw (default 4)")
+    robot.add_argument(
+        "--starts", type=int, default=None,
+        help="start poses to draw (default 4); a race-track table: start cells (default all)",
+    )  # fmt: skip
+    robot.add_argument(
+        "--rooms", type=int, default=None,
+        help="--html: rooms to replay, of seeds --seed, --seed + 1, ... (default 3; 1 with "
+        "--room-file)",
+    )  # fmt: skip
     p.add_argument(
         "--out", default=None,
-        help="the picture to write (.png); robot controllers: required; agent files: the "
-        "learning curve (default ./<agent stem>-curve.png), its numbers beside it (.csv), "
+        help="the picture to write (.png); robot controllers: this or --html; agent files: "
+        "the learning curve (default ./<agent stem>-curve.png), its numbers beside it (.csv), "
         "and for MountainCar-v0 the cost-to-go as <name without -curve>-value.png and .csv",
+    )  # fmt: skip
+    p.add_argument(
+        "--html", default=None, metavar="REPLAY.html",
+        help="a robot controller or a race-track table (`sarsalab train --save`): write an "
+        "animated replay, one self-contained page (play, pause, step, speed, room, start)",
+    )  # fmt: skip
+    p.add_argument(
+        "--track", default=None,
+        help="a race-track table: its track (default: the one the file names, else the "
+        "built-in track with as many states)",
     )  # fmt: skip
     p.set_defaults(fn=cmd_show)
     return parser
