@@ -117,7 +117,8 @@ print(f"{here.parent} ({len(BUILTIN_TRACKS)} tracks, {len(BUILTIN_ROOMS)} rooms 
 _CHAINS = (
     (
         ("list", None),
-        ("train --track small --trials 20", None),
+        ("train --track small --trials 20 --save q.npz", "q.npz"),
+        ("show q.npz --html track.html --max-steps 50", "track.html"),
         ("train --track large --trials 20", None),
         (
             "run fig2.2 --scale quick --runs 1 --epochs 2 --workers 1 --no-progress --store s.db",
@@ -131,6 +132,7 @@ _CHAINS = (
     (
         ("train robot --trials 50 --save c.npz", "c.npz"),
         ("evaluate c.npz --room-file u-trap --rooms 5", None),
+        ("show c.npz --html replay.html --rooms 1 --starts 2", "replay.html"),
     ),
 )
 
@@ -184,9 +186,11 @@ def _copy_source(dest: Path) -> None:
 
 
 def _check_wheel_contents(wheel: Path, source: Path) -> int:
-    """Every package-data file and module under src/sarsalab must be in the wheel."""
+    """Every package-data file (data/, the replay viewer's report/assets/) and module under
+    src/sarsalab must be in the wheel."""
     pkg = source / "src" / "sarsalab"
-    data = sorted(p for p in (pkg / "data").rglob("*") if p.is_file())
+    data = sorted(p for d in ("data", "report/assets") for p in (pkg / d).rglob("*")
+                  if p.is_file())  # fmt: skip
     if not data:
         raise CheckFailed(f"no package data found under {pkg / 'data'}")
     modules = sorted(pkg.rglob("*.py"))
