@@ -817,6 +817,7 @@ def cmd_show(args) -> int:
             about=_replay_about(ctrl, world, args, n_rooms),
         )  # fmt: skip
         out["replay"] = str(replay.write_replay(args.html, data))
+        out["catcher"] = data["catcher"]
         out["rooms"] = replay.replay_summary(data)
     return _emit(args, out, format_show)
 
@@ -841,13 +842,15 @@ def _replay_about(ctrl, world, args, n_rooms: int) -> str:
 def format_show(o: dict) -> str:
     lines = [f"wrote: {o['picture']}"] if o.get("picture") else []
     if o.get("replay"):
-        runs = [x for r in o["rooms"] for x in r["outcomes"]]
+        caught = o.get("catcher", False)
+        runs = [r for room in o["rooms"] for r in room["outcomes"]]
+        runs = [("caught" if caught and r == "goal" else r) for r in runs]
         counts = ", ".join(f"{k} {runs.count(k)}" for k in dict.fromkeys(runs))
-        lines.append(f"wrote: {o['replay']} ({len(o['rooms'])} room(s) x {o['starts']} "
-                     f"start(s): {counts})"  # fmt: skip
-                     if "track" not in o else
-                     f"wrote: {o['replay']} ({o['track']} track, {len(runs)} start cell(s): "
-                     f"{counts})")  # fmt: skip
+        if "track" in o:
+            what = f"{o['track']} track, {len(runs)} start cell(s)"
+        else:
+            what = f"{len(o['rooms'])} room(s) x {o['starts']} start(s)"
+        lines.append(f"wrote: {o['replay']} ({what}: {counts})")
     return "\n".join(lines)
 
 

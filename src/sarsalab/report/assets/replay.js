@@ -14,7 +14,7 @@
     floor: "#fbfaf3", wall: "#222222", obstacle: "#4f6d8f", goal: "#2ca02c",
     robot: "#d62728", target: "#7b3fa0", ray: "#ff8c00", hit: "#b35c00",
     trail: "#d62728", future: "#c8c8c8", targetTrail: "#9b6fc0",
-    off: "#3a3a3a", track: "#e4e4e4", start: "#f2c14e", finish: "#2ca02c", crash: "#000000",
+    off: "#3a3a3a", track: "#e4e4e4", velocity: "#1f4fb4", start: "#f2c14e", finish: "#2ca02c", crash: "#000000",
   };
   const view = { room: 0, start: 0, frame: 0, timer: null, drawn: null };
 
@@ -195,9 +195,10 @@
     const c = r.cells[t];
     g.fillStyle = C.robot; g.beginPath();
     g.arc(f.x(c[0]), f.y(c[1]), Math.max(3, f.cs * 0.38), 0, 2 * Math.PI); g.fill();
-    if (c[2] || c[3]) {  // the velocity, one cell per unit
-      g.strokeStyle = C.robot; g.lineWidth = 2; g.beginPath();
+    if (c[2] || c[3]) {  // the velocity, one cell per unit, dashed
+      g.strokeStyle = C.velocity; g.lineWidth = 2; g.setLineDash([4, 3]); g.beginPath();
       g.moveTo(f.x(c[0]), f.y(c[1])); g.lineTo(f.x(c[0] + c[2]), f.y(c[1] + c[3])); g.stroke();
+      g.setLineDash([]);
     }
     view.drawn = { x: c[0], y: c[1], vx: c[2], vy: c[3] };
   }
@@ -232,7 +233,7 @@
       ? [[C.robot, data.catcher ? "catcher" : "robot (ring: its start)"], [C.ray, "range rays"],
          [C.obstacle, "obstacles"], [C.goal, data.catcher ? "the target's goal" : "goal"]]
           .concat(data.catcher ? [[C.target, "target"]] : [])
-      : [[C.robot, "car (line: velocity)"], [C.start, "start line"], [C.finish, "finish line"],
+      : [[C.robot, "car"], [C.velocity, "its velocity"], [C.start, "start line"], [C.finish, "finish line"],
          [C.off, "off the track"], [C.crash, "where it left the track (×)"]];
     $("legend").innerHTML = items.map((i) => item(i[0], i[1])).join(" ");
   }
