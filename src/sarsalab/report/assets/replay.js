@@ -121,7 +121,9 @@
       ["heading", fmt(deg(p[2]), 1) + "°"],
     ];
     data.ray_angles.forEach((a, i) => {
-      rows.push(["range " + (a >= 0 ? "+" : "") + fmt(deg(a), 0) + "°", fmt(r.ranges[t][i], 2)]);
+      const side = a > 0 ? " left" : a < 0 ? " right" : "";  // counter-clockwise positive
+      const name = a === 0 ? "range ahead" : "range " + fmt(Math.abs(deg(a)), 0) + "°" + side;
+      rows.push([name, fmt(r.ranges[t][i], 2)]);
     });
     rows.push([data.catcher ? "target distance" : "goal distance", fmt(r.goal_distance[t], 2)]);
     rows.push([data.catcher ? "target angle" : "goal angle", fmt(deg(r.goal_angle[t]), 1) + "°"]);
