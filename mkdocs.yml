@@ -8,6 +8,9 @@ strict: true
 
 theme:
   name: material
+  # the system fonts: the site opens with no network access (the theme would fetch
+  # Roboto from Google's servers)
+  font: false
   features:
     - navigation.sections
     - content.code.copy
