@@ -418,7 +418,7 @@ def replay_page(data: dict) -> str:
 <h1>{title}</h1>
 <p class="about">{about}</p>
 <div class="controls">
-<label>room <select id="room"></select></label>
+<label>{"track" if data.get("kind") == "racetrack" else "room"} <select id="room"></select></label>
 <label>start <select id="start"></select></label>
 <button id="back" type="button" title="one step back (left arrow)">back</button>
 <button id="play" type="button" title="play or pause (space)">play</button>
