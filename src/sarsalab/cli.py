@@ -143,6 +143,7 @@ def cmd_run(args) -> int:
         "wall_seconds": time.perf_counter() - t0,
         "executor": args.executor,
         "next": f"sarsalab report {args.experiment}{_same_options(args)}",
+        "next_html": f"sarsalab report all --html{_store_option(args)}",
     }
     if args.json:
         _dump(out)
@@ -154,6 +155,7 @@ def cmd_run(args) -> int:
             + (" on Ray" if args.executor == "ray" else "")
         )
         print(f"next: {out['next']}")
+        print(f"  or, one web page of everything in the store: {out['next_html']}")
     return 0
 
 
