@@ -2,7 +2,8 @@
 
 Chapter 2 (the race track), chapter 4 (the robot's six fixed actions, MLP Q-learners),
 chapter 5 (real-valued actions) and, beyond the thesis, Sutton & Barto's mountain car
-(``suttonbarto``: figs 10.1, 10.2, 12.10, 12.11 of their 2nd edition) each have an
+(``suttonbarto``: figs 10.1, 10.2, 12.10, 12.11 of their 2nd edition), the classic-control
+table (``gymclassic``) and today's agents beside the thesis's (``sb3``: ``modern``) each have an
 experiments module (``EXPERIMENTS``, ``get_experiment``, ``SCALES``, ``resolve_scale``,
 ``experiment_configs``, ``run_config``, ``cost``) and a report module (``collect``,
 ``summary``, ``write_report``, ``format_table``).  A :class:`Chapter` names both, with what
@@ -31,13 +32,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 
-from sarsalab.experiments import chapter2, chapter4, chapter5, gymclassic, suttonbarto
+from sarsalab.experiments import chapter2, chapter4, chapter5, gymclassic, sb3, suttonbarto
 from sarsalab.experiments.chapter4 import LEGACY, READINGS
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.report import chapter2 as report2
 from sarsalab.report import chapter4 as report4
 from sarsalab.report import chapter5 as report5
 from sarsalab.report import gymclassic as report_gym
+from sarsalab.report import sb3 as report_sb3
 from sarsalab.report import suttonbarto as report_sb
 from sarsalab.validation import ConfigError
 
@@ -54,7 +56,8 @@ __all__ = [
 #: the experiments each length or crash option belongs to, for the message that refuses it
 _OWNERS = {
     "epochs": "the race-track experiments (chapter 2)",
-    "trials": "the robot experiments (chapters 4-5), Sutton & Barto's mountain car and gym-classic",
+    "trials": "the robot experiments (chapters 4-5), Sutton & Barto's mountain car, gym-classic "
+    "and modern",
     "crash": "the robot experiments (chapters 4-5)",
     "crash_radius": "the robot experiments (chapters 4-5)",
     "angle_coding": "the robot experiments (chapters 4-5)",
@@ -177,6 +180,7 @@ CHAPTERS: dict[str, Chapter] = {
         Chapter(
             "gymclassic", gymclassic, report_gym, "trials", False, "the gym-classic experiments"
         ),
+        Chapter("sb3", sb3, report_sb3, "trials", False, "the modern experiments"),
     )
 }
 

@@ -109,6 +109,9 @@ def cmd_run(args) -> int:
 
     check_executor(args.executor, args.address)  # before the store is opened or made
     chapter, ids = resolve(args.experiment)
+    check_extra = getattr(chapter.experiments, "check_extra", None)
+    if check_extra is not None:  # an optional extra the runs need (modern: SB3), before any work
+        check_extra()
     scale = _scale(chapter, args)
     seed = _base_seed(args)
     per_exp = chapter.configs(ids, seed, scale)

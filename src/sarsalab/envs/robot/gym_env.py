@@ -26,7 +26,9 @@
 
 Each ``reset`` draws a new room (fixed rooms: a new start pose) from the ROOMS stream; the
 jump draws from the EVENTS stream.  Both are seeded from Gymnasium's ``np_random`` when
-``reset`` gets a seed (or on the first reset).
+``reset`` gets a seed (or on the first reset), unless :meth:`RobotEnv.use_streams` pinned
+them to a compiled learner's streams (the same rooms as ``train_robot`` or
+``evaluate_robot`` of a seed).
 """
 
 from __future__ import annotations
@@ -79,8 +81,19 @@ class RobotEnv(gym.Env):
         self._rooms = _rng.make_stream(0, R.ROOMS)
         self._events = _rng.make_stream(0, R.EVENTS)
         self._seeded = False
+        self._pinned = False
         self._t = 0
         self._outcome = -1  # no trial running
+
+    def use_streams(self, seed: int, rooms: int = R.ROOMS, events: int = R.EVENTS) -> None:
+        """Draw the rooms and the jumps from the streams ``rooms`` and ``events`` of
+        ``seed``, as the compiled learners do: with the defaults the trials see, in order,
+        the rooms of ``train_robot(..., seed=seed)``; with ``EVAL_ROOMS`` and
+        ``EVAL_EVENTS`` those of ``evaluate_robot(..., seed=seed)``.  A later
+        ``reset(seed=...)`` then seeds only Gymnasium's ``np_random``, not these streams."""
+        self._rooms = _rng.make_stream(seed, rooms)
+        self._events = _rng.make_stream(seed, events)
+        self._seeded = self._pinned = True
 
     # ------------------------------------------------------------------------------------
     def _observe(self) -> np.ndarray:
@@ -98,7 +111,7 @@ class RobotEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        if seed is not None or not self._seeded:
+        if not self._pinned and (seed is not None or not self._seeded):
             # the compiled kernels draw from their own streams, seeded from Gymnasium's
             base = int(self.np_random.integers(2**62))
             self._rooms = _rng.make_stream(base, R.ROOMS)
