@@ -86,8 +86,9 @@ def test_chapter_table_holds_each_chapter_once_with_its_modules():
     from sarsalab.chapters import CHAPTERS, OPTIONAL, resolve
 
     ids = [i for c in CHAPTERS.values() for i in c.ids]
-    assert len(ids) == len(set(ids)) == 44
-    assert list(CHAPTERS) == ["chapter2", "chapter4", "chapter5", "suttonbarto", "gymclassic"]
+    assert len(ids) == len(set(ids)) == 46
+    assert list(CHAPTERS) == ["chapter2", "chapter4", "chapter5", "suttonbarto", "gymclassic",
+                              "sb3"]  # fmt: skip
     for group, c in CHAPTERS.items():
         assert c.experiments.__name__ == f"sarsalab.experiments.{group}"
         assert c.report.__name__ == f"sarsalab.report.{group}"

@@ -213,8 +213,7 @@ CHOSEN: dict[tuple[str, str], str | None] = {
 }
 
 EXTRA_MISSING = (
-    "experiment modern needs the optional extra: pip install 'sarsalab[modern]' "
-    "(Stable-Baselines3)"
+    "experiment modern needs the optional extra: pip install 'sarsalab[modern]' (Stable-Baselines3)"
 )
 
 
