@@ -204,12 +204,14 @@ CANDIDATES: dict[str, dict[str, dict]] = {
     },
 }
 #: the tuned setting ``modern`` runs per (algorithm, env): the picks of ``sarsalab report
-#: modern-search`` at the quick scale, base seed 0 (docs/modern.md)
+#: modern-search`` at the quick scale, base seed 0 (docs/modern.md).  On the race track no
+#: candidate finished one training trial within the search's 50,000 steps, so every
+#: candidate tied and the rule took the first, ``a``.
 CHOSEN: dict[tuple[str, str], str | None] = {
-    ("dqn", "robot"): None,
-    ("dqn", "racetrack"): None,
-    ("ppo", "robot"): None,
-    ("ppo", "racetrack"): None,
+    ("dqn", "robot"): "b",
+    ("dqn", "racetrack"): "a",
+    ("ppo", "robot"): "a",
+    ("ppo", "racetrack"): "a",
 }
 
 EXTRA_MISSING = (
