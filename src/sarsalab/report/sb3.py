@@ -176,6 +176,12 @@ def _search_results(rows) -> list[dict]:
     return [{**r.result, "window": r.config.get("window")} for r in rows]
 
 
+def _floor() -> float:
+    from sarsalab.solvers import optimal_expected_steps
+
+    return float(optimal_expected_steps(M.TRACK))
+
+
 def summary(exp: M.Experiment, data: ModernData) -> dict:
     """The numbers of the report, as a JSON-able dict."""
     head = {
@@ -198,6 +204,7 @@ def summary(exp: M.Experiment, data: ModernData) -> dict:
             "greedy trials. Wall time on one core, training only."
         ),
         "learners": dict(M.LEARNERS),
+        "floor": _floor(),
     }
     if exp.kind == "search":
         cells = []
@@ -304,7 +311,8 @@ def figure(data: ModernData, summ: dict) -> Figure:
         ax = axes[1, col]
         ax.axhline(1.0 + M.MARGIN, color="0.4", ls="--", lw=1)
         ax.set_yscale("log")
-        ax.set_ylabel("greedy mean trial length / optimal floor")
+        ax.set_ylim(0.9, 1.15 * M.GREEDY_MAX_STEPS / summ["floor"])
+        ax.set_ylabel("greedy mean trial length / optimal floor (top: every trial cut)")
         ax.set_title(f"race track (RaceTrack-v0, small): criterion ≤ {1 + M.MARGIN:.2f}; "
                      f"budget {budgets['racetrack']:,} steps", fontsize="medium")  # fmt: skip
         for r in (0, 1):
