@@ -126,7 +126,9 @@ def test_configurations_follow_the_protocol(monkeypatch):
     table46 = chapter4.run_config_for(chapter4.BEST_NORMAL, trials=30_000, seed=seed)
     # the thesis's learner is table 4.6's run, world and all, at its seed
     assert robot["world"] == table46["world"] and robot["params"] == table46["params"]
-    assert robot["n_trials"] == 30_000 and robot["window"] == 5_000
+    assert robot["params"]["t_trials"] == 20_000
+    # ... but it trains until the budget, like the others: its trial count is open
+    assert robot["n_trials"] == 150_000 and robot["window"] == 5_000
     assert robot["budget"] == 1_500_000 and robot["n_rooms"] == 1000
     quick = M.run_configuration("robot", "ppo", "default", trials=2000, seed=seed)
     assert quick["window"] == 333 and quick["budget"] == 100_000

@@ -29,8 +29,10 @@ The learners (:data:`LEARNERS`)
     run_config_for` of ``BEST_NORMAL``: T from 0.05 to 0.01 over the first 2/3 of the run,
     scaled with ``trials`` as chapter 4 scales it).  Race track: tabular Modified Q with
     lambda 0.75 (fig. 2.3) and the thesis's schedule (:class:`sarsalab.learners.tabular.
-    TableParams`' defaults).  It runs its own ``n_trials`` trials (``trials``), cut at the
-    step budget if it gets there first.
+    TableParams`' defaults).  Like the others it trains until the step budget: its trial
+    count is left open (``n_trials`` = budget / 10 is only an upper bound, cut at the
+    budget), and its temperature stays at its last value once the schedule has run, as
+    in the thesis after trial 20,000.
 ``dqn``, ``ppo``
     Stable-Baselines3's, ``"MlpPolicy"`` on the CPU, seeded with the run's seed (mod
     2**32), either with SB3's default settings (``default``: no keyword but the seed) or
@@ -318,6 +320,12 @@ def _sb3_settings(algo: str, env: str, setting: str) -> dict:
     return dict(CANDIDATES[algo][setting])
 
 
+def _mq_trials(env: str, trials: int) -> int:
+    """Modified Q's most trials: more than fit in the budget (a trial averaging 10 steps or
+    more), so that the budget, not the count, ends its run."""
+    return budget(env, trials) // 10
+
+
 def run_configuration(env: str, learner: str, setting: str, *, trials: int, seed: int) -> dict:
     """The full configuration of one run (plain JSON), validated.  ``setting``:
     ``thesis`` for Modified Q; ``default``, ``tuned`` or a candidate's name for SB3."""
@@ -350,7 +358,7 @@ def run_configuration(env: str, learner: str, setting: str, *, trials: int, seed
             "eval_max_steps": EVAL_MAX_STEPS,
         })  # fmt: skip
         if learner == "modified-q":
-            config.update(params=base["params"], n_trials=base["n_trials"])
+            config.update(params=base["params"], n_trials=_mq_trials(env, trials))
     else:
         config.update({
             "track": TRACK,
@@ -364,7 +372,7 @@ def run_configuration(env: str, learner: str, setting: str, *, trials: int, seed
             from sarsalab.learners.tabular import TableParams
 
             config.update(params=TableParams(rule="modified", lam=RACE_LAMBDA).to_dict(),
-                          n_trials=int(trials))  # fmt: skip
+                          n_trials=_mq_trials(env, trials))  # fmt: skip
     if learner in ALGOS:
         name = CHOSEN.get((learner, env)) if setting == "tuned" else setting
         config["hyper"] = _sb3_settings(learner, env, setting)
