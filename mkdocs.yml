@@ -34,7 +34,7 @@ nav:
       - The thesis beside ours: reproduction.md
       - The robot world's readings: readings.md
       - The classic-control table: gym_classic.md
-      # - Today's agents on the thesis's tasks: modern.md   (issue 14 §5; comes with that page)
+      - Today's agents on the thesis's tasks: modern.md
   - Design: design.md
   - API reference:
       - api/index.md
