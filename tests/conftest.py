@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, settings
 
 import numba_share
 from sarsalab.envs.racetrack import Track, load_track
+from sarsalab.rules import RULES
 
 numba_share.install()  # the xdist workers compile each kernel once between them
 
@@ -48,12 +49,36 @@ _GOLDEN_EVERYDAY = {
         "rtdp",
     )  # fmt: skip
 }
+#: the step-wise MLP agent's and the robot learner's parameter ids with the separate
+#: networks: their multi-output twins (a shared hidden layer) are one more compile each of
+#: the agent's kernels (agents/mlp.py make_kernels, ~20 s) and of the training loop
+#: (learners/connectionist.py, ~20 s); the multi layout itself stays everyday in the
+#: runtime-layout kernels (test_mlp.py, test_connectionist.py test_online_matches_figures
+#: and test_replay_matches_recursion [*-multi])
+_SEPARATE = {f"{rule}-separate-{c}" for rule in RULES for c in (False, True)}
 #: (file::test, the parameter ids the everyday suite keeps; None: none of them)
 _EXTENDED = {
+    # the loop against the NumPy run: Modified Q and Q(lambda)'s two errors, on the
+    # separate networks that every other training test compiles
     "test_connectionist.py::test_training_run_matches_numpy_run": {
         "modified-separate-False",
-        "q-lambda-multi-False",
+        "q-lambda-separate-False",
     },  # fmt: skip
+    # every rule and both methods stay, on the separate networks; the multi case compiles
+    # the multi training loop for itself
+    "test_connectionist.py::test_every_rule_runs": (
+        {f"{rule}-online-separate" for rule in RULES}
+        | {f"{rule}-replay-separate" for rule in ("standard", "q-lambda", "modified")}
+    ),
+    # the MLP agent against the NumPy twin and against the connectionist learner's on-line
+    # update, its identities under greedy action and at lambda = 0: the separate networks
+    # (test_agent_mlp.py's other tests use them too); the multi ones compile the agent's
+    # multi kernels
+    "test_agent_mlp.py::test_weights_equal_the_numpy_twin": _SEPARATE,
+    "test_agent_mlp.py::test_weights_equal_the_connectionist_online_update": _SEPARATE,
+    "test_agent_mlp.py::test_greedy_action_makes_every_rule_but_one_step_the_same": {"separate"},
+    "test_agent_mlp.py::test_greedy_action_corrected_splits_off_q_lambda": {"separate"},
+    "test_agent_mlp.py::test_lambda_0_is_one_step_sarsa": {"separate"},
     "test_actor_critic.py::test_vector_learners_learn": None,
     "test_actor_critic.py::test_restart_revives_an_unselected_element": None,
     "test_robot5_experiments.py::test_fixed_three_action_reference_runs_on_the_steering_task": None,

@@ -112,19 +112,20 @@ def test_weights_equal_the_numpy_twin(rule, architecture, corrected):
 
 
 @pytest.mark.parametrize("corrected", [False, True])
+@pytest.mark.parametrize("architecture", ["separate", "multi"])
 @pytest.mark.parametrize("rule", ["modified", "standard", "q-lambda", "summation"])
-def test_weights_equal_the_connectionist_online_update(rule, corrected):
+def test_weights_equal_the_connectionist_online_update(rule, architecture, corrected):
     """The thesis's on-line update as the robot learner compiles it (online_sequence), on
     the agent's own sequence: the same kernels in the same order, so the same bits."""
     from sarsalab.learners.connectionist import MLPParams, online_sequence
 
     temp = 0.3
-    agent = _agent(rule=rule, architecture="multi", corrected=corrected, policy="boltzmann",
-                   temperature=temp, beta=1.0)  # fmt: skip
+    agent = _agent(rule=rule, architecture=architecture, corrected=corrected,
+                   policy="boltzmann", temperature=temp, beta=1.0)  # fmt: skip
     w0 = agent.weights.copy()
     seq = _drive(agent)
-    params = MLPParams(rule=rule, eta=1.0, lam=0.7, gamma=0.9, hidden=3, architecture="multi",
-                       corrected=corrected)  # fmt: skip
+    params = MLPParams(rule=rule, eta=1.0, lam=0.7, gamma=0.9, hidden=3,
+                       architecture=architecture, corrected=corrected)  # fmt: skip
     X = np.array([agent.inputs.encode(o) for o in seq["obs"]])  # the compiled coding
     W, _ = online_sequence(agent.layout, params, w0, X, seq["A"], seq["R"], seq["TERM"], temp)
     assert np.array_equal(seq["W"], W)

@@ -143,7 +143,9 @@ def test_one_loop_per_twin_and_featuriser_and_refusals():
         fit_twin("Acrobot-v1", _agent("MountainCar-v0", 0.0), episodes=1)
     with pytest.raises(ConfigError, match="env_id"):
         fit_twin("Pendulum-v1", a, episodes=1)
-    assert fit_twin("CartPole-v1", a, episodes=0).lengths == []
+    # (on the mountain car, whose loop the other tests compile: CartPole's is another
+    # compile of the loop, run by the extended test_fused_equals_stepwise_...[CartPole-v1])
+    assert fit_twin("MountainCar-v0", _agent("MountainCar-v0", 0.0), episodes=0).lengths == []
 
 
 def test_divergence_is_reported_with_the_episodes_before_it():
