@@ -614,10 +614,15 @@ def _torch_one_thread():
 
 def _sb3_model(config: dict, env):
     import stable_baselines3 as sb3
+    from stable_baselines3.common.logger import Logger
 
     cls = {"dqn": sb3.DQN, "ppo": sb3.PPO}[config["learner"]]
-    return cls("MlpPolicy", env, seed=int(config["seed"]) % 2**32, device="cpu", verbose=0,
-               **config["hyper"])  # fmt: skip
+    model = cls("MlpPolicy", env, seed=int(config["seed"]) % 2**32, device="cpu", verbose=0,
+                **config["hyper"])  # fmt: skip
+    # a logger that writes nowhere: SB3's own default makes an empty SB3-<date> directory
+    # in the temporary directory at every learn(); logging draws no random number
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def _versions() -> dict:
