@@ -144,7 +144,7 @@ def test_files_that_are_no_agent_are_refused_in_one_line(command, car, tmp_path,
         (plain, "plain.npz: not a sarsalab controller"),
         (odd, "odd.npz: not a sarsalab controller"),
         (_broken_agent(tmp_path, car), "broken.npz: weights must be finite and shaped"),
-        (tmp_path / "missing.npz", "no controller file or agent file at"),
+        (tmp_path / "missing.npz", "no controller, agent or race-track table file at"),
     ]
     for path, needle in cases:
         assert main([command, str(path), "--out", str(tmp_path / "x.png")]

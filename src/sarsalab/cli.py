@@ -861,7 +861,16 @@ def _controller_and_world(args):
 
 def cmd_evaluate(args) -> int:
     """`sarsalab evaluate FILE`: a saved step-wise agent (`train gym --save`) on its
-    environment, or a saved robot controller (`train robot --save`) on new rooms."""
+    environment, a saved robot controller (`train robot --save`) on new rooms, or a saved
+    race-track table (`train --save`) in greedy trials beside the track's optimal floor."""
+    from sarsalab.report import replay
+
+    p = Path(args.file)
+    if p.is_file() and replay.is_table_file(p):
+        return _evaluate_table(args)
+    if args.track is not None:
+        raise ConfigError(f"--track applies to a race-track table (`sarsalab train --save`); "
+                          f"{p} is not one")  # fmt: skip
     if _saved_agent(args, "evaluate"):
         return _evaluate_agent(args)
     if args.episodes is not None:
@@ -897,6 +906,73 @@ def cmd_evaluate(args) -> int:
         "seconds": time.perf_counter() - t0,
     }
     return _emit(args, out, format_evaluation)
+
+
+def _evaluate_table(args) -> int:
+    """`sarsalab evaluate TABLE`: greedy trials of a race-track table (slip on, no learning,
+    ties at random; :func:`sarsalab.learners.tabular.evaluate_greedy`) beside the optimal
+    floor, value iteration's expected trial length from the start line."""
+    import numpy as np
+
+    from sarsalab.learners.tabular import evaluate_greedy
+    from sarsalab.report import replay
+    from sarsalab.solvers import optimal_expected_steps
+
+    p = Path(args.file)
+    robot_only = [(n, u) for n, u in _ROBOT_VIEW_ONLY if n != "max_steps"]
+    for name, unset in robot_only:
+        if getattr(args, name, unset) != unset:
+            opt = "--world" if name == "world_kind" else "--" + name.replace("_", "-")
+            raise ConfigError(f"{opt} applies to a robot controller; {p} is a race-track table "
+                              "(`sarsalab evaluate TABLE` takes --track, --episodes, "
+                              "--max-steps, --seed and --json)")  # fmt: skip
+    trials = 1000 if args.episodes is None else args.episodes
+    if trials < 1:
+        raise ConfigError(f"--episodes must be at least 1, got {trials}")
+    max_steps = 1000 if args.max_steps is None else args.max_steps
+    if max_steps < 1:
+        raise ConfigError(f"--max-steps must be at least 1, got {max_steps}")
+    track, q, params = replay.load_table(p, args.track)
+    t0 = time.perf_counter()
+    ev = evaluate_greedy(track, q, n_trials=trials, seed=args.seed, max_steps=max_steps)
+    seconds = time.perf_counter() - t0
+    floor = optimal_expected_steps(track)
+    steps = np.asarray(ev.steps, dtype=np.float64)
+    out = {
+        "table": str(p),
+        "track": track.name,
+        "rule": params.get("rule"),
+        "lam": params.get("lam"),
+        "trials": trials,
+        "max_steps": max_steps,
+        "seed": args.seed,
+        "mean_steps": float(steps.mean()),
+        "std_steps": float(steps.std(ddof=1)) if steps.size > 1 else 0.0,
+        "capped": int(ev.capped),
+        "stuck_at_rest": int(ev.stuck_at_rest),
+        "optimal_floor": float(floor),
+        "ratio_to_floor": float(steps.mean() / floor),
+        "seconds": seconds,
+    }
+    return _emit(args, out, format_table_evaluation)
+
+
+def format_table_evaluation(o: dict) -> str:
+    head = (
+        f"{o['table']}: {o['rule']}, lambda = {o['lam']}; {o['track']} track, greedy "
+        f"(ties at random), slip on, no learning, seed {o['seed']}, at most "
+        f"{o['max_steps']:,} steps a trial"
+    )
+    cols = f"{'trials':>8}{'mean steps':>12}{'sd':>8}{'capped':>8}{'floor':>8}{'x floor':>9}"
+    row = (
+        f"{o['trials']:>8}{o['mean_steps']:>12.2f}{o['std_steps']:>8.2f}{o['capped']:>8}"
+        f"{o['optimal_floor']:>8.2f}{o['ratio_to_floor']:>9.3f}"
+    )
+    lines = [head, cols, row]
+    if o["capped"]:
+        lines.append(f"{o['capped']} trial(s) cut at {o['max_steps']:,} steps (counted at that "
+                     f"length), {o['stuck_at_rest']} of them stuck at rest")  # fmt: skip
+    return "\n".join(lines)
 
 
 def format_evaluation(o: dict) -> str:
@@ -1074,7 +1150,7 @@ def _saved_agent(args, command: str) -> bool:
 
     p = Path(args.file)
     if not p.is_file():
-        raise FileNotFoundError(f"no controller file or agent file at {p}")
+        raise FileNotFoundError(f"no controller, agent or race-track table file at {p}")
     if is_agent_file(p):
         for name, unset in _ROBOT_VIEW_ONLY:
             if getattr(args, name, unset) != unset:
@@ -1087,7 +1163,10 @@ def _saved_agent(args, command: str) -> bool:
     try:
         load_controller(p)
     except ConfigError as e:
-        raise ConfigError(f"{e}; nor is it an agent file (`sarsalab train gym --save`)") from None
+        raise ConfigError(
+            f"{e}; nor is it an agent file (`sarsalab train gym --save`) or a "
+            "race-track table (`sarsalab train --save`)"
+        ) from None
     return False
 
 
@@ -1590,14 +1669,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "evaluate",
-        help="a saved agent's greedy return on its environment, or a saved robot "
-        "controller on new rooms: payoff, goal, crash, time-out",
+        help="a saved agent's greedy return on its environment, a saved robot controller "
+        "on new rooms (payoff, goal, crash, time-out), or a race-track table's greedy trials "
+        "beside the optimal floor",
     )
     robot = robot_view_options(p)
     robot.add_argument("--rooms", type=int, default=None, help="rooms (trials), default 1000")
     p.add_argument(
         "--episodes", type=int, default=None,
-        help="agent files: greedy episodes, no learning (default 100)",
+        help="agent files: greedy episodes, no learning (default 100); race-track tables: "
+        "greedy trials (default 1000)",
+    )  # fmt: skip
+    p.add_argument(
+        "--track", default=None,
+        help="a race-track table: its track (default: the one the file names, else the "
+        "built-in track with as many states)",
     )  # fmt: skip
     p.set_defaults(fn=cmd_evaluate)
 
