@@ -128,7 +128,7 @@ def test_show_writes_a_png(controller, tmp_path, capsys):
          "replay"),
         (["train", "robot", "--track", "large", "--save", "x.npz"], "--track applies to"),
         (["train", "--method", "replay"], "--method applies to `sarsalab train robot`"),
-        (["evaluate", "no-such-file.npz"], "no controller file"),
+        (["evaluate", "no-such-file.npz"], "no controller, agent or race-track table file"),
         (["run", "table4.2", "--epochs", "3"], "--epochs applies to the race-track"),
         (["run", "fig2.1", "--trials", "3"], "--trials applies to the robot"),
     ],
