@@ -389,9 +389,18 @@ def begin_episode(family, feat, lin, hy, st, obs):
     observation."""
     if not finite(obs):
         return -3
-    clear_traces(lin, st)
     cur = st.ints[S_SLOT]
     st.kk[cur] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
+    return begin_featurized(lin, hy, st)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def begin_featurized(lin, hy, st):
+    """:func:`begin_episode` once the current slot holds the observation's features: the
+    part that knows no featuriser (featurising touches only the slot and ``feat``, so it
+    may come before the traces are cleared)."""
+    clear_traces(lin, st)
+    cur = st.ints[S_SLOT]
     q = st.q[cur]
     q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], hy.i[H_NACT], hy.i[H_NFEAT], q)
     a = choose(hy, st, q, st.p[cur])
@@ -408,6 +417,18 @@ def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
     if not finite(obs):
         st.ints[S_DIVERGED] = st.ints[S_STEPS]
         return -3
+    if not terminated:
+        nxt = 1 - st.ints[S_SLOT]
+        st.kk[nxt] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
+    return step_featurized(lin, hy, st, r, terminated, truncated)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def step_featurized(lin, hy, st, r, terminated, truncated):
+    """:func:`learn_step` once the next slot holds the next observation's features (unless
+    the step was terminal): the part that knows no featuriser.  Featurising first changes
+    no number: it writes only the next slot and ``feat``, which the current slot's values
+    do not read, and draws no random number."""
     n = hy.i[H_NACT]
     nf = hy.i[H_NFEAT]
     cur = st.ints[S_SLOT]
@@ -425,7 +446,6 @@ def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
     next_sel = next_max = next_exp = 0.0
     next_p = 1.0
     if not terminated:
-        st.kk[nxt] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
         q_n = st.q[nxt]
         q_row(lin.w, st.idx[nxt], st.val[nxt], st.kk[nxt], n, nf, q_n)
         a2 = choose(hy, st, q_n, st.p[nxt])
@@ -473,16 +493,41 @@ def make_kernels(family: int) -> tuple:
     the agent with a world calls those with its own constant family)."""
     FAMILY = int(family)  # noqa: N806 (a compile-time constant)
 
+    # Only featurising depends on the family: the rest (values, selection, TD errors,
+    # traces) is compiled once for every family, in _begin_rest and _step_rest, and these
+    # three only featurise and call it (featurize is inlined in each: a dispatcher held in
+    # the closure would make the kernels miss numba's disk cache in every new process).
+    # The same numbers as begin_episode / learn_step, which the fused loops inline whole.
     @njit(cache=True, error_model="numpy", _nrt=False)
     def begin(feat, lin, hy, st, obs):
-        return begin_episode(FAMILY, feat, lin, hy, st, obs)
+        if not finite(obs):
+            return -3
+        cur = st.ints[S_SLOT]
+        st.kk[cur] = featurize(FAMILY, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
+        return _begin_rest(lin, hy, st)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def step(feat, lin, hy, st, obs, r, terminated, truncated):
-        return learn_step(FAMILY, feat, lin, hy, st, obs, r, terminated, truncated)
+        if not finite(obs):
+            st.ints[S_DIVERGED] = st.ints[S_STEPS]
+            return -3
+        if not terminated:
+            nxt = 1 - st.ints[S_SLOT]
+            st.kk[nxt] = featurize(FAMILY, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
+        return _step_rest(lin, hy, st, r, terminated, truncated)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def values(feat, lin, hy, st, obs, q_out):
         action_values(FAMILY, feat, lin, hy, st, obs, q_out)
 
     return begin, step, values
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _begin_rest(lin, hy, st):
+    return begin_featurized(lin, hy, st)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _step_rest(lin, hy, st, r, terminated, truncated):
+    return step_featurized(lin, hy, st, r, terminated, truncated)

@@ -345,26 +345,22 @@ def make_kernels(multi: bool, coding: int) -> tuple:
     ``st.ints[S_DIVERGED]``)."""
     MULTI, CODING = bool(multi), int(coding)  # noqa: N806 (compile-time constants)
 
-    @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+    # Only the input coding depends on CODING: the rest is compiled once per layout kind,
+    # in the module-level _begin_rest_* / _step_rest_* (called by name, so that these
+    # kernels still hit numba's disk cache: a dispatcher held in the closure would not).
+    # Coding the inputs first changes no number: it writes only the slot's inputs.
+    @njit(cache=True, error_model="numpy", _nrt=False)
     def begin(cod, net, hy, st, obs):
         """The first action of an episode (traces cleared); -3 for a non-finite
         observation."""
         if not L.finite(obs):
             return -3
-        n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
-        clear_traces(net, st)
-        cur = st.ints[S_SLOT]
-        x = st.x[cur]
-        hid = st.hid[cur]
-        q = st.q[cur]
-        encode_inputs(CODING, obs, cod, x)
-        forward(net.w, x, n_in, n_hid, n_out, MULTI, hid, q)
-        a = L.choose(hy, st, q, st.p[cur])
-        gradient(net.w, x, n_in, n_hid, n_out, MULTI, hid, q, a, hy.f[H_ETA], st.g[cur])
-        st.ints[S_ACTION] = a
-        return a
+        encode_inputs(CODING, obs, cod, st.x[st.ints[S_SLOT]])
+        if MULTI:
+            return _begin_rest_multi(net, hy, st)
+        return _begin_rest_separate(net, hy, st)
 
-    @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+    @njit(cache=True, error_model="numpy", _nrt=False)
     def step(cod, net, hy, st, obs, r, terminated, truncated):
         """Learn from ``(x_t, a_t) -> r -> obs`` and return ``a_{t+1}`` (-1 after a
         terminal step; -2 when a TD error stops being finite, -3 for a non-finite
@@ -372,30 +368,13 @@ def make_kernels(multi: bool, coding: int) -> tuple:
         if not L.finite(obs):
             st.ints[S_DIVERGED] = st.ints[S_STEPS]
             return -3
-        n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
-        cur = st.ints[S_SLOT]
-        nxt = 1 - cur
-        a2 = 0
         if not terminated:
-            x_n = st.x[nxt]
-            q_n = st.q[nxt]
-            encode_inputs(CODING, obs, cod, x_n)
-            forward(net.w, x_n, n_in, n_hid, n_out, MULTI, st.hid[nxt], q_n)
-            a2 = L.choose(hy, st, q_n, st.p[nxt])
-        dims = (n_in, n_hid, n_out, MULTI)
-        if not online_update(dims, net, hy, st, cur, st.ints[S_ACTION], a2, r, terminated):
-            st.ints[S_DIVERGED] = st.ints[S_STEPS]
-            return -2
-        st.ints[S_STEPS] += 1
-        if terminated or truncated:
-            clear_traces(net, st)
-        if terminated:
-            a2 = -1
-        st.ints[S_SLOT] = nxt
-        st.ints[S_ACTION] = a2
-        return a2
+            encode_inputs(CODING, obs, cod, st.x[1 - st.ints[S_SLOT]])
+        if MULTI:
+            return _step_rest_multi(net, hy, st, r, terminated, truncated)
+        return _step_rest_separate(net, hy, st, r, terminated, truncated)
 
-    @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+    @njit(cache=True, error_model="numpy", _nrt=False)
     def values(cod, net, hy, st, obs, q_out):
         """``Q(obs, .)`` into ``q_out`` (uses the free slot's input and hidden buffers)."""
         n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
@@ -405,6 +384,69 @@ def make_kernels(multi: bool, coding: int) -> tuple:
         forward(net.w, x, n_in, n_hid, n_out, MULTI, st.hid[nxt], q_out)
 
     return begin, step, values
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _begin_coded(multi, net, hy, st):
+    """The rest of ``begin`` once the current slot holds the coded inputs."""
+    n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
+    clear_traces(net, st)
+    cur = st.ints[S_SLOT]
+    x = st.x[cur]
+    hid = st.hid[cur]
+    q = st.q[cur]
+    forward(net.w, x, n_in, n_hid, n_out, multi, hid, q)
+    a = L.choose(hy, st, q, st.p[cur])
+    gradient(net.w, x, n_in, n_hid, n_out, multi, hid, q, a, hy.f[H_ETA], st.g[cur])
+    st.ints[S_ACTION] = a
+    return a
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _step_coded(multi, net, hy, st, r, terminated, truncated):
+    """The rest of ``step`` once the next slot holds the coded inputs (unless the step
+    was terminal)."""
+    n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
+    cur = st.ints[S_SLOT]
+    nxt = 1 - cur
+    a2 = 0
+    if not terminated:
+        x_n = st.x[nxt]
+        q_n = st.q[nxt]
+        forward(net.w, x_n, n_in, n_hid, n_out, multi, st.hid[nxt], q_n)
+        a2 = L.choose(hy, st, q_n, st.p[nxt])
+    dims = (n_in, n_hid, n_out, multi)
+    if not online_update(dims, net, hy, st, cur, st.ints[S_ACTION], a2, r, terminated):
+        st.ints[S_DIVERGED] = st.ints[S_STEPS]
+        return -2
+    st.ints[S_STEPS] += 1
+    if terminated or truncated:
+        clear_traces(net, st)
+    if terminated:
+        a2 = -1
+    st.ints[S_SLOT] = nxt
+    st.ints[S_ACTION] = a2
+    return a2
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _begin_rest_separate(net, hy, st):
+    return _begin_coded(False, net, hy, st)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _begin_rest_multi(net, hy, st):
+    return _begin_coded(True, net, hy, st)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _step_rest_separate(net, hy, st, r, terminated, truncated):
+    return _step_coded(False, net, hy, st, r, terminated, truncated)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _step_rest_multi(net, hy, st, r, terminated, truncated):
+    return _step_coded(True, net, hy, st, r, terminated, truncated)
 
 
 _KERNELS: dict = {}
