@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 
 from sarsalab.experiments import sb3 as M
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
@@ -251,6 +252,20 @@ def _thin(x: np.ndarray, y: np.ndarray, n: int = 600) -> tuple[np.ndarray, np.nd
     return x[idx], y[idx]
 
 
+def _label_short_log_axis(ax) -> None:
+    """On a log x axis of at most two decades, minor ticks at 2 and 5 of each decade,
+    labelled (matplotlib labels every minor tick on such short axes, and the labels
+    overlap); on a longer one the decades alone are labelled."""
+    lo, hi = ax.get_xlim()
+    if lo > 0 and math.log10(hi / lo) <= 2.0:
+        ax.xaxis.set_minor_locator(LogLocator(base=10, subs=(2.0, 5.0)))
+        ax.xaxis.set_minor_formatter(
+            LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(math.inf, math.inf))
+        )
+    else:
+        ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def _robot_curve(result: dict, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(steps, wall, mean payoff of the last window trials)`` at each trial's end from
     the window's first full one on."""
@@ -317,6 +332,7 @@ def figure(data: ModernData, summ: dict) -> Figure:
                      f"budget {budgets['racetrack']:,} steps", fontsize="medium")  # fmt: skip
         for r in (0, 1):
             axes[r, col].set_xscale("log")
+            _label_short_log_axis(axes[r, col])
             axes[r, col].grid(alpha=0.3)
             axes[r, col].set_xlabel("environment steps" if col == 0 else
                                     "training wall time (s, one core)")  # fmt: skip
