@@ -253,3 +253,15 @@ def test_report_from_hand_made_runs(tmp_path, capsys, monkeypatch):
     # a missing run names the command that makes it
     assert main([*args[:-2], "--runs", "3"]) == 2
     assert "sarsalab run modern --runs 3 --trials 1000 --store" in capsys.readouterr().err
+    # the web report takes the same set: its table has a row per (task, learner, setting)
+    # with the numbers of the summary (it once fell to the gym-classic table and crashed)
+    html_out = tmp_path / "web"
+    assert main(["report", "modern", "--html", "--runs", "2", "--trials", "1000", "--store",
+                 str(store_path), "--out", str(html_out)]) == 0  # fmt: skip
+    page = (html_out / "report-modern.html").read_text(encoding="utf-8")
+    assert "Steps and wall time to the thesis&#x27;s criterion, 2 seeds" in page or (
+        "Steps and wall time to the thesis's criterion, 2 seeds" in page
+    )
+    assert page.count("<tr>") >= 11  # the head and ten rows
+    assert "899.5 / 80.5 / 20.0 (0.900)" in page  # robot dqn default's greedy final
+    assert "30.0 (2.25 × floor)" in page  # a race-track learner that did not reach it

@@ -424,10 +424,48 @@ def _gym(summ: dict) -> list[Table]:
                   _GYM_HEAD, [_gym_row(r) for r in summ["rows"]])]  # fmt: skip
 
 
+def _modern_final(r: dict) -> str:
+    """The greedy final result of a ``modern`` row: robot goals / crashes / time-outs of
+    the 1,000 rooms (mean over the seeds) and the mean payoff; race track the mean greedy
+    length and its ratio to the floor."""
+    if r["env"] == "robot":
+        counts = " / ".join(_f(r[f"final_{k}_mean"], ".1f") for k in ("goal", "crash", "timeout"))
+        return f"{counts} ({_f(r['final_payoff_mean'], '.3f')})"
+    return f"{_f(r['final_mean_steps_mean'], '.1f')} ({_f(r['final_ratio_mean'], '.2f')} × floor)"
+
+
+def _modern_row(r: dict, picked: bool | None = None) -> list:
+    setting = r["setting"] + (
+        f" ({r['candidate']})" if r.get("candidate") not in (None, r["setting"]) else ""
+    )
+    row = [r["env"], r["learner"], setting, f"{r['reached']}/{r['runs']}",
+           _f(r["median_steps_to_success"], ",.0f"), _f(r["median_wall_to_success"], ",.1f"),
+           _modern_final(r), _f(r["steps_per_second"], ",.0f"),
+           _f(r["run_wall_total"], ",.0f")]  # fmt: skip
+    if picked is not None:
+        row.append(("pick", "in") if picked else "")
+    return row
+
+
+_MODERN_HEAD = ["task", "learner", "setting", "reached", "median steps to the criterion",
+                "median wall s to it", "greedy final", "steps/s", "wall s, all runs"]  # fmt: skip
+
+
+def _modern(summ: dict) -> list[Table]:
+    """``modern`` (today's agents beside Modified Q) and ``modern-search``."""
+    note = (f"budgets {summ['budgets']['robot']:,} robot / {summ['budgets']['racetrack']:,} "
+            f"race-track steps; robot window {summ['window']:,} training trials")  # fmt: skip
+    if summ["kind"] == "search":
+        rows = [_modern_row(s, s["picked"]) for c in summ["cells"] for s in c["settings"]]
+        return [Table("The tuned settings' search", [*_MODERN_HEAD, "picked"], rows, note)]
+    return [Table(f"Steps and wall time to the thesis's criterion, {summ['runs']} seeds",
+                  _MODERN_HEAD, [_modern_row(r) for r in summ["rows"]], note)]  # fmt: skip
+
+
 def tables(summ: dict) -> list[Table]:
     """Our numbers of a report summary as tables, by the summary's shape (chapter 2's
     curves; a robot grid, training curves, evaluation or pictures; the book's learning
-    curves, alpha sweeps or cost-to-go; gym-classic); ``[]`` for a shape not known here
+    curves, alpha sweeps or cost-to-go; gym-classic; modern); ``[]`` for a shape not known here
     (the page then shows the text table alone)."""
     kind = summ.get("kind")
     if "floor" in summ and "curves" in summ:
@@ -440,6 +478,8 @@ def tables(summ: dict) -> list[Table]:
     if "book" in summ:
         return {"learning-curve": _sb_curves, "alpha-sweep": _sb_sweep,
                 "cost-to-go": _sb_grid}.get(kind, lambda s: [])(summ)  # fmt: skip
+    if "protocol" in summ and "budgets" in summ:  # before gym-classic: both have a protocol
+        return _modern(summ)
     if "protocol" in summ:
         return _gym(summ)
     return []
