@@ -859,18 +859,36 @@ def _controller_and_world(args):
     return ctrl, params, evaluate, trajectories, extra, _world_for_evaluation(ctrl, args)
 
 
-def cmd_evaluate(args) -> int:
-    """`sarsalab evaluate FILE`: a saved step-wise agent (`train gym --save`) on its
-    environment, a saved robot controller (`train robot --save`) on new rooms, or a saved
-    race-track table (`train --save`) in greedy trials beside the track's optimal floor."""
+def _is_table(args) -> bool:
+    """True if ``args.file`` is a race-track table (`sarsalab train --save`); otherwise
+    refuse --track, which only a table takes."""
     from sarsalab.report import replay
 
     p = Path(args.file)
     if p.is_file() and replay.is_table_file(p):
-        return _evaluate_table(args)
+        return True
     if args.track is not None:
         raise ConfigError(f"--track applies to a race-track table (`sarsalab train --save`); "
                           f"{p} is not one")  # fmt: skip
+    return False
+
+
+def _refuse_robot_options(args, keep: tuple, more: tuple, usage: str) -> None:
+    """Refuse, for a race-track table, the robot options given (:data:`_ROBOT_VIEW_ONLY`
+    but ``keep``, and the ``(option, unset)`` pairs of ``more``), naming ``usage``."""
+    for name, unset in (*[(n, u) for n, u in _ROBOT_VIEW_ONLY if n not in keep], *more):
+        if getattr(args, name, unset) != unset:
+            opt = "--world" if name == "world_kind" else "--" + name.replace("_", "-")
+            raise ConfigError(f"{opt} applies to a robot controller; {args.file} is a "
+                              f"race-track table ({usage})")  # fmt: skip
+
+
+def cmd_evaluate(args) -> int:
+    """`sarsalab evaluate FILE`: a saved step-wise agent (`train gym --save`) on its
+    environment, a saved robot controller (`train robot --save`) on new rooms, or a saved
+    race-track table (`train --save`) in greedy trials beside the track's optimal floor."""
+    if _is_table(args):
+        return _evaluate_table(args)
     if _saved_agent(args, "evaluate"):
         return _evaluate_agent(args)
     if args.episodes is not None:
@@ -919,13 +937,8 @@ def _evaluate_table(args) -> int:
     from sarsalab.solvers import optimal_expected_steps
 
     p = Path(args.file)
-    robot_only = [(n, u) for n, u in _ROBOT_VIEW_ONLY if n != "max_steps"]
-    for name, unset in robot_only:
-        if getattr(args, name, unset) != unset:
-            opt = "--world" if name == "world_kind" else "--" + name.replace("_", "-")
-            raise ConfigError(f"{opt} applies to a robot controller; {p} is a race-track table "
-                              "(`sarsalab evaluate TABLE` takes --track, --episodes, "
-                              "--max-steps, --seed and --json)")  # fmt: skip
+    _refuse_robot_options(args, ("max_steps",), (), "`sarsalab evaluate TABLE` takes --track, "
+                          "--episodes, --max-steps, --seed and --json")  # fmt: skip
     trials = 1000 if args.episodes is None else args.episodes
     if trials < 1:
         raise ConfigError(f"--episodes must be at least 1, got {trials}")
@@ -1006,12 +1019,9 @@ def cmd_show(args) -> int:
     replay (--html), or a race-track table's greedy runs (--html)."""
     from sarsalab.report import replay
 
-    p = Path(args.file)
-    if p.is_file() and replay.is_table_file(p):
+    if _is_table(args):
         return _show_table(args)
-    if args.track is not None:
-        raise ConfigError(f"--track applies to a race-track table (`sarsalab train --save`); "
-                          f"{p} is not one")  # fmt: skip
+    p = Path(args.file)
     if args.html is not None and p.is_file():
         from sarsalab.agents.io import is_agent_file
 
@@ -1103,13 +1113,9 @@ def _show_table(args) -> int:
 
     p = Path(args.file)
     # show's options that do not apply to a table (max-steps and starts do), and "not given"
-    not_for_tables = [(n, u) for n, u in _ROBOT_VIEW_ONLY if n not in ("max_steps", "starts")]
-    for name, unset in (*not_for_tables, ("out", None)):
-        if getattr(args, name, unset) != unset:
-            opt = "--world" if name == "world_kind" else "--" + name.replace("_", "-")
-            raise ConfigError(f"{opt} applies to a robot controller; {p} is a race-track table "
-                              "(`sarsalab show TABLE --html REPLAY.html` takes --track, "
-                              "--starts, --max-steps, --seed and --json)")  # fmt: skip
+    _refuse_robot_options(args, ("max_steps", "starts"), (("out", None),),
+                          "`sarsalab show TABLE --html REPLAY.html` takes --track, --starts, "
+                          "--max-steps, --seed and --json")  # fmt: skip
     if args.html is None:
         raise ConfigError(f"{p} is a race-track table: `sarsalab show` replays it with "
                           "--html REPLAY.html")  # fmt: skip
