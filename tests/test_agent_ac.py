@@ -291,6 +291,12 @@ def test_cli_train_gym_learner(tmp_path, capsys):
     assert out["agent"]["hidden"] == 2 and out["reward_scale"] == 0.002
     agent, _ = load_agent(path)
     assert agent.params.learner == "srv"
+    # returns in Pendulum's own units, not the scaled rewards the agent learnt from: the
+    # greedy mean is the library's on the plain environment, and the training return of
+    # 200 steps (each reward in [-16.3, 0]) lies far below the scaled range [-6.6, 0]
+    want = evaluate(gym.make("Pendulum-v1"), agent, episodes=100, seed=1)
+    assert out["greedy_mean_return"] == pytest.approx(np.mean(want.returns), rel=1e-12)
+    assert -16.3 * 200 <= out["mean_return_last_100"] < -50.0
     # `sarsalab evaluate` of the saved file: the library's greedy episodes, same numbers
     assert main(["evaluate", str(path), "--episodes", "2", "--json"]) == 0
     ev = json.loads(capsys.readouterr().out)

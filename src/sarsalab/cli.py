@@ -599,6 +599,7 @@ def cmd_train_gym(args) -> int:
         raise ConfigError(f"unknown or unusable environment {args.env_id!r}: {e}") from None
     approx = args.approx or ("mlp" if ac else None)
     scale = 1.0 if args.reward_scale is None else float(args.reward_scale)
+    raw_env = env
     if args.reward_scale is not None:
         if approx != "mlp":
             raise ConfigError(
@@ -607,7 +608,10 @@ def cmd_train_gym(args) -> int:
             )
         if not (math.isfinite(scale) and scale > 0.0):
             raise ConfigError(f"--reward-scale must be a finite number > 0, got {scale}")
-        env = gymnasium.wrappers.TransformReward(env, lambda r: scale * r)
+        # the agent learns from scaled rewards; every return printed or saved is in the
+        # environment's own units (training returns divided back, greedy episodes run on
+        # the unscaled environment), so the solved threshold and `evaluate` compare alike
+        env = gymnasium.wrappers.TransformReward(raw_env, lambda r: scale * r)
     feature_options = {}
     for opt in ("low", "high"):
         if getattr(args, opt) is not None:
@@ -663,8 +667,10 @@ def cmd_train_gym(args) -> int:
     else:
         res = fit(env, agent, episodes=episodes, steps=args.steps, seed=args.seed)
     seconds = time.perf_counter() - t0
-    ev = evaluate(env, agent, episodes=100, seed=args.seed + 1) if res.diverged is None else None
-    returns = res.returns
+    ev = (
+        evaluate(raw_env, agent, episodes=100, seed=args.seed + 1) if res.diverged is None else None
+    )
+    returns = res.returns if scale == 1.0 else [r / scale for r in res.returns]
     threshold = SOLVED.get(args.env_id)
     solved = solved_at(returns, threshold) if threshold is not None else None
     out = {
