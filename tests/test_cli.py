@@ -146,7 +146,7 @@ def test_run_then_report_small_sweep(tmp_path, capsys, monkeypatch):
     assert "lacks 2 run(s)" in err
     # ... and its hint is a command that works as printed: after it, the report succeeds
     hint = err.split("run `", 1)[1].split("`", 1)[0].split()
-    assert hint == ["sarsalab", "run", "fig2.1", "--runs", "3", "--epochs", "2"]
+    assert hint == ["sarsalab", "run", "fig2.1", "--scale", "quick", "--runs", "3", "--epochs", "2"]
     assert main([*hint[1:], "--workers", "1", "--no-progress"]) == 0
     assert main(["report", "fig2.1", "--runs", "3", "--epochs", "2"]) == 0
 

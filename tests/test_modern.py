@@ -252,7 +252,8 @@ def test_report_from_hand_made_runs(tmp_path, capsys, monkeypatch):
     assert rows[("robot", "dqn", "default")]["final_goal_mean"] == 899.5
     # a missing run names the command that makes it
     assert main([*args[:-2], "--runs", "3"]) == 2
-    assert "sarsalab run modern --runs 3 --trials 1000 --store" in capsys.readouterr().err
+    want = "sarsalab run modern --scale quick --runs 3 --trials 1000 --store"
+    assert want in capsys.readouterr().err
     # the web report takes the same set: its table has a row per (task, learner, setting)
     # with the numbers of the summary (it once fell to the gym-classic table and crashed)
     html_out = tmp_path / "web"

@@ -66,7 +66,8 @@ def test_readings_on_a_store_without_them_name_the_commands(tmp_path, capsys, mo
     assert res["best"] is None and all(r["score"] is None for r in res["readings"])
     swept = next(r for r in res["readings"] if r["reading"] == "swept r=0.5")
     assert swept["missing"] == [
-        f"sarsalab run table4.2 --store {store} --runs 3 --crash swept --crash-radius 0.5"
+        f"sarsalab run table4.2 --scale paper --runs 3 --crash swept --crash-radius 0.5 "
+        f"--store {store}"
     ]
     assert main(["readings", "angle", "--runs", "3", "--store", str(store)]) == 0
     text = capsys.readouterr().out

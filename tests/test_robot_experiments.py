@@ -306,7 +306,7 @@ def test_missing_runs_names_the_command_that_works(tmp_path: Path):
         with pytest.raises(rep.MissingRuns) as err:
             rep.collect(exp, store, runs=1, trials=3000)
         msg = str(err.value)
-        assert f"`sarsalab run table4.1 --store {path} --scale quick`" in msg
+        assert f"`sarsalab run table4.1 --scale quick --store {path}`" in msg
         assert "108 of the 108" in msg
         # a partial store: only the runs of fig4.5's cells (12 of table4.2's 108) are there
         _sweep(store, "fig4.5", 2, 300, base_seed=7, crash="proximity")
@@ -317,9 +317,10 @@ def test_missing_runs_names_the_command_that_works(tmp_path: Path):
             )  # fmt: skip
         msg = str(err.value)
         assert "lacks 192 of the 216" in msg
-        cmd = "sarsalab run table4.2 --store {} --trials 300 --runs 2 --seed 7 --crash proximity"
+        cmd = ("sarsalab run table4.2 --scale quick --runs 2 --trials 300 --crash proximity "
+               "--seed 7 --store {}")  # fmt: skip
         assert f"`{cmd.format(path)}`" in msg
-    assert run_command("fig4.2", runs=1, trials=30_000) == "sarsalab run fig4.2"
+    assert run_command("fig4.2", runs=1, trials=30_000) == "sarsalab run fig4.2 --scale paper"
     assert run_command("fig4.2", runs=3, trials=3000) == (
         "sarsalab run fig4.2 --scale quick --runs 3"
     )

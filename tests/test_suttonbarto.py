@@ -204,9 +204,8 @@ def test_run_and_report_through_the_command_line(tmp_path, capsys):
     assert "alpha x tilings" in capsys.readouterr().out
     assert main(["report", "sb12.10", "--runs", "2", "--trials", "3", "--store", db]) == 2
     err = capsys.readouterr().err
-    assert (
-        "lacks 63 run(s)" in err and f"sarsalab run sb12.10 --runs 2 --trials 3 --store {db}" in err
-    )
+    want = f"sarsalab run sb12.10 --scale quick --runs 2 --trials 3 --store {db}"
+    assert "lacks 63 run(s)" in err and want in err
     # the other chapters' length options are refused, naming this one's
     assert main(["run", "sb12.10", "--epochs", "3", "--store", db]) == 2
     assert "mountain-car experiments take --trials" in capsys.readouterr().err

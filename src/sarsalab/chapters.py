@@ -27,13 +27,13 @@ the command line alone.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 
 from sarsalab.experiments import chapter2, chapter4, chapter5, gymclassic, sb3, suttonbarto
-from sarsalab.experiments.chapter4 import LEGACY, READINGS
+from sarsalab.experiments.chapter4 import LEGACY, OPTIONAL, READINGS
+from sarsalab.experiments.commands import scale_options
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.report import chapter2 as report2
 from sarsalab.report import chapter4 as report4
@@ -62,9 +62,6 @@ _OWNERS = {
     "crash_radius": "the robot experiments (chapters 4-5)",
     "angle_coding": "the robot experiments (chapters 4-5)",
 }
-#: the readings a robot scale lists only when they are not the default (issue 12), so the
-#: sets recorded before they existed are still the same sets
-OPTIONAL = ("crash_radius", "angle_coding")
 
 
 @dataclass(frozen=True)
@@ -226,35 +223,11 @@ def set_scale(chapter: Chapter, opts) -> dict | None:
 
 
 def set_options(chapter: Chapter, opts: dict) -> str:
-    """The options that select exactly the set ``opts`` (a scale dict plus ``seed``): the
-    named scale needing the fewest overrides (on a tie, the nearest in size), then the
-    overrides.  It always starts with ``--scale``, so it is never the bare form that picks a
-    set by itself."""
-    scales = chapter.experiments.SCALES
-    length = chapter.length
-
-    def overrides(name: str) -> list[str]:
-        named = scales[name]
-        return [f"--{k} {opts[k]}" for k in ("runs", length) if opts[k] != named[k]]
-
-    def distance(name: str) -> tuple[int, float]:
-        named = scales[name]
-        return len(overrides(name)), sum(abs(math.log(opts[k] / named[k])) for k in named)
-
-    name = min(scales, key=distance)
-    parts = [f"--scale {name}", *overrides(name)]
-    if opts.get("crash", READINGS["crash"]) != READINGS["crash"]:
-        parts.append(f"--crash {opts['crash']}")
-    for k in OPTIONAL if chapter.crash else ():
-        # a reading missing from a set is the legacy value (world_readings leaves it out),
-        # which need not be today's default: name it whenever it differs from the default
-        value = opts.get(k, LEGACY[k])
-        if value != READINGS[k]:
-            parts.append(f"--{k.replace('_', '-')} {value:g}" if k == "crash_radius"
-                         else f"--{k.replace('_', '-')} {value}")  # fmt: skip
-    if opts["seed"]:
-        parts.append(f"--seed {opts['seed']}")
-    return " ".join(parts)
+    """The options that select exactly the set ``opts`` (a scale dict plus ``seed``) of
+    one of the chapter's experiments (:func:`sarsalab.experiments.commands.scale_options`):
+    they always start with ``--scale``, so they are never the bare form that picks a set by
+    itself."""
+    return scale_options(chapter.experiments.SCALES, chapter.length, opts, readings=chapter.crash)
 
 
 def stored_sets(

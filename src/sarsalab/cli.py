@@ -18,6 +18,7 @@ from pathlib import Path
 
 from sarsalab import __version__
 from sarsalab.experiments.chapter4 import ANGLE_DEFAULT, CRASH_DEFAULT, CRASH_MODES
+from sarsalab.experiments.commands import store_option
 from sarsalab.experiments.store import DEFAULT_STORE
 from sarsalab.validation import ConfigError
 
@@ -164,9 +165,7 @@ def cmd_run(args) -> int:
 
 def _store_option(args) -> str:
     """`` --store PATH`` unless the store is the default one."""
-    if str(args.store) == DEFAULT_STORE:
-        return ""
-    return f" --store {shlex.quote(str(args.store))}"
+    return store_option(args.store)
 
 
 def cmd_report(args) -> int:

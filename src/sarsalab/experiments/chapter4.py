@@ -85,6 +85,9 @@ READINGS = {"crash": CRASH_DEFAULT, "crash_radius": 1.0, "angle_coding": ANGLE_D
 #: ones there were before issue 12, so every run stored before keeps its configuration and
 #: its key whatever the defaults are now
 LEGACY = {"crash_radius": 1.0, "angle_coding": "clamped"}
+#: the readings a robot scale lists only when they are not the default (issue 12), so the
+#: sets recorded before they existed are still the same sets
+OPTIONAL = ("crash_radius", "angle_coding")
 
 #: the thesis's counts, which every scale divides in proportion
 THESIS_TRIALS = 30_000

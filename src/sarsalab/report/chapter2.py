@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from sarsalab.envs.racetrack import ACTIONS, Track, load_track
+from sarsalab.experiments import commands
 from sarsalab.experiments.chapter2 import (
     SCALES,
     TRIALS_PER_EPOCH,
@@ -117,22 +118,10 @@ def collect(
 def run_command(
     eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, epochs: int, base_seed: int = 0
 ) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs (a hint that works as
-    printed: the store and every option that differs from the paper scale)."""
-    parts = ["sarsalab", "run", eid]
-    quick = SCALES["quick"]
-    base = "quick" if epochs == quick["epochs"] else "paper"
-    if base != "paper":
-        parts += ["--scale", base]
-    if runs != SCALES[base]["runs"]:
-        parts += ["--runs", str(runs)]
-    if epochs != SCALES[base]["epochs"]:
-        parts += ["--epochs", str(epochs)]
-    if base_seed:
-        parts += ["--seed", str(base_seed)]
-    if str(store) != DEFAULT_STORE:
-        parts += ["--store", str(store)]
-    return " ".join(parts)
+    """The ``sarsalab run`` command that stores exactly these runs
+    (:func:`sarsalab.experiments.commands.run_command`)."""
+    opts = {"runs": runs, "epochs": epochs, "seed": base_seed}
+    return commands.run_command(eid, SCALES, "epochs", opts, store=store)
 
 
 def summary(exp: Experiment, data: list[CurveData]) -> dict:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from sarsalab.experiments import commands
 from sarsalab.experiments import gymclassic as G
 from sarsalab.experiments.store import (
     DEFAULT_STORE,
@@ -64,20 +65,10 @@ class GymData:
 def run_command(
     eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
 ) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs."""
-    parts = ["sarsalab", "run", eid]
-    base = "quick" if trials == G.SCALES["quick"]["trials"] else "paper"
-    if base != "paper":
-        parts += ["--scale", base]
-    if runs != G.SCALES[base]["runs"]:
-        parts += ["--runs", str(runs)]
-    if trials != G.SCALES[base]["trials"]:
-        parts += ["--trials", str(trials)]
-    if base_seed:
-        parts += ["--seed", str(base_seed)]
-    if str(store) != DEFAULT_STORE:
-        parts += ["--store", str(store)]
-    return " ".join(parts + ["--workers", "1"])
+    """The ``sarsalab run`` command that stores exactly these runs
+    (:func:`sarsalab.experiments.commands.run_command`)."""
+    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+    return commands.run_command(eid, G.SCALES, "trials", opts, store=store)
 
 
 def collect(

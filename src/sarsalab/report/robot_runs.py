@@ -30,6 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sarsalab.experiments import commands
 from sarsalab.experiments.chapter4 import (
     ANGLE_DEFAULT,
     CRASH_DEFAULT,
@@ -193,32 +194,11 @@ def run_command(
     crash_radius: float = 1.0,
     angle_coding: str = ANGLE_DEFAULT,
 ) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs."""
-    parts = ["sarsalab", "run", eid]
-    if str(store) != DEFAULT_STORE:
-        parts += ["--store", str(store)]
-    named = [n for n, s in SCALES.items() if s == {"runs": runs, "trials": trials}]
-    if named:
-        if named[0] != "paper":
-            parts += ["--scale", named[0]]
-    else:
-        quick = SCALES["quick"]
-        base = "quick" if trials == quick["trials"] else "paper"
-        if base != "paper":
-            parts += ["--scale", base]
-        if trials != SCALES[base]["trials"]:
-            parts += ["--trials", str(trials)]
-        if runs != SCALES[base]["runs"]:
-            parts += ["--runs", str(runs)]
-    if base_seed:
-        parts += ["--seed", str(base_seed)]
-    if crash != CRASH_DEFAULT:
-        parts += ["--crash", crash]
-    if crash_radius != 1.0:
-        parts += ["--crash-radius", f"{crash_radius:g}"]
-    if angle_coding != ANGLE_DEFAULT:
-        parts += ["--angle-coding", angle_coding]
-    return " ".join(parts)
+    """The ``sarsalab run`` command that stores exactly these runs
+    (:func:`sarsalab.experiments.commands.run_command`)."""
+    opts = {"runs": runs, "trials": trials, "crash": crash, "crash_radius": crash_radius,
+            "angle_coding": angle_coding, "seed": base_seed}  # fmt: skip
+    return commands.run_command(eid, SCALES, "trials", opts, store=store, readings=True)
 
 
 def other_readings(crash_radius: float, angle_coding: str) -> dict:

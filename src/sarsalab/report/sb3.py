@@ -25,6 +25,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 
+from sarsalab.experiments import commands
 from sarsalab.experiments import sb3 as M
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
@@ -66,20 +67,10 @@ class ModernData:
 def run_command(
     eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
 ) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs."""
-    parts = ["sarsalab", "run", eid]
-    base = "quick" if trials == M.SCALES["quick"]["trials"] else "paper"
-    if base != "paper":
-        parts += ["--scale", base]
-    if runs != M.SCALES[base]["runs"]:
-        parts += ["--runs", str(runs)]
-    if trials != M.SCALES[base]["trials"]:
-        parts += ["--trials", str(trials)]
-    if base_seed:
-        parts += ["--seed", str(base_seed)]
-    if str(store) != DEFAULT_STORE:
-        parts += ["--store", str(store)]
-    return " ".join(parts + ["--workers", "1"])
+    """The ``sarsalab run`` command that stores exactly these runs
+    (:func:`sarsalab.experiments.commands.run_command`)."""
+    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+    return commands.run_command(eid, M.SCALES, "trials", opts, store=store)
 
 
 def collect(
