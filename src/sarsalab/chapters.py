@@ -33,7 +33,7 @@ from types import ModuleType
 
 from sarsalab.experiments import chapter2, chapter4, chapter5, gymclassic, sb3, suttonbarto
 from sarsalab.experiments.chapter4 import LEGACY, OPTIONAL, READINGS
-from sarsalab.experiments.commands import scale_options
+from sarsalab.experiments.scales import scale_options
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.report import chapter2 as report2
 from sarsalab.report import chapter4 as report4
@@ -224,10 +224,11 @@ def set_scale(chapter: Chapter, opts) -> dict | None:
 
 def set_options(chapter: Chapter, opts: dict) -> str:
     """The options that select exactly the set ``opts`` (a scale dict plus ``seed``) of
-    one of the chapter's experiments (:func:`sarsalab.experiments.commands.scale_options`):
+    one of the chapter's experiments (:func:`sarsalab.experiments.scales.scale_options`):
     they always start with ``--scale``, so they are never the bare form that picks a set by
     itself."""
-    return scale_options(chapter.experiments.SCALES, chapter.length, opts, readings=chapter.crash)
+    readings = {"readings": READINGS, "legacy": LEGACY} if chapter.crash else {}
+    return scale_options(chapter.experiments.SCALES, chapter.length, opts, **readings)
 
 
 def stored_sets(

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from sarsalab import __version__
 from sarsalab.experiments.chapter4 import ANGLE_DEFAULT, CRASH_DEFAULT, CRASH_MODES
-from sarsalab.experiments.commands import store_option
+from sarsalab.experiments.scales import store_option
 from sarsalab.experiments.store import DEFAULT_STORE
 from sarsalab.validation import ConfigError
 

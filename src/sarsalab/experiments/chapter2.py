@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sarsalab.envs.racetrack import load_track
+from sarsalab.experiments import scales
 from sarsalab.learners.tabular import TableParams, evaluate_greedy, train
-from sarsalab.validation import ConfigError, check_choice, check_int
+from sarsalab.validation import check_choice
 
 TRIALS_PER_EPOCH = 20
 SCALES = {"paper": {"runs": 25, "epochs": 500}, "quick": {"runs": 5, "epochs": 50}}
@@ -178,11 +179,8 @@ def run_seed(base_seed: int, index: int) -> int:
 
 def resolve_scale(scale: str = "paper", runs: int | None = None, epochs: int | None = None):
     """``(runs, epochs)`` for a scale name with optional overrides, validated."""
-    if scale not in SCALES:
-        raise ConfigError(f"unknown scale {scale!r}; valid scales are: {', '.join(SCALES)}")
-    r = SCALES[scale]["runs"] if runs is None else check_int("runs", runs, 1, 10_000)
-    e = SCALES[scale]["epochs"] if epochs is None else check_int("epochs", epochs, 1, 1_000_000)
-    return r, e
+    return scales.resolve(SCALES, scale, runs=runs, length="epochs", value=epochs, low=1,
+                          high=1_000_000)  # fmt: skip
 
 
 def curve_config(curve: CurveSpec, *, epochs: int, seed: int, **overrides) -> dict:

@@ -30,8 +30,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sarsalab.experiments import scales
 from sarsalab.experiments.chapter2 import run_seed
-from sarsalab.validation import ConfigError, check_choice, check_int, check_range
+from sarsalab.validation import check_choice, check_range
 
 __all__ = [
     "BLOCK",
@@ -620,11 +621,8 @@ def resolve_scale(
 
     ``runs``: robots per (eta, lambda) cell; ``trials``: the length of a run the thesis
     trains for 30,000 trials (every other count of a run scales in proportion)."""
-    if scale not in SCALES:
-        raise ConfigError(f"unknown scale {scale!r}; valid scales are: {', '.join(SCALES)}")
-    r = SCALES[scale]["runs"] if runs is None else check_int("runs", runs, 1, 10_000)
-    t = SCALES[scale]["trials"] if trials is None else check_int("trials", trials, 10, 10**7)
-    return r, t
+    return scales.resolve(SCALES, scale, runs=runs, length="trials", value=trials, low=10,
+                          high=10**7)  # fmt: skip
 
 
 def scaled(count: int, trials: int) -> int:

@@ -89,6 +89,7 @@ import gymnasium
 import numpy as np
 
 from sarsalab.agents import SOLVED, Agent, MLPAgent, ScaledInputs, Tiles, evaluate, fit, solved_at
+from sarsalab.experiments import scales
 from sarsalab.validation import ConfigError, check_choice, check_int
 
 __all__ = [
@@ -222,11 +223,8 @@ def resolve_scale(
     scale: str = "paper", runs: int | None = None, trials: int | None = None
 ) -> tuple[int, int]:
     """``(runs, trials)``: evaluation seeds and the most environment steps of any run."""
-    if scale not in SCALES:
-        raise ConfigError(f"unknown scale {scale!r}; valid scales are: {', '.join(SCALES)}")
-    r = SCALES[scale]["runs"] if runs is None else check_int("runs", runs, 1, 10_000)
-    t = SCALES[scale]["trials"] if trials is None else check_int("trials", trials, 1, 10**8)
-    return r, t
+    return scales.resolve(SCALES, scale, runs=runs, length="trials", value=trials, low=1,
+                          high=10**8)  # fmt: skip
 
 
 def scale_text(scale: dict) -> str:

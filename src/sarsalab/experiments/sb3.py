@@ -93,7 +93,7 @@ import time
 
 import numpy as np
 
-from sarsalab.experiments import chapter4
+from sarsalab.experiments import chapter4, scales
 from sarsalab.experiments.chapter2 import run_seed
 from sarsalab.validation import ConfigError, check_choice, check_int
 
@@ -274,11 +274,8 @@ def resolve_scale(
 ) -> tuple[int, int]:
     """``(runs, trials)``: evaluation seeds, and the length of the thesis's 30,000-trial
     run, which sets the budgets and the robot's window."""
-    if scale not in SCALES:
-        raise ConfigError(f"unknown scale {scale!r}; valid scales are: {', '.join(SCALES)}")
-    r = SCALES[scale]["runs"] if runs is None else check_int("runs", runs, 1, 10_000)
-    t = SCALES[scale]["trials"] if trials is None else check_int("trials", trials, 100, 10**7)
-    return r, t
+    return scales.resolve(SCALES, scale, runs=runs, length="trials", value=trials, low=100,
+                          high=10**7)  # fmt: skip
 
 
 def budget(env: str, trials: int) -> int:

@@ -43,8 +43,9 @@ import numpy as np
 
 from sarsalab.agents import Agent, Tiles
 from sarsalab.agents.fused import fit_twin
+from sarsalab.experiments import scales
 from sarsalab.experiments.chapter2 import run_seed
-from sarsalab.validation import ConfigError, check_choice, check_int
+from sarsalab.validation import ConfigError, check_choice
 
 __all__ = [
     "CONFIG_VERSION",
@@ -228,11 +229,8 @@ def resolve_scale(
     """``(runs, trials)`` for a scale name with optional overrides, validated: ``runs`` per
     point (per alpha of a curve), ``trials`` the most episodes of any run (each experiment
     stops at its book's count)."""
-    if scale not in SCALES:
-        raise ConfigError(f"unknown scale {scale!r}; valid scales are: {', '.join(SCALES)}")
-    r = SCALES[scale]["runs"] if runs is None else check_int("runs", runs, 1, 10_000)
-    t = SCALES[scale]["trials"] if trials is None else check_int("trials", trials, 1, 10**6)
-    return r, t
+    return scales.resolve(SCALES, scale, runs=runs, length="trials", value=trials, low=1,
+                          high=10**6)  # fmt: skip
 
 
 def scale_text(scale: dict) -> str:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from sarsalab.envs.racetrack import ACTIONS, Track, load_track
-from sarsalab.experiments import commands
+from sarsalab.experiments import scales
 from sarsalab.experiments.chapter2 import (
     SCALES,
     TRIALS_PER_EPOCH,
@@ -119,9 +119,9 @@ def run_command(
     eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, epochs: int, base_seed: int = 0
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.commands.run_command`)."""
+    (:func:`sarsalab.experiments.scales.run_command`)."""
     opts = {"runs": runs, "epochs": epochs, "seed": base_seed}
-    return commands.run_command(eid, SCALES, "epochs", opts, store=store)
+    return scales.run_command(eid, SCALES, "epochs", opts, store=store)
 
 
 def summary(exp: Experiment, data: list[CurveData]) -> dict:

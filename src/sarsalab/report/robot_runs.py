@@ -30,7 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
-from sarsalab.experiments import commands
+from sarsalab.experiments import scales
 from sarsalab.experiments.chapter4 import (
     ANGLE_DEFAULT,
     CRASH_DEFAULT,
@@ -195,10 +195,10 @@ def run_command(
     angle_coding: str = ANGLE_DEFAULT,
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.commands.run_command`)."""
+    (:func:`sarsalab.experiments.scales.run_command`)."""
     opts = {"runs": runs, "trials": trials, "crash": crash, "crash_radius": crash_radius,
             "angle_coding": angle_coding, "seed": base_seed}  # fmt: skip
-    return commands.run_command(eid, SCALES, "trials", opts, store=store, readings=True)
+    return scales.run_command(eid, SCALES, "trials", opts, store=store, readings=READINGS)
 
 
 def other_readings(crash_radius: float, angle_coding: str) -> dict:

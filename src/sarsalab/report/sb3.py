@@ -25,8 +25,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 
-from sarsalab.experiments import commands
 from sarsalab.experiments import sb3 as M
+from sarsalab.experiments import scales
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
 
@@ -68,9 +68,9 @@ def run_command(
     eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.commands.run_command`)."""
+    (:func:`sarsalab.experiments.scales.run_command`)."""
     opts = {"runs": runs, "trials": trials, "seed": base_seed}
-    return commands.run_command(eid, M.SCALES, "trials", opts, store=store)
+    return scales.run_command(eid, M.SCALES, "trials", opts, store=store)
 
 
 def collect(

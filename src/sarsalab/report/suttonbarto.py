@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from sarsalab.experiments import commands
+from sarsalab.experiments import scales
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.experiments.suttonbarto import (
     HIGH,
@@ -108,9 +108,9 @@ def run_command(
     eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.commands.run_command`)."""
+    (:func:`sarsalab.experiments.scales.run_command`)."""
     opts = {"runs": runs, "trials": trials, "seed": base_seed}
-    return commands.run_command(eid, SCALES, "trials", opts, store=store)
+    return scales.run_command(eid, SCALES, "trials", opts, store=store)
 
 
 def collect(

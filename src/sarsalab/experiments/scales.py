@@ -1,0 +1,92 @@
+"""A chapter's named scales, the same way for every chapter: the options ``--scale``,
+``--runs`` and the length option (``--epochs`` for the race track, ``--trials`` elsewhere)
+resolved to one scale and refused by name when out of range (:func:`resolve`), and the
+``sarsalab run`` command that stores exactly one set of runs (:func:`run_command`).
+
+A set is a scale dict (``runs`` and the length option; for the robot also its crash test
+and readings) plus the base ``seed``.  Every report names its command when the store lacks
+runs (its MissingRuns message), and the HTML report gives it as the provenance of what it
+shows: the named scale needing the fewest overrides (on a tie, the nearest in size), then
+the overrides, each reading that differs from today's default, the seed and the store.
+The command always names ``--scale``: it is a ``run`` command, and for ``report`` the bare
+form means "the store's one set", not the paper's.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from pathlib import Path
+
+from sarsalab.experiments.store import DEFAULT_STORE
+from sarsalab.validation import ConfigError, check_int
+
+__all__ = ["resolve", "run_command", "scale_options", "store_option"]
+
+
+def resolve(
+    scales: dict, scale: str, *, runs: int | None, length: str, value: int | None, low: int,
+    high: int,
+) -> tuple[int, int]:  # fmt: skip
+    """``(runs, length)`` of the named ``scale`` of ``scales`` with the overrides given
+    (``runs`` in 1..10,000, the length option ``length`` in ``low..high``), each refused
+    by name when out of range, an unknown scale with the valid ones."""
+    if scale not in scales:
+        raise ConfigError(f"unknown scale {scale!r}; valid scales are: {', '.join(scales)}")
+    r = scales[scale]["runs"] if runs is None else check_int("runs", runs, 1, 10_000)
+    n = scales[scale][length] if value is None else check_int(length, value, low, high)
+    return r, n
+
+
+def scale_options(
+    scales: dict, length: str, opts: dict, *, readings: dict | None = None,
+    legacy: dict | None = None,
+) -> str:  # fmt: skip
+    """The options that select exactly the set ``opts`` (a scale dict plus ``seed``) of
+    an experiment whose named scales are ``scales`` and whose length option is ``length``.
+    ``readings``: today's default of each reading its sets hold (the robot's crash test and
+    readings, :data:`~sarsalab.experiments.chapter4.READINGS`), named only where the set's
+    value differs; ``legacy``: the value of a reading a set does not list (the sets stored
+    before the reading existed, :data:`~sarsalab.experiments.chapter4.LEGACY`), which need
+    not be today's default."""
+
+    def overrides(name: str) -> list[str]:
+        named = scales[name]
+        return [f"--{k} {opts[k]}" for k in ("runs", length) if opts[k] != named[k]]
+
+    def distance(name: str) -> tuple[int, float]:
+        named = scales[name]
+        return len(overrides(name)), sum(abs(math.log(opts[k] / named[k])) for k in named)
+
+    name = min(scales, key=distance)
+    parts = [f"--scale {name}", *overrides(name)]
+    legacy = legacy or {}
+    for k, default in (readings or {}).items():
+        value = opts.get(k, legacy.get(k, default))
+        if value != default:
+            shown = f"{value:g}" if isinstance(value, float) else str(value)
+            parts.append(f"--{k.replace('_', '-')} {shown}")
+    if opts.get("seed"):
+        parts.append(f"--seed {opts['seed']}")
+    return " ".join(parts)
+
+
+def store_option(store: str | Path) -> str:
+    """`` --store PATH`` (quoted for a shell), or nothing for the default store."""
+    return "" if str(store) == DEFAULT_STORE else f" --store {shlex.quote(str(store))}"
+
+
+def run_command(
+    eid: str,
+    scales: dict,
+    length: str,
+    opts: dict,
+    *,
+    store: str | Path = DEFAULT_STORE,
+    readings: dict | None = None,
+    legacy: dict | None = None,
+) -> str:
+    """``sarsalab run EID OPTIONS [--store PATH]``: the command that stores exactly the
+    set ``opts`` (:func:`scale_options`) in ``store``."""
+    options = scale_options(scales, length, opts, readings=readings, legacy=legacy)
+    return f"sarsalab run {eid} {options}{store_option(store)}"
