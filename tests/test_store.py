@@ -144,6 +144,16 @@ def test_restored_arrays_are_ordinary_writable_arrays(store: ResultStore):
     np.testing.assert_array_equal(store.get(config_key(CONFIG)).result["a"], np.zeros(3))
 
 
+def test_get_cells_keeps_the_table_and_counts_the_absent_runs(store: ResultStore):
+    cfg = [{**CONFIG, "seed": s} for s in range(3)]
+    _put(store, cfg[0], {"x": 0})
+    _put(store, cfg[2], {"x": 2})
+    out, missing = store.get_cells({"a": {"u": cfg[:2], "v": []}, "b": {"w": cfg[1:]}})
+    assert missing == 2 and list(out) == ["a", "b"] and list(out["a"]) == ["u", "v"]
+    assert [r and r.result["x"] for r in out["a"]["u"]] == [0, None]
+    assert out["a"]["v"] == [] and [r and r.result["x"] for r in out["b"]["w"]] == [None, 2]
+
+
 def test_put_get_round_trips_scalars_in_json(store: ResultStore):
     result = {
         "mean": 0.1 + 0.2,

@@ -607,6 +607,20 @@ class ResultStore:
         runs = self._load("WHERE r.key = ?", (key,))
         return runs[0] if runs else None
 
+    def get_cells(self, cells: Mapping[Any, Mapping[Any, list[dict]]]) -> tuple[dict, int]:
+        """The stored runs of a two-level table of run configurations (``cells[a][b]`` a
+        list of configurations, one per seed): the same table of stored runs, None where a
+        run is absent, and how many are absent."""
+        out: dict = {}
+        missing = 0
+        for a, per in cells.items():
+            out[a] = {}
+            for b, cfgs in per.items():
+                rows = [self.get(config_key(c)) for c in cfgs]
+                missing += sum(r is None for r in rows)
+                out[a][b] = rows
+        return out, missing
+
     def runs(self, experiment: str | None = None) -> list[StoredRun]:
         """All stored runs in insertion order, or only those tagged with ``experiment``."""
         if experiment is None:

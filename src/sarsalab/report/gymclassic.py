@@ -33,7 +33,6 @@ from sarsalab.experiments.store import (
     MissingRuns,
     ResultStore,
     StoredRun,
-    config_key,
 )
 from sarsalab.io import save_figure, write_csv, write_json
 
@@ -77,14 +76,7 @@ def collect(
     """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
     if any is absent)."""
     cells = G.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    out: dict = {}
-    missing = 0
-    for cell, per in cells.items():
-        out[cell] = {}
-        for setting, cfgs in per.items():
-            rows = [store.get(config_key(c)) for c in cfgs]
-            missing += sum(r is None for r in rows)
-            out[cell][setting] = rows
+    out, missing = store.get_cells(cells)
     if missing:
         cmd = run_command(exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed)
         raise MissingRuns(

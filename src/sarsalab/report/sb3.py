@@ -27,7 +27,7 @@ from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 
 from sarsalab.experiments import sb3 as M
 from sarsalab.experiments import scales
-from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
+from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
 
 __all__ = [
@@ -79,14 +79,7 @@ def collect(
     """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
     if any is absent)."""
     cells = M.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    out: dict = {}
-    missing = 0
-    for cell, per in cells.items():
-        out[cell] = {}
-        for setting, cfgs in per.items():
-            rows = [store.get(config_key(c)) for c in cfgs]
-            missing += sum(r is None for r in rows)
-            out[cell][setting] = rows
+    out, missing = store.get_cells(cells)
     if missing:
         cmd = run_command(exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed)
         raise MissingRuns(
