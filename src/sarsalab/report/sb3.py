@@ -320,8 +320,11 @@ def figure(data: ModernData, summ: dict) -> Figure:
             axes[r, col].grid(alpha=0.3)
             axes[r, col].set_xlabel("environment steps" if col == 0 else
                                     "training wall time (s, one core)")  # fmt: skip
-        axes[0, col].legend(fontsize="x-small", loc="lower right")
-        axes[1, col].legend(fontsize="x-small", loc="upper right")
+    # one legend a row, in the middle of the wall-time panel: the compiled learner's lines
+    # end below 1 s and SB3's begin near 10 s, so the decades between are empty (legends in
+    # the corners hid curves); the steps panel has the same lines
+    for r in (0, 1):
+        axes[r, 1].legend(fontsize="x-small", loc="center")
     title = (
         f"{summ['experiment']}: today's agents beside Modified Q, {summ['runs']} seeds each "
         "(one line per seed; x: where a seed first met the thesis's criterion)"
