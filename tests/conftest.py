@@ -100,9 +100,23 @@ _EXTENDED = {
 }
 
 
+def _module_fixture_roots(item) -> list[str]:
+    """The module-scoped fixtures ``item`` uses that use no other module-scoped one."""
+    defs = item._fixtureinfo.name2fixturedefs
+    module = {n for n, d in defs.items() if d and d[-1].scope == "module"}
+    return sorted(n for n in module if not set(defs[n][-1].argnames) & module)
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         path = item.nodeid.split("::", 1)[0].rsplit("/", 1)[-1]
+        # A module-scoped fixture (a trained controller, a stored sweep, ...) is made once in
+        # every worker process that runs a test using it: the tests of one such fixture go
+        # to one worker (an xdist_group, which dev.py's --dist loadgroup honours), so it is
+        # made once per run, and the other workers take other tests meanwhile.
+        roots = _module_fixture_roots(item)
+        if roots and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(f"{path}:{roots[0]}"))
         name = item.originalname or item.name
         param = item.callspec.id if hasattr(item, "callspec") else None
         key = f"{path}::{name}"
