@@ -143,7 +143,8 @@ def _begin(spec, net, st, shared, rs_on, restart, obs, action):
     st.ints[S_EPISODES] += 1
     ps = _pass(st, st.ints[S_SLOT])
     M.encode_inputs(kind, obs, cod, ps.x)
-    st.ints[S_ACTIVE] = AC.act(dims, tables, hyper, net.w, ps, shared, _draw(st), rs_on, restart)
+    st.ints[S_ACTIVE] = AC.act_kernel(dims, tables, hyper, net.w, ps, shared, _draw(st), rs_on,
+                                      restart)  # fmt: skip
     st.ints[S_GIVEN] = 0
     _to_action(hyper, ps.u, action)
     return 0
@@ -171,10 +172,10 @@ def _step(spec, net, st, shared, rs_on, restart, obs, r, terminated, truncated, 
     act_n = 0
     if not terminated:
         M.encode_inputs(kind, obs, cod, pn.x)
-        act_n = AC.act(dims, tables, hyper, net.w, pn, shared, _draw(st), rs_on, restart)
+        act_n = AC.act_kernel(dims, tables, hyper, net.w, pn, shared, _draw(st), rs_on, restart)
     st.ints[S_GIVEN] = 0
-    ok, live = AC.td_update(dims, tables, hyper, net, pt, pn, shared.d, r, terminated,
-                             st.ints[S_ACTIVE], st.ints[S_LIVE])  # fmt: skip
+    ok, live = AC.td_update_kernel(dims, tables, hyper, net, pt, pn, shared.d, r, terminated,
+                                    st.ints[S_ACTIVE], st.ints[S_LIVE])  # fmt: skip
     if not ok:
         st.ints[S_DIVERGED] = st.ints[S_STEPS]
         return -2
@@ -199,7 +200,7 @@ def _greedy(dims, tables, hyper, kind, cod, w, ps, shared, rng, restart, obs, ac
     learning; ``ps`` is scratch, ties of the greedy option drawn from ``rng``)."""
     M.encode_inputs(kind, obs, cod, ps.x)
     draw = AC.Draw(0.0, rng, False, False, ps.opt, ps.u)
-    AC.act(dims, tables, hyper, w, ps, shared, draw, False, restart)
+    AC.act_kernel(dims, tables, hyper, w, ps, shared, draw, False, restart)
     _to_action(hyper, ps.u, action)
 
 

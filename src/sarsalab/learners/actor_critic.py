@@ -755,6 +755,23 @@ def td_update(dims, tables, hyper, net, now, nxt, d, r, finished, active, live):
     return True, live | active
 
 
+# The training kernel inlines act and td_update with its sizes as compile-time constants
+# (fixed-trip loops).  The kernels whose sizes are runtime values (the sequence and bandit
+# checks, evaluation, the step-wise agent) call them through these two instead: each is then
+# compiled once for all of those callers (once more where a caller passes a constant, which
+# numba types as a literal), not inlined into every one.  The same numbers either way.
+@njit(cache=True, error_model="numpy", _nrt=False)
+def act_kernel(dims, tables, hyper, w, ps, shared, draw, rs_on, restart):
+    """:func:`act`, compiled once for every caller whose sizes are runtime values."""
+    return act(dims, tables, hyper, w, ps, shared, draw, rs_on, restart)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def td_update_kernel(dims, tables, hyper, net, now, nxt, d, r, finished, active, live):
+    """:func:`td_update`, compiled once for every caller whose sizes are runtime values."""
+    return td_update(dims, tables, hyper, net, now, nxt, d, r, finished, active, live)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _element_means(dims, tables, hyper, w, x, hid, out, mu_row, sig_row):
     """Every element's bounded mean action and sigma at ``x``, in world units (``hid``
@@ -934,7 +951,7 @@ def _sequence(dims, tables, hyper, w, seq, out, rs_on, restart):
             if rs_on:
                 restart_elements(w, nb, n_el, tables, restart, t)
             pt, draw = _given(pt, X[t], base, O[t], NZ[t])
-            act_t = act(dims, tables, hyper, w, pt, shared, draw, rs_on, restart)
+            act_t = act_kernel(dims, tables, hyper, w, pt, shared, draw, rs_on, restart)
             start = False
         for c in range(n_comp):
             out.U[t, c] = pt.u[c]
@@ -942,9 +959,9 @@ def _sequence(dims, tables, hyper, w, seq, out, rs_on, restart):
         act_n = 0
         if not finished:
             pn, draw = _given(pn, X[t + 1], base, O[t + 1], NZ[t + 1])
-            act_n = act(dims, tables, hyper, w, pn, shared, draw, rs_on, restart)
-        _ok, live = td_update(dims, tables, hyper, net, pt, pn, shared.d, R[t], finished,
-                               act_t, live)  # fmt: skip
+            act_n = act_kernel(dims, tables, hyper, w, pn, shared, draw, rs_on, restart)
+        _ok, live = td_update_kernel(dims, tables, hyper, net, pt, pn, shared.d, R[t], finished,
+                                      act_t, live)  # fmt: skip
         out.W[t] = w
         for s in range(n_sys):
             out.D[t, s] = shared.d[s]
@@ -1030,13 +1047,13 @@ def _bandit(dims, tables, hyper, w, x, a_star, width, draw, out):
                       np.zeros(n_el), np.zeros((1, n_el), dtype=np.int32))  # fmt: skip
     for i in range(out.payoff.shape[0]):
         _element_means(dims, tables, hyper, w, x, ps.hid, ps.out, out.mu[i], out.sigma[i])
-        active = act(dims, tables, hyper, w, ps, shared, draw, False, restart)
+        active = act_kernel(dims, tables, hyper, w, ps, shared, draw, False, restart)
         r = 1.0
         for c in range(n_comp):
             dz = (ps.u[c] - a_star[c]) / width
             r *= math.exp(-0.5 * dz * dz)
         out.payoff[i] = r
-        td_update(dims, tables, hyper, net, ps, pn, shared.d, r, True, active, 0)
+        td_update_kernel(dims, tables, hyper, net, ps, pn, shared.d, r, True, active, 0)
 
 
 def bandit_run(
@@ -1186,8 +1203,8 @@ def _choose(world, body, policy, scratch, rng, ratio):
     ps, shared = scratch
     observe(world, body, ps.x)
     draw = Draw(policy.temp, rng, policy.noise, False, ps.opt, ps.u)
-    act(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw, False,
-         policy.restart)  # fmt: skip
+    act_kernel(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw, False,
+               policy.restart)  # fmt: skip
     return _world_action(world, policy.hyper, ps.u, policy.steering, ratio)
 
 
