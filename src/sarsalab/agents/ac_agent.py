@@ -28,7 +28,9 @@ step for step::
         has no truncation: its time-out is a final payoff)
 
 Both kernels are module-level ``@njit(cache=True)`` functions taking the sizes as a tuple
-(one compiled kernel, cached on disk, serves every layout), allocate nothing and run
+(one compiled kernel, cached on disk, serves every layout; ``act`` and ``td_update`` they
+call through actor_critic's ``act_kernel`` / ``td_update_kernel``, compiled once for them
+and the sequence checks), allocate nothing and run
 without numba's reference counting; the status codes -2 (a TD error not finite, or a
 weight beyond 1e15 at an episode's end: diverged) and -3 (a non-finite observation) become
 FloatingPointError (:class:`~sarsalab.agents.agent.StepIO`).
