@@ -67,6 +67,51 @@ def test_a_saved_agent_loads_without_pickle_and_acts_the_same(tmp_path):
         load_agent(bad)
 
 
+def _resume_case(kind: str):
+    """(environment id, a fresh agent) whose learning draws random numbers: epsilon-greedy
+    tiles, Boltzmann MLP, Q-AHC with the restart remedy (its idle counts and bonuses)."""
+    from sarsalab.agents import ACAgent, MLPAgent
+    from sarsalab.agents.mlp import ScaledInputs
+
+    if kind == "linear":
+        env_id = "MountainCar-v0"
+        opts = {"rule": "modified", "trace": "replacing", "eta": 0.5 / 8, "lam": 0.9,
+                "epsilon": 0.1, "seed": 3}  # fmt: skip
+        return env_id, agent_for(gymnasium.make(env_id), "tiles", **opts)
+    if kind == "mlp":
+        box = ScaledInputs([-2.4, -3.0, -0.21, -3.5], [2.4, 3.0, 0.21, 3.5])
+        return "CartPole-v1", MLPAgent(2, box, hidden=2, eta=0.5, lam=0.7, seed=3)
+    box = ScaledInputs([-1, -1, -8], [1, 1, 8])
+    return "Pendulum-v1", ACAgent([-2.0], [2.0], box, learner="q-ahc", hidden=2, elements=2,
+                                  restart=True, restart_after=4, seed=3)  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", ["linear", "mlp", "ac"])
+def test_a_loaded_agent_goes_on_learning_exactly_as_the_saved_one(tmp_path, kind):
+    """Train, save, load; then the saved agent and the loaded one learn on from the same
+    environment seeds: the same returns and weights to the bit (traces, counters, the
+    random streams and the restart remedy's state travel in the file)."""
+    env_id, agent = _resume_case(kind)
+    fit(gymnasium.make(env_id), agent, episodes=3, seed=0)
+    path = save_agent(tmp_path / "a.npz", agent, env_id=env_id)
+    back, _ = load_agent(path)
+    on = fit(gymnasium.make(env_id), agent, episodes=3, seed=7)
+    resumed = fit(gymnasium.make(env_id), back, episodes=3, seed=7)
+    assert resumed.returns == on.returns and resumed.lengths == on.lengths
+    np.testing.assert_array_equal(back.weights, agent.weights)
+    # a file written before the state was saved loads with a fresh one; a file with part
+    # of it is refused, naming what it lacks
+    with np.load(path, allow_pickle=False) as z:
+        files = {k: z[k] for k in z.files}
+    state = sorted(k for k in files if k.startswith("state."))
+    np.savez(tmp_path / "old.npz", **{k: v for k, v in files.items() if k not in state})
+    old, _ = load_agent(tmp_path / "old.npz")
+    np.testing.assert_array_equal(old.weights, np.load(path)["weights"])
+    np.savez(tmp_path / "part.npz", **{k: v for k, v in files.items() if k != state[0]})
+    with pytest.raises(ConfigError, match=f"learning state lacks {state[0]}"):
+        load_agent(tmp_path / "part.npz")
+
+
 def test_train_gym_from_the_command_line(tmp_path, capsys):
     import json
 

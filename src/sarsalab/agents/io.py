@@ -9,6 +9,13 @@ holding ``weights`` (``(n_actions, size)``, or an :class:`MLPAgent`'s or
 dimension), ``learner`` (``linear``, ``mlp`` or ``ac``), ``features`` (the featuriser's or
 coding's ``spec()``), ``agent`` (the agent's ``config``), for ``ac`` also
 ``action_low`` and ``action_high`` (the Box's bounds), and a ``summary`` of training.
+
+It also holds the agent's learning state, one ``state.<record>.<field>`` array per array of
+its per-step records (traces and their bookkeeping, the current step's features, values
+and action, the counters, the random stream's state; an ACAgent's restart remedy and
+greedy-tie stream too), so a loaded agent goes on learning exactly as the saved one would
+have: the same numbers as a run never interrupted.  A file without them (written before
+they were saved) loads with a fresh state: the weights, then the seed's stream again.
 """
 
 from __future__ import annotations
@@ -53,6 +60,8 @@ def save_agent(path: str | os.PathLike[str], agent: Agent, *, env_id: str,
     arrays = {"weights": agent.weights.copy(), "config": np.array(json.dumps(config))}
     for name, arr in _leaves(agent._cod if mlp else agent._feat, "feat"):
         arrays[name] = arr
+    for name, arr in _state_arrays(agent):
+        arrays[name] = arr
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     return atomic_write_bytes(path, buf.getvalue())
@@ -60,6 +69,27 @@ def save_agent(path: str | os.PathLike[str], agent: Agent, *, env_id: str,
 
 #: featuriser arrays that only cache what the others determine (a tile coder's memo)
 _CACHES = {"feat.memo"}
+
+
+def _state_records(agent: Agent) -> dict[str, Any]:
+    """The agent's per-step records (name -> a named tuple of arrays): everything that
+    changes as it learns except the weights, which the file holds as ``weights``."""
+    if isinstance(agent, ACAgent):
+        return {"net": agent._net, "st": agent._st, "restart": agent._restart,
+                "eval": (agent._eval_rng,)}  # fmt: skip
+    if isinstance(agent, MLPAgent):
+        return {"net": agent._net, "st": agent._st}
+    return {"lin": agent._lin, "st": agent._st}
+
+
+def _state_arrays(agent: Agent):
+    """``(name, array)`` of the learning state (:func:`_state_records`), the weights and
+    the scalar fields (constants of the run) left out."""
+    for rec_name, record in _state_records(agent).items():
+        fields = getattr(record, "_fields", None) or [str(i) for i in range(len(record))]
+        for name, part in zip(fields, record, strict=True):
+            if isinstance(part, np.ndarray) and not (rec_name in ("net", "lin") and name == "w"):
+                yield f"state.{rec_name}.{name}", part
 
 
 def _leaves(record, prefix: str):
@@ -128,5 +158,18 @@ def load_agent(path: str | os.PathLike[str]) -> tuple[Agent, dict[str, Any]]:
             continue  # a file written before the cache existed: it starts empty
         if saved is None or saved.shape != arr.shape or saved.dtype != arr.dtype:
             raise ConfigError(f"{path}: the featuriser's array {name!r} is missing or reshaped")
+        arr[...] = saved
+    state = list(_state_arrays(agent))
+    present = [name for name, _ in state if name in files]
+    if present and len(present) != len(state):
+        missing = sorted({name for name, _ in state} - set(present))
+        raise ConfigError(f"{path}: the learning state lacks {', '.join(missing)}")
+    for name, arr in state if present else ():
+        saved = files[name]
+        if saved.shape != arr.shape or saved.dtype != arr.dtype:
+            raise ConfigError(
+                f"{path}: the learning state's array {name!r} is shaped {saved.shape} "
+                f"({saved.dtype}), expected {arr.shape} ({arr.dtype})"
+            )
         arr[...] = saved
     return agent, config
