@@ -383,37 +383,14 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def featurize_first(family, feat, hy, st, obs):
-    """:func:`begin_episode`'s head: the observation's features into the current slot;
-    False (nothing written) for a non-finite observation."""
-    if not finite(obs):
-        return False
-    cur = st.ints[S_SLOT]
-    st.kk[cur] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
-    return True
-
-
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def featurize_next(family, feat, hy, st, obs, terminated):
-    """:func:`learn_step`'s head: the next observation's features into the next slot
-    unless the step was terminal; False (and the divergence marked) for a non-finite
-    observation."""
-    if not finite(obs):
-        st.ints[S_DIVERGED] = st.ints[S_STEPS]
-        return False
-    if not terminated:
-        nxt = 1 - st.ints[S_SLOT]
-        st.kk[nxt] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
-    return True
-
-
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def begin_episode(family, feat, lin, hy, st, obs):
     """The first action of an episode (traces cleared) with a featuriser of the ``family``
     (:mod:`sarsalab.agents.featurize`; its kind is ``hy.i[H_KIND]``); -3 for a non-finite
     observation."""
-    if not featurize_first(family, feat, hy, st, obs):
+    if not finite(obs):
         return -3
+    cur = st.ints[S_SLOT]
+    st.kk[cur] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
     return begin_featurized(lin, hy, st)
 
 
@@ -437,8 +414,12 @@ def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
     """Learn from ``(x_t, a_t) -> r -> obs`` and return ``a_{t+1}`` (-1 after a terminal
     step; -2 when a TD error stops being finite, -3 for a non-finite observation: the run
     then diverged)."""
-    if not featurize_next(family, feat, hy, st, obs, terminated):
+    if not finite(obs):
+        st.ints[S_DIVERGED] = st.ints[S_STEPS]
         return -3
+    if not terminated:
+        nxt = 1 - st.ints[S_SLOT]
+        st.kk[nxt] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
     return step_featurized(lin, hy, st, r, terminated, truncated)
 
 
@@ -514,20 +495,25 @@ def make_kernels(family: int) -> tuple:
 
     # Only featurising depends on the family: the rest (values, selection, TD errors,
     # traces) is compiled once for every family, in _begin_rest and _step_rest, and these
-    # three only featurise (featurize_first / featurize_next, inlined in each: a dispatcher
-    # held in the closure would make the kernels miss numba's disk cache in every new
-    # process) and call it.
+    # three only featurise and call it (featurize is inlined in each: a dispatcher held in
+    # the closure would make the kernels miss numba's disk cache in every new process).
     # The same numbers as begin_episode / learn_step, which the fused loops inline whole.
     @njit(cache=True, error_model="numpy", _nrt=False)
     def begin(feat, lin, hy, st, obs):
-        if not featurize_first(FAMILY, feat, hy, st, obs):
+        if not finite(obs):
             return -3
+        cur = st.ints[S_SLOT]
+        st.kk[cur] = featurize(FAMILY, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
         return _begin_rest(lin, hy, st)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
     def step(feat, lin, hy, st, obs, r, terminated, truncated):
-        if not featurize_next(FAMILY, feat, hy, st, obs, terminated):
+        if not finite(obs):
+            st.ints[S_DIVERGED] = st.ints[S_STEPS]
             return -3
+        if not terminated:
+            nxt = 1 - st.ints[S_SLOT]
+            st.kk[nxt] = featurize(FAMILY, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
         return _step_rest(lin, hy, st, r, terminated, truncated)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
