@@ -49,6 +49,7 @@ nav:
       - experiments: api/experiments.md
       - io: api/io.md
       - solvers: api/solvers.md
+      - criteria: api/criteria.md
 
 markdown_extensions:
   - admonition

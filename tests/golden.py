@@ -15,6 +15,13 @@ code as it was before issue 11 (``git worktree add /tmp/before 3ea338d``, then
 ``PYTHONPATH=/tmp/before/src python tests/golden.py --write proximity``), so they too
 show that nothing changed.
 
+Issue 23 made an evaluation's mean payoff the exact mean rounded once
+(:func:`sarsalab.criteria.mean`) instead of NumPy's pairwise float sum: the scalar
+``eval.*.payoff`` of ten evaluations moved by one unit in the last place (for example
+0.3065105461304665 -> 0.30651054613046647) and only those were recorded anew
+(``--write robot.eval ac.eval.q-ahc ac.eval.grouped-q-ahc``, after ``DIFFERS`` had listed no
+other field); every array is as before.
+
 Run keys are covered too: the sha256 of the sorted configuration keys of every experiment
 at both scales, so that stored runs in an existing store still report.
 """

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import builtins
 import json
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -70,20 +71,21 @@ def test_first_success_agrees_with_a_plain_loop():
     for _ in range(50):
         w = int(rng.integers(1, 20))
         p = np.where(rng.random(int(rng.integers(0, 80))) < 0.97, 1.0, rng.random())
-        want = next((k for k in range(w, len(p) + 1) if np.mean(p[k - w : k]) > 0.98), None)
+        want = next((k for k in range(w, len(p) + 1)
+                     if sum(map(Fraction, p[k - w : k])) > Fraction(49, 50) * w), None)  # fmt: skip
         assert M.first_success(p, w) == want
 
 
 def test_the_race_track_floor_check():
     floor = 13.32
-    assert M.within_floor(13.0, floor)  # below the floor by chance: within
-    assert M.within_floor(floor * 1.1, floor)
-    assert not M.within_floor(floor * 1.1 + 1e-9, floor)
-    assert not M.within_floor(20.0, floor)
-    assert M.within_floor(19.0, floor, margin=0.5)
-    assert M.first_within([200.0, 30.0, 14.5, 14.0], floor) == 2
-    assert M.first_within([200.0, 30.0, 15.0], floor) is None
-    assert M.first_within([], floor) is None
+    assert M.within_floor([13, 13], floor)  # below the floor by chance: within
+    assert M.within_floor([14, 15, 15, 15, 14], floor)  # 14.6 <= 14.652
+    assert not M.within_floor([15] * 4, floor)
+    assert not M.within_floor([20], floor)
+    assert M.within_floor([19], floor, margin=0.5)
+    assert M.first_within([False, False, True, True]) == 2
+    assert M.first_within([False]) is None
+    assert M.first_within([]) is None
 
 
 def test_configurations_are_validated():

@@ -19,6 +19,7 @@ import numpy as np
 from sarsalab import _rng
 from sarsalab.agents import linear as L
 from sarsalab.agents.featurize import FAMILY
+from sarsalab.criteria import AT_LEAST, first_window_meeting
 from sarsalab.rules import MODIFIED, Q_LAMBDA, RULES, SUMMATION_Q_LAMBDA
 from sarsalab.validation import ConfigError, check_choice, check_range
 
@@ -36,13 +37,9 @@ SOLVED = {"CartPole-v1": 475.0, "MountainCar-v0": -110.0, "Acrobot-v1": -100.0}
 
 def solved_at(returns, threshold: float, window: int = 100) -> int | None:
     """The number of episodes after which the mean return of the last ``window`` episodes
-    first reaches ``threshold`` (None if it never does)."""
-    r = np.asarray(returns, dtype=np.float64)
-    if r.shape[0] < window:
-        return None
-    means = np.convolve(r, np.ones(window) / window, mode="valid")
-    hit = np.nonzero(means >= threshold)[0]
-    return int(hit[0]) + window if hit.size else None
+    first reaches ``threshold`` (None if it never does); the mean compared exactly
+    (:func:`sarsalab.criteria.first_window_meeting`), so the same on every processor."""
+    return first_window_meeting(returns, window, AT_LEAST, threshold)
 
 
 class Direct:

@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sarsalab import criteria
+from sarsalab.criteria import ABOVE
 from sarsalab.experiments import scales
 from sarsalab.experiments.chapter2 import run_seed
 from sarsalab.validation import check_choice, check_range
@@ -764,19 +766,20 @@ def compact_result(res, *, block: int, window: int) -> dict:
     out["weights"] = np.asarray(res.weights, dtype=np.float64)
     w = min(int(window), n)
     tail = slice(n - w, n)
-    mean_payoff = float(payoff[tail].mean()) if w else float("nan")
+    # exact means, compared exactly (sarsalab.criteria): the same on every processor
+    mean_payoff = criteria.mean(payoff[tail])
     ok = res.status == "ok" and np.isfinite(mean_payoff)
     out.update(
         {
             "trials_done": n,
             "window": w,
             "mean_payoff": mean_payoff if np.isfinite(mean_payoff) else None,
-            "mean_steps": float(steps[tail].mean()) if w else None,
+            "mean_steps": criteria.mean(steps[tail]) if w else None,
             "window_goal": int((outcome[tail] == GOAL).sum()),
             "window_crash": int((outcome[tail] == CRASH).sum()),
             "window_timeout": int((outcome[tail] == TIMEOUT).sum()),
             "updates": int(updates[-1]) if n else 0,
-            "successful": bool(ok and mean_payoff > SUCCESS),
+            "successful": bool(ok and criteria.mean_meets(payoff[tail], ABOVE, SUCCESS)),
             "status": "ok" if res.status == "ok" else "diverged",
         }
     )

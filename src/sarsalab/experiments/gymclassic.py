@@ -88,6 +88,7 @@ import statistics
 import gymnasium
 import numpy as np
 
+from sarsalab import criteria
 from sarsalab.agents import SOLVED, Agent, MLPAgent, ScaledInputs, Tiles, evaluate, fit, solved_at
 from sarsalab.experiments import scales
 from sarsalab.validation import ConfigError, check_choice, check_int
@@ -449,7 +450,7 @@ def run_config(config: dict) -> dict:
         result.update(
             eval_returns=np.array(ev.returns, dtype=np.float64),
             eval_lengths=np.array(ev.lengths, dtype=np.int64),
-            final_return=float(np.mean(ev.returns)),
+            final_return=criteria.mean(ev.returns),
         )
         return {"status": "ok", "result": result}
     finally:
@@ -465,7 +466,7 @@ def search_rank(steps: list, finals: list) -> tuple[float, float]:
     seeds (None counts as infinite), then minus the mean final return (None: -inf)."""
     med = statistics.median(math.inf if s is None else s for s in steps) if steps else math.inf
     ok = [f for f in finals if f is not None]
-    return med, -(sum(ok) / len(ok)) if ok else math.inf
+    return med, -criteria.mean(ok) if ok else math.inf
 
 
 def pick(results: dict) -> tuple[float, float]:

@@ -90,9 +90,12 @@ from __future__ import annotations
 
 import math
 import time
+from fractions import Fraction
 
 import numpy as np
 
+from sarsalab import criteria
+from sarsalab.criteria import ABOVE, AT_MOST, as_exact, first_window_meeting, mean_meets
 from sarsalab.experiments import chapter4, scales
 from sarsalab.experiments.chapter2 import run_seed
 from sarsalab.validation import ConfigError, check_choice, check_int
@@ -426,28 +429,24 @@ def cost(config: dict) -> float:
 
 def first_success(payoffs, window: int, success: float = SUCCESS) -> int | None:
     """The number of trials done when the mean of the last ``window`` payoffs first exceeds
-    ``success`` (so at least ``window``), or None if it never does."""
-    p = np.asarray(payoffs, dtype=np.float64)
-    window = check_int("window", window, 1)
-    if len(p) < window:
-        return None
-    c = np.concatenate(([0.0], np.cumsum(p)))
-    means = (c[window:] - c[:-window]) / window  # means[i]: trials i .. i + window - 1
-    hit = np.flatnonzero(means > success)
-    return int(hit[0]) + window if hit.size else None
+    ``success`` (so at least ``window``), or None if it never does; compared exactly
+    (:mod:`sarsalab.criteria`)."""
+    return first_window_meeting(payoffs, window, ABOVE, success)
 
 
-def within_floor(mean_length: float, floor: float, margin: float = MARGIN) -> bool:
-    """The race track's criterion: a greedy mean trial length within ``margin`` of the
-    optimal ``floor`` (a mean below the floor, by chance, counts too)."""
-    return bool(mean_length <= (1.0 + margin) * floor)
+def within_floor(lengths, floor: float, margin: float = MARGIN) -> bool:
+    """The race track's criterion: the greedy trials' mean length (``lengths``, one per
+    trial) within ``margin`` of the optimal ``floor`` (a mean below the floor, by chance,
+    counts too).  The mean is compared exactly with ``(1 + margin) x floor``: the margin as
+    written (0.10 is 1/10), the floor as the float it is."""
+    return mean_meets(lengths, AT_MOST, (1 + as_exact(margin)) * Fraction(float(floor)))
 
 
-def first_within(means, floor: float, margin: float = MARGIN) -> int | None:
-    """The index of the first greedy check whose mean length is within ``margin`` of the
-    floor, or None."""
-    for i, m in enumerate(means):
-        if within_floor(m, floor, margin):
+def first_within(within) -> int | None:
+    """The index of the first greedy check that met the criterion (``within``: one flag per
+    check, from :func:`within_floor`), or None."""
+    for i, ok in enumerate(within):
+        if ok:
             return i
     return None
 
@@ -715,7 +714,7 @@ def _race_result(config, floor, checks, final, trials_done, steps_done, wall) ->
     steps_c = np.array([c[0] for c in checks], dtype=np.int64)
     wall_c = np.array([c[1] for c in checks], dtype=np.float64)
     mean_c = np.array([c[2] for c in checks], dtype=np.float64)
-    i = first_within(mean_c, floor, config["margin"])
+    i = first_within([c[4] for c in checks])
     return {
         "floor": float(floor),
         "check_steps": steps_c,
@@ -768,8 +767,9 @@ def _race_mq(config: dict) -> dict:
         if not np.array_equal(r.steps, res.steps[:k]):
             raise RuntimeError("train's first trials differ between two runs")
         g = _greedy_check(track, r.q, config, config["check_trials"])
-        checks.append((int(cum[k - 1]), wall, g.mean_steps, g.capped))
-        if within_floor(g.mean_steps, floor, config["margin"]):
+        ok = within_floor(g.steps, floor, config["margin"])
+        checks.append((int(cum[k - 1]), wall, g.mean_steps, g.capped, ok))
+        if ok:
             break  # the first check that holds is the criterion's
     t0 = time.perf_counter()
     q = run(k_b).q if k_b else np.zeros((res.q.shape[0], 9))
@@ -814,8 +814,8 @@ def _race_sb3(config: dict) -> dict:
         state["next"] += every
         t0 = time.perf_counter()
         g = _greedy_check(track, table(), config, config["check_trials"])
-        checks.append((int(n), cb.elapsed(), g.mean_steps, g.capped))
-        state["done"] = within_floor(g.mean_steps, floor, config["margin"])
+        state["done"] = within_floor(g.steps, floor, config["margin"])
+        checks.append((int(n), cb.elapsed(), g.mean_steps, g.capped, state["done"]))
         cb.paused += time.perf_counter() - t0
 
     cb = _callback(on_episode, on_step)
@@ -844,10 +844,10 @@ def search_rank(env: str, results: list[dict]) -> tuple[float, float]:
                    for r in results)  # fmt: skip
     med = float(np.median(steps)) if steps else math.inf
     if env == "robot":
-        tails = [float(np.mean(r["payoff"][-r["window"]:])) if len(r["payoff"]) else 0.0
+        tails = [criteria.mean(r["payoff"][-r["window"]:]) if len(r["payoff"]) else 0.0
                  for r in results]  # fmt: skip
-        return med, -float(np.mean(tails)) if tails else math.inf
-    return med, float(np.mean([r["final_mean_steps"] for r in results]))
+        return med, -criteria.mean(tails) if tails else math.inf
+    return med, criteria.mean([r["final_mean_steps"] for r in results])
 
 
 def pick(env: str, results: dict[str, list[dict]]) -> str:

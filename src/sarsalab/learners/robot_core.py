@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from sarsalab import _rng
+from sarsalab import _rng, criteria
 from sarsalab.approx.mlp import all_within
 from sarsalab.envs.robot import (
     AGENT,
@@ -374,11 +374,11 @@ def evaluation_summary(payoff: np.ndarray, steps: np.ndarray, outcome: np.ndarra
     (mean trial length), ``n_rooms`` and the per-room arrays ``payoffs``, ``lengths``,
     ``outcomes``."""
     res = {
-        "payoff": float(payoff.mean()),
+        "payoff": criteria.mean(payoff),
         "goal": int((outcome == GOAL).sum()),
         "crash": int((outcome == CRASH).sum()),
         "timeout": int((outcome == TIMEOUT).sum()),
-        "mean_steps": float(steps.mean()),
+        "mean_steps": criteria.mean(steps),
         "n_rooms": int(len(payoff)),
         "payoffs": payoff,
         "lengths": steps,

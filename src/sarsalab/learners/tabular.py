@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from sarsalab import _rng
+from sarsalab import _rng, criteria
 from sarsalab._prefetch import prefetch
 from sarsalab.approx.table import apply_traces, buffer_capacity, new_buffer, update_and_decay
 from sarsalab.envs.racetrack import (
@@ -469,7 +469,7 @@ class GreedyEvaluation:
 
     @property
     def mean_steps(self) -> float:
-        return float(self.steps.mean())
+        return criteria.mean(self.steps)
 
     @property
     def median_steps(self) -> float:

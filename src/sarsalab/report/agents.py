@@ -20,6 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from sarsalab import criteria
 from sarsalab.report.plots import set_title
 
 __all__ = [
@@ -38,11 +39,7 @@ MOUNTAIN_CAR_GRID = {"position": (-1.2, 0.6), "velocity": (-0.07, 0.07), "points
 def moving_mean(returns: Sequence[float], window: int = 100) -> np.ndarray:
     """Per episode ``e`` (from 1), the mean return of episodes ``max(1, e - window + 1)..e``:
     the last ``window`` episodes, fewer at the start."""
-    r = np.asarray(returns, dtype=np.float64)
-    c = np.concatenate([[0.0], np.cumsum(r)])
-    e = np.arange(1, r.size + 1)
-    start = np.maximum(0, e - window)
-    return (c[e] - c[start]) / (e - start)
+    return criteria.window_means(returns, window, partial=True)
 
 
 def describe_agent(config: dict) -> str:

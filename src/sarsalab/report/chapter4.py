@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sarsalab import criteria
+from sarsalab.criteria import ABOVE
 from sarsalab.experiments.chapter4 import (
     ANGLE_DEFAULT,
     BLOCK,
@@ -255,21 +257,28 @@ def _picture(pic: Picture, rd: RunData) -> dict:
 # summaries
 
 
-def payoff_after_updates(result: dict, threshold: float, window: int) -> tuple[float, bool]:
+def payoff_after_updates(
+    result: dict, threshold: float, window: int, level: float = AFTER_LEVEL
+) -> tuple[float, bool, bool]:
     """Mean payoff over the ``window`` trials (in whole blocks) ending with the first block
     whose cumulative updates reach ``threshold``; a run that never got there (it finished
-    in fewer updates) gives its final-window mean.  Returns (payoff, reached)."""
+    in fewer updates) gives its final-window mean.  Returns (payoff, reached, above): above
+    is whether that mean exceeds ``level`` (fig. 4.4's lowest contour), compared exactly
+    (:mod:`sarsalab.criteria`)."""
     upd = np.asarray(result["block_updates"])
     pay = np.asarray(result["block_payoff"], dtype=np.float64)
     if not len(pay):
-        return float("nan"), False
+        return float("nan"), False, False
     wb = max(1, -(-int(window) // BLOCK))
-    hit = np.nonzero(upd >= threshold)[0]
+    hit = np.nonzero(upd >= threshold)[0]  # integer counts: exact
     if not len(hit):
         mp = result.get("mean_payoff")
-        return (float("nan") if mp is None else float(mp)), False
+        if mp is None:
+            return float("nan"), False, False
+        return float(mp), False, criteria.value_meets(mp, ABOVE, level)
     b = int(hit[0])
-    return float(pay[max(0, b - wb + 1) : b + 1].mean()), True
+    blocks = pay[max(0, b - wb + 1) : b + 1]
+    return criteria.mean(blocks), True, criteria.mean_meets(blocks, ABOVE, level)
 
 
 def _grid_summary(exp: Experiment, data: RobotData) -> dict:
@@ -289,12 +298,12 @@ def _grid_summary(exp: Experiment, data: RobotData) -> dict:
                 payoff_after_updates(r, thr, c["window"])
                 for r, c in zip(rd.results, rd.configs, strict=True)
             ]
-            cell["payoff_after_updates_per_seed"] = [nan_none(p) for p, _ in after]
-            cell["updates_reached_per_seed"] = [bool(h) for _, h in after]
-            cell["payoff_after_updates"] = nan_none(float(np.nanmean([p for p, _ in after])))
+            cell["payoff_after_updates_per_seed"] = [nan_none(p) for p, _, _ in after]
+            cell["updates_reached_per_seed"] = [bool(h) for _, h, _ in after]
+            cell["above_after_updates_per_seed"] = [bool(a) for _, _, a in after]
+            cell["payoff_after_updates"] = nan_none(float(np.nanmean([p for p, _, _ in after])))
         above = [
-            sum((c["payoff_after_updates_per_seed"][i] or 0.0) > AFTER_LEVEL for c in cells)
-            for i in range(data.n_runs)
+            sum(c["above_after_updates_per_seed"][i] for c in cells) for i in range(data.n_runs)
         ]
         row["above_095_after_updates_per_seed"] = above
         row["above_095_after_updates"] = mean_sd(above)

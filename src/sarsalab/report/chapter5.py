@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sarsalab import criteria
+from sarsalab.criteria import AT_LEAST, AT_MOST
 from sarsalab.experiments.chapter4 import ANGLE_DEFAULT, CRASH_DEFAULT, world_readings
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
@@ -64,6 +66,8 @@ __all__ = [
 ]
 
 SINGLE = 0.9
+#: an option is *used* by a robot when it takes at least this share of the window's steps
+USED = 0.1
 LIMIT = 0.1
 
 #: how the partition remedy is drawn for grouped Q-AHC: the learner's choice (option i is
@@ -149,12 +153,15 @@ def _robot_policy(res: dict) -> dict:
     share = np.asarray(res["window_selection"], dtype=np.float64)
     fr = np.array([np.nan if v is None else v for v in res["mean_action_fractions"]])
     comp = np.asarray(res["element_component"])
-    at_lo, at_hi = fr <= LIMIT, fr >= 1.0 - LIMIT
+    # each fraction and share against its reading's level, exactly (sarsalab.criteria)
+    at_lo = np.array([criteria.value_meets(v, AT_MOST, LIMIT) for v in fr], dtype=bool)
+    at_hi = np.array([criteria.value_meets(v, AT_LEAST, 1 - criteria.as_exact(LIMIT))
+                      for v in fr], dtype=bool)  # fmt: skip
     opposite = any(at_lo[comp == c].any() and at_hi[comp == c].any() for c in np.unique(comp))
-    single = bool(share.size and share.max() >= SINGLE)
+    single = bool(share.size and criteria.value_meets(share.max(), AT_LEAST, SINGLE))
     return {
         "dominant_share": float(share.max()) if share.size else None,
-        "options_used": int((share >= 0.1).sum()),
+        "options_used": sum(criteria.value_meets(v, AT_LEAST, USED) for v in share),
         "single": single,
         "opposite_ends": bool(opposite),
         "q_like": bool(opposite and not single),

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from sarsalab import criteria
 from sarsalab.experiments import gymclassic as G
 from sarsalab.experiments import scales
 from sarsalab.experiments.store import (
@@ -96,7 +97,7 @@ def _mean_se(values) -> tuple[float | None, float | None]:
         return None, None
     if v.size == 1:
         return float(v[0]), None
-    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(v.size))
+    return criteria.mean(v), float(v.std(ddof=1) / math.sqrt(v.size))
 
 
 def cell_summary(rows: list[StoredRun]) -> dict:

@@ -25,6 +25,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 
+from sarsalab import criteria
 from sarsalab.experiments import sb3 as M
 from sarsalab.experiments import scales
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore
@@ -142,7 +143,7 @@ def cell_summary(rows) -> dict:
         out["n_rooms"] = c0["n_rooms"]
         w = c0["window"]
         out["final_window_payoff"] = [
-            float(np.mean(r["payoff"][-w:])) if len(r["payoff"]) else None for r in res
+            criteria.mean(r["payoff"][-w:]) if len(r["payoff"]) else None for r in res
         ]
         for k in ("final_payoff", "final_goal", "final_crash", "final_timeout",
                   "final_mean_steps"):  # fmt: skip
@@ -256,8 +257,7 @@ def _robot_curve(result: dict, window: int) -> tuple[np.ndarray, np.ndarray, np.
     p = np.asarray(result["payoff"], dtype=np.float64)
     if len(p) < window:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    c = np.concatenate(([0.0], np.cumsum(p)))
-    means = (c[window:] - c[:-window]) / window
+    means = criteria.window_means(p, window)  # exact, as the criterion compares them
     steps = np.cumsum(np.asarray(result["length"], dtype=np.int64))[window - 1 :]
     wall = np.asarray(result["wall"], dtype=np.float64)[window - 1 :]
     return steps, wall, means
