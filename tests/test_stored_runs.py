@@ -10,6 +10,7 @@ import contextlib
 import gzip
 import io
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -54,4 +55,28 @@ def test_old_store_reports_the_same_numbers(eid, old_store, tmp_path):
         sel_got["options"] = sel_want["options"]
         # and the summary's scale names the coding, no longer the default
         assert got["scale"].pop("angle_coding") == "clamped"
-    assert got == want
+    # issue 23: an evaluation's mean payoff is now the exact mean rounded once, not NumPy's
+    # pairwise float sum, so it may move by one unit in the last place; nothing else may
+    moved = _differences(got, want)
+    assert all("payoff" in path and ulps <= 1 for path, ulps in moved), moved
+    if eid == "table4.6":
+        assert moved  # the test sees the payoffs (a check that cannot fail is none)
+
+
+def _differences(got, want, path=()) -> list[tuple[tuple, float]]:
+    """``(path, distance in units of the last place)`` of every leaf where ``got`` and
+    ``want`` differ (infinite where they differ other than as two close floats)."""
+    if isinstance(want, dict) and isinstance(got, dict):
+        if set(got) != set(want):
+            return [(path, math.inf)]
+        return [d for k in want for d in _differences(got[k], want[k], (*path, k))]
+    if isinstance(want, list) and isinstance(got, list):
+        if len(got) != len(want):
+            return [(path, math.inf)]
+        return [d for i, (g, w) in enumerate(zip(got, want, strict=True))
+                for d in _differences(g, w, (*path, i))]  # fmt: skip
+    if got == want:
+        return []
+    if isinstance(got, float) and isinstance(want, float):
+        return [(path, abs(got - want) / math.ulp(want))]
+    return [(path, math.inf)]
