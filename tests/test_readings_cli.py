@@ -43,7 +43,12 @@ def test_defaults_and_legacy_readings_in_the_world():
     other = chapter4.run_config_for(spec, trials=60, seed=1, crash="swept", crash_radius=0.5,
                                     angle_coding="branch")  # fmt: skip
     assert other["world"]["crash"] == "swept" and other["world"]["crash_radius"] == 0.5
-    assert other["world"]["angle_coding"] == "branch"
+    # branch codes the normal sensor as clamped does (issue 24): stored as clamped, shared
+    assert "angle_coding" not in other["world"]
+    damaged = chapter4.get_experiment("table4.7").runs[0]
+    assert damaged.damaged
+    got = chapter4.run_config_for(damaged, trials=60, seed=1, angle_coding="branch")
+    assert got["world"]["angle_coding"] == "branch"
     assert config_key(other) != config_key(base)
     # chapter 5 and chapter 4's runs that chapter 5 reuses take the readings the same way
     for spec5 in chapter5.get_experiment("fig5.4").runs[:3]:

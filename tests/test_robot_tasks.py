@@ -254,7 +254,7 @@ def test_task_option():
     w0 = R.RobotWorld()
     assert w0.task == "discrete" and w0.action_dim == 0
     wp0 = w0.params_array()
-    assert R.W_TASK == 15 and wp0.shape == (R.WP_LEN,) == (17,) and wp0[R.W_TASK] == 0
+    assert R.W_TASK == 15 and wp0.shape == (R.WP_LEN,) == (20,) and wp0[R.W_TASK] == 0
     for task, dim in (("steering", 1), ("vector", 2)):
         w = R.RobotWorld(task=task, crash="proximity")
         assert w.to_dict()["task"] == task and R.RobotWorld(**w.to_dict()) == w

@@ -58,9 +58,7 @@ _OWNERS = {
     "epochs": "the race-track experiments (chapter 2)",
     "trials": "the robot experiments (chapters 4-5), Sutton & Barto's mountain car, gym-classic "
     "and modern",
-    "crash": "the robot experiments (chapters 4-5)",
-    "crash_radius": "the robot experiments (chapters 4-5)",
-    "angle_coding": "the robot experiments (chapters 4-5)",
+    **{k: "the robot experiments (chapters 4-5)" for k in READINGS},
 }
 
 
@@ -98,17 +96,20 @@ class Chapter:
         runs: int | None = None,
         epochs: int | None = None,
         trials: int | None = None,
-        crash: str | None = None,
-        crash_radius: float | None = None,
-        angle_coding: str | None = None,
+        **readings,
     ) -> dict:
-        """The scale dict of the named scale (None: paper) with the options given, validated;
-        an option of another chapter (``--trials`` for the race track, ``--epochs`` or
-        ``--crash`` ... for the robot) is refused with a ConfigError saying which option this
-        chapter takes.  The robot's readings other than ``crash`` are in the dict only when
-        they are not the default."""
-        given = (("epochs", epochs), ("trials", trials), ("crash", crash),
-                 ("crash_radius", crash_radius), ("angle_coding", angle_coding))  # fmt: skip
+        """The scale dict of the named scale (None: paper) with the options given (the
+        robot's readings as keywords of :data:`sarsalab.experiments.chapter4.READINGS`, None
+        for the default), validated; an option of another chapter (``--trials`` for the race
+        track, ``--epochs`` or ``--crash`` ... for the robot) is refused with a ConfigError
+        saying which option this chapter takes.  The robot's readings other than ``crash``
+        are in the dict only when they are not the legacy values."""
+        unknown = sorted(set(readings) - set(READINGS))
+        if unknown:
+            raise ConfigError(
+                f"unknown reading {unknown[0]!r}; valid readings are: {', '.join(READINGS)}"
+            )
+        given = (("epochs", epochs), ("trials", trials), *readings.items())
         for opt, val in given:
             if val is not None and opt not in self.options and not (self.crash and opt in OPTIONAL):
                 flag = "--" + opt.replace("_", "-")
@@ -119,12 +120,8 @@ class Chapter:
         r, n = self.experiments.resolve_scale(name or "paper", runs, length)
         out = {"runs": r, self.length: n}
         if self.crash:
-            readings = {
-                "crash": crash or READINGS["crash"],
-                "crash_radius": READINGS["crash_radius"] if crash_radius is None else crash_radius,
-                "angle_coding": angle_coding or READINGS["angle_coding"],
-            }
-            out.update(self.experiments.world_readings(**readings))
+            chosen = {k: v for k, v in readings.items() if v is not None}
+            out.update(self.experiments.world_readings(**{**READINGS, **chosen}))
         return out
 
     def scale_text(self, scale: dict) -> str:
@@ -269,7 +266,7 @@ def stored_sets(
     ]
 
     def order(o: dict):
-        readings = (o.get("crash", ""), o.get("crash_radius", 1.0), o.get("angle_coding", ""))
+        readings = tuple(str(o.get(k, LEGACY.get(k, ""))) for k in READINGS)
         return (o["seed"], *readings, o["runs"], o.get("epochs", o.get("trials")))
 
     return sorted(sets, key=order), sorted(unfinished, key=order)

@@ -17,7 +17,13 @@ import time
 from pathlib import Path
 
 from sarsalab import __version__
-from sarsalab.experiments.chapter4 import ANGLE_DEFAULT, CRASH_DEFAULT, CRASH_MODES
+from sarsalab.experiments.chapter4 import (
+    ANGLE_DEFAULT,
+    CRASH_DEFAULT,
+    CRASH_MODES,
+    LEARNER_READINGS,
+    READINGS,
+)
 from sarsalab.experiments.scales import store_option
 from sarsalab.experiments.store import DEFAULT_STORE
 from sarsalab.validation import ConfigError
@@ -28,20 +34,21 @@ EXIT_BAD_INPUT = 2
 def _scale(chapter, args) -> dict:
     """The chapter's scale dict from the scale options given (see Chapter.scale)."""
     return chapter.scale(
-        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials, crash=args.crash,
-        crash_radius=args.crash_radius, angle_coding=args.angle_coding,
+        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials,
+        **{k: getattr(args, k, None) for k in READINGS},
     )  # fmt: skip
 
 
-_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", "crash", "crash_radius", "angle_coding",
-                  "seed")  # fmt: skip
+#: the robot's readings (``--crash``, ``--crash-radius``, ...), options of run and report
+_READING_OPTIONS = tuple(READINGS)
+_SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", *_READING_OPTIONS, "seed")
 _DEFAULT_OUT = "sarsalab-report"
 
 
 def _scale_given(args) -> bool:
     """True if any option that selects a set of runs (``--scale``, ``--runs``, ``--epochs``,
-    ``--trials``, ``--crash``, ``--crash-radius``, ``--angle-coding``, ``--seed``) was
-    given; their defaults are None for this."""
+    ``--trials``, a robot reading such as ``--crash``, ``--seed``) was given; their
+    defaults are None for this."""
     return any(getattr(args, opt, None) is not None for opt in _SCALE_OPTIONS)
 
 
@@ -57,7 +64,7 @@ def _same_options(args) -> str:
     parts = []
     if args.scale not in (None, "paper"):
         parts.append(f"--scale {args.scale}")
-    for opt in ("runs", "epochs", "trials", "crash", "crash_radius", "angle_coding"):
+    for opt in ("runs", "epochs", "trials", *_READING_OPTIONS):
         val = getattr(args, opt, None)
         if val is not None:
             parts.append(f"--{opt.replace('_', '-')} {val}")
@@ -402,15 +409,31 @@ def _report_html(args) -> int:
     return 0
 
 
+def _run_missing(configs: list[dict], store, args, desc: str) -> None:
+    """Run (the sweep: every core, resumable) whichever of ``configs`` the store lacks."""
+    from sarsalab.experiments.chapter4 import cost, run_config
+    from sarsalab.experiments.store import config_key
+    from sarsalab.experiments.sweep import run_sweep
+
+    unique = {config_key(c): c for c in configs}
+    todo = sorted(unique.values(), key=cost, reverse=True)
+    run_sweep(todo, run_config, store, workers=args.workers, progress=not args.json, desc=desc)
+
+
 def cmd_readings(args) -> int:
-    """The crash or angle readings of the robot world scored against the thesis from the
-    stored sweeps of each reading (docs/readings.md); the missing ones' run commands."""
+    """The robot world's readings scored against the thesis from the stored sweeps of each
+    (docs/readings.md): issue 12's crash and angle, issue 24's screen and final score;
+    the missing runs' commands, or with ``--run`` the missing runs made first."""
     from sarsalab.chapters import CHAPTERS
     from sarsalab.experiments.store import ResultStore
     from sarsalab.io import write_json
     from sarsalab.report.readings import format_readings, score_readings
     from sarsalab.validation import ConfigError
 
+    if args.which in ("screen", "final"):
+        return _readings_24(args)
+    if args.run:
+        raise ConfigError("--run applies to `readings screen` and `readings final`")
     if args.which == "crash" and (args.crash is not None or args.crash_radius is not None):
         raise ConfigError("--crash and --crash-radius choose the crash test of `readings angle`")
     scale = CHAPTERS["chapter4"].scale(
@@ -428,6 +451,64 @@ def cmd_readings(args) -> int:
     out = Path(args.out) / f"readings-{args.which}"
     res["files"] = [str(write_json(out / f"readings-{args.which}.json", res))]
     return _emit(args, res, format_readings)
+
+
+def _readings_24(args) -> int:
+    """``readings screen`` and ``readings final`` (issue 24, docs/readings.md)."""
+    from sarsalab.chapters import CHAPTERS
+    from sarsalab.experiments.store import ResultStore
+    from sarsalab.io import write_json
+    from sarsalab.report import readings as R
+    from sarsalab.validation import ConfigError, check_int
+
+    if args.crash is not None or args.crash_radius is not None:
+        raise ConfigError(f"`readings {args.which}` sets its own readings (docs/readings.md)")
+    chapter = CHAPTERS["chapter4"]
+    scale = chapter.scale(args.scale, runs=args.runs, trials=args.trials)
+    runs, trials, seed = scale["runs"], scale["trials"], _base_seed(args)
+    if not args.run and not Path(args.store).exists():
+        raise FileNotFoundError(f"no results store at {args.store}")
+    with ResultStore(args.store) as store:
+        if args.which == "screen":
+            if args.finalists is not None:
+                raise ConfigError("--finalists applies to `readings final`")
+            if args.run:
+                _run_missing(R.screen_runs(runs=runs, trials=trials, base_seed=seed), store,
+                             args, "readings screen")  # fmt: skip
+            res = R.score_screen(store, runs=runs, trials=trials, base_seed=seed)
+            render = R.format_screen
+        else:
+            screen = R.score_screen(store, runs=1, trials=trials, base_seed=seed)
+            if any(r["missing"] for r in screen["readings"]):
+                raise ConfigError(
+                    "the final candidates come from the screen: run "
+                    f"`sarsalab readings screen --run{_store_option(args)}` first"
+                )
+            cands = R.final_candidates(screen)
+            if args.finalists is not None:
+                k = check_int("finalists", args.finalists, 1, len(cands))
+                first = R.score_final(cands, store, runs=1, trials=trials, base_seed=seed)
+                if first["best"] is None or any(c["missing"] for c in first["candidates"]):
+                    raise ConfigError(
+                        "--finalists needs every candidate at 1 robot per cell: "
+                        "run `sarsalab readings final --runs 1 --run` first"
+                    )
+                ranked = sorted(first["candidates"], key=lambda c: c["score"])[:k]
+                cands = {c["candidate"]: c["readings"] for c in ranked}
+            if args.run:
+                for name, readings in cands.items():
+                    sc = chapter.scale("paper", runs=runs, trials=trials, **readings)
+                    ids = ("table4.2", "table4.4", "table4.5")
+                    per = chapter.configs(ids, seed, sc)
+                    _run_missing([c for cs in per.values() for c in cs], store, args, name)
+                    for i in ids:
+                        store.add_sweep([i], {**sc, "seed": seed})
+            res = R.score_final(cands, store, runs=runs, trials=trials, base_seed=seed)
+            res["finalists"] = args.finalists
+            render = R.format_final
+    out = Path(args.out) / f"readings-{args.which}"
+    res["files"] = [str(write_json(out / f"readings-{args.which}.json", res))]
+    return _emit(args, res, render)
 
 
 def cmd_bench(args) -> int:
@@ -479,9 +560,8 @@ def cmd_demo(args) -> int:
 
 
 _RACETRACK_ONLY = ("track", "tau", "threshold", "policy")
-_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", "crash", "crash_radius", "angle_coding",
-               "jump", "hidden", "architecture", "max_steps", "world_kind", "learner",
-               "task")  # fmt: skip
+_ROBOT_ONLY = ("method", "gamma", "damaged_sensor", *READINGS, "jump", "hidden",
+               "architecture", "max_steps", "world_kind", "learner", "task")  # fmt: skip
 _GYM_ONLY = ("approx", "trace", "epsilon", "episodes", "steps", "tilings", "tiles",
              "hashed_size", "low", "high", "initial_value", "engine", "reward_scale")  # fmt: skip
 _TRACK_ONLY = ("track", "tau", "threshold")
@@ -724,9 +804,11 @@ def cmd_train_robot(args) -> int:
     task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
     world = RobotWorld(
         kind=args.world_kind or "training",
-        crash=args.crash or CRASH_DEFAULT,
-        crash_radius=1.0 if args.crash_radius is None else args.crash_radius,
-        angle_coding=args.angle_coding or ANGLE_DEFAULT,
+        **{
+            k: (READINGS[k] if getattr(args, k) is None else getattr(args, k))
+            for k in READINGS
+            if k not in LEARNER_READINGS
+        },
         damaged=bool(args.damaged_sensor),
         max_steps=200 if args.max_steps is None else args.max_steps,
         jump=bool(args.jump),
@@ -749,11 +831,13 @@ def cmd_train_robot(args) -> int:
             method=args.method or "online",
             architecture=args.architecture or "separate",
             corrected=args.corrected,
+            gradient=args.gradient or READINGS["gradient"],
             **common,
         )
     else:
-        for opt, val in (("--method", args.method), ("--architecture", args.architecture),
-                         ("--corrected", args.corrected)):  # fmt: skip
+        only_q = (("--method", args.method), ("--architecture", args.architecture),
+                  ("--corrected", args.corrected), ("--gradient", args.gradient))  # fmt: skip
+        for opt, val in only_q:
             if val not in (None, False):
                 raise ConfigError(f"{opt} applies to --learner q, not to {learner!r}")
         params = _ac().ACParams(learner=learner, **common)
@@ -839,9 +923,10 @@ def _world_for_evaluation(ctrl, args):
         kind = "file"
     defaults = RobotWorld(kind=kind, room_file=args.room_file).to_dict()
     # the robot's make-up; the room is `kind`'s
-    keep = {"crash", "crash_radius", "angle_coding", "damaged", "jump", "task"}
+    world_readings = [k for k in READINGS if k not in LEARNER_READINGS]
+    keep = {*world_readings, "damaged", "jump", "task"}
     w = {**defaults, **{k: v for k, v in w.items() if k in keep}}
-    for name in ("crash", "crash_radius", "angle_coding"):
+    for name in world_readings:
         if getattr(args, name) is not None:
             w[name] = getattr(args, name)
     if args.max_steps is not None:
@@ -1148,9 +1233,9 @@ def _show_table(args) -> int:
 
 #: (option, what it is when not given) of evaluate's and show's robot-only options
 _ROBOT_VIEW_ONLY = (("world_kind", None), ("room_file", None), ("max_steps", None),
-                    ("target_speed", None), ("crash", None), ("crash_radius", None),
-                    ("angle_coding", None), ("temperature", 0.0), ("rooms", None),
-                    ("starts", None))  # fmt: skip
+                    ("target_speed", None),
+                    *((k, None) for k in READINGS if k not in LEARNER_READINGS),
+                    ("temperature", 0.0), ("rooms", None), ("starts", None))  # fmt: skip
 
 
 def _saved_agent(args, command: str) -> bool:
@@ -1353,7 +1438,7 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
         help="robot: trials of a run the thesis trains for 30,000 (overrides the scale; "
         "schedule, window and the 50,000-trial runs scale with it)",
     )
-    _add_readings(p, "robot: ", CRASH_DEFAULT)
+    _add_readings(p, "robot: ")
     p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
     p.add_argument(
         "--store",
@@ -1362,23 +1447,23 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_readings(p, prefix: str, default: str) -> None:
-    """--crash, --crash-radius and --angle-coding: the readings of the robot world that
-    the thesis leaves open (src/sarsalab/envs/robot/__init__.py defines each)."""
-    from sarsalab.envs.robot import ANGLE_CODINGS
+def _add_readings(p, prefix: str, default: str | None = None, *, learner: bool = True) -> None:
+    """One option per reading of the robot that the thesis leaves open (``--crash``,
+    ``--crash-radius``, ``--angle-coding``, ``--turn-order``, ``--range-r``, ``--centres``,
+    ``--gradient``), made from :data:`sarsalab.experiments.chapter4.READING_OPTIONS` with
+    each default read from ``READINGS`` (``default`` names it instead, for a command whose
+    default is the controller's own); ``learner`` False leaves out the learner's readings
+    (src/sarsalab/envs/robot/__init__.py defines the world's)."""
+    from sarsalab.experiments.chapter4 import LEARNER_READINGS, READING_OPTIONS, READINGS
 
-    p.add_argument(
-        "--crash", default=None, choices=CRASH_MODES,
-        help=f"{prefix}the crash test (default {default})",
-    )  # fmt: skip
-    p.add_argument(
-        "--crash-radius", type=float, default=None,
-        help=f"{prefix}the crash test's radius (default 1, A.2's 'within 1 unit')",
-    )  # fmt: skip
-    p.add_argument(
-        "--angle-coding", default=None, choices=ANGLE_CODINGS,
-        help=f"{prefix}how the goal angle feeds its six inputs (default {ANGLE_DEFAULT})",
-    )  # fmt: skip
+    for name, (what, values) in READING_OPTIONS.items():
+        if not learner and name in LEARNER_READINGS:
+            continue
+        shown = default if default is not None else f"{READINGS[name]:g}" if isinstance(
+            READINGS[name], float) else READINGS[name]  # fmt: skip
+        kind = {"choices": values} if isinstance(values[0], str) else {"type": float}
+        p.add_argument("--" + name.replace("_", "-"), default=None,
+                       help=f"{prefix}{what} (default {shown})", **kind)  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -1453,13 +1538,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "readings",
-        help="the robot world's crash or angle readings scored against the thesis",
-        description="Each reading's tables (crash: 4.2, 4.6, 4.8, 4.9; angle: 4.4, 4.7 and, "
-        "for the literal coding, 4.2) from the store, scored against the thesis as "
-        "docs/readings.md fixes; the runs a reading lacks are listed with the command that "
-        "makes them.",
+        help="the robot world's readings scored against the thesis",
+        description="Each reading's tables from the store, scored against the thesis as "
+        "docs/readings.md fixes (crash: 4.2, 4.6, 4.8, 4.9; angle: 4.4, 4.7 and, for the "
+        "literal coding, 4.2; screen: 12 cells of 4.2 and 4.4; final: 4.2, 4.4-4.9); the runs "
+        "a reading lacks are listed with the command that makes them (screen, final: --run "
+        "makes them first).",
     )
-    p.add_argument("which", choices=["crash", "angle"], help="which readings")
+    p.add_argument(
+        "which", choices=["crash", "angle", "screen", "final"],
+        help="crash, angle: issue 12's; screen: issue 24's readings on 12 cells of tables "
+        "4.2 and 4.4; final: the candidates on every table (docs/readings.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--run", action="store_true",
+        help="screen, final: run the missing runs first (every core; resumable)",
+    )  # fmt: skip
+    p.add_argument(
+        "--finalists", type=int, default=None,
+        help="final: score only the K best candidates at one robot per cell (at --runs)",
+    )  # fmt: skip
+    p.add_argument("--workers", type=int, default=None, help="with --run: worker processes")
     p.add_argument("--scale", default=None, help="paper (default) or quick")
     p.add_argument("--runs", type=int, help="robots per cell (default the scale's)")
     p.add_argument("--trials", type=int, help="trials of a 30,000-trial run (default the scale's)")
@@ -1468,7 +1567,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--crash",
         default=None,
         choices=CRASH_MODES,
-        help="angle: the crash test to compare the codings with (default forward)",
+        help=f"angle: the crash test to compare the codings with (default {CRASH_DEFAULT})",
     )
     p.add_argument(
         "--crash-radius",
@@ -1629,7 +1728,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--damaged-sensor", action="store_true",
         help="goal angle without the mod (section 4.4.1)",
     )  # fmt: skip
-    _add_readings(g, "", CRASH_DEFAULT)
+    _add_readings(g, "")
     g.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
     g.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
     g.add_argument(
@@ -1675,7 +1774,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--target-speed", type=float, default=None,
             help="catcher task: the target robot's speed as a fraction of d",
         )  # fmt: skip
-        _add_readings(p, "", "the controller's")
+        _add_readings(p, "", "the controller's", learner=False)
         return p
 
     p = sub.add_parser(

@@ -34,7 +34,7 @@ from sarsalab import criteria
 from sarsalab.criteria import ABOVE
 from sarsalab.experiments import scales
 from sarsalab.experiments.chapter2 import run_seed
-from sarsalab.validation import check_choice, check_range
+from sarsalab.validation import ConfigError, check_choice, check_range
 
 __all__ = [
     "BLOCK",
@@ -65,6 +65,7 @@ __all__ = [
     "run_config_for",
     "run_seed",
     "scaled",
+    "split_readings",
     "world_readings",
 ]
 
@@ -74,7 +75,8 @@ ETAS = (0.1, 0.5, 1.0, 2.0, 3.0, 4.0)
 LAMBDAS = (0.0, 0.25, 0.5, 0.75, 0.85, 1.0)
 RULES = ("standard", "q-lambda", "modified")
 #: the crash test's readings (:data:`sarsalab.envs.robot.CRASH_MODES`)
-CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
+CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays", "moving-rays",
+               "moving-swept")  # fmt: skip
 #: the default crash test (:data:`sarsalab.envs.robot.layout.CRASH_DEFAULT`; the
 #: experiment layer does not import the compiled world to know its names)
 CRASH_DEFAULT = "rays"
@@ -82,15 +84,43 @@ CRASH_DEFAULT = "rays"
 ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
 #: the default angle coding (:data:`sarsalab.envs.robot.layout.ANGLE_DEFAULT`)
 ANGLE_DEFAULT = "literal"
-#: the readings of the simulation a robot sweep may change (issue 12), with their defaults
-READINGS = {"crash": CRASH_DEFAULT, "crash_radius": 1.0, "angle_coding": ANGLE_DEFAULT}
-#: the values at which a run's world leaves crash_radius and angle_coding out: the only
-#: ones there were before issue 12, so every run stored before keeps its configuration and
-#: its key whatever the defaults are now
-LEGACY = {"crash_radius": 1.0, "angle_coding": "clamped"}
-#: the readings a robot scale lists only when they are not the default (issue 12), so the
-#: sets recorded before they existed are still the same sets
-OPTIONAL = ("crash_radius", "angle_coding")
+#: the codings that give the normal sensor exactly clamped's inputs
+SAME_AS_CLAMPED_WHEN_NORMAL = ("branch", "unclamped")
+#: the turn orders, obstacle-centre ranges and gradient timings (issue 24;
+#: :data:`sarsalab.envs.robot.ORDERS`, :data:`~sarsalab.envs.robot.CENTRE_RANGES`,
+#: :data:`sarsalab.learners.connectionist.GRADIENT_TIMINGS`)
+TURN_ORDERS = ("turn-first", "move-first")
+CENTRE_RANGES = ("inside", "literal")
+GRADIENT_TIMINGS = ("before", "after")
+#: the readings of the simulation a robot sweep may change (issues 12 and 24), with their
+#: defaults: the crash test and its radius, the goal angle's coding, the order of turn and
+#: move, the range sensors' coding range r, the obstacle centres' range (the world's) and
+#: when the uncorrected on-line update takes its gradient (the learner's)
+READINGS = {"crash": CRASH_DEFAULT, "crash_radius": 1.0, "angle_coding": ANGLE_DEFAULT,
+            "turn_order": "turn-first", "range_r": 8.0, "centres": "inside",
+            "gradient": "before"}  # fmt: skip
+#: the values at which a run's configuration leaves a reading out: the only ones there
+#: were before it existed, so every run stored before keeps its configuration and its key
+#: whatever the defaults are now
+LEGACY = {"crash_radius": 1.0, "angle_coding": "clamped", "turn_order": "turn-first",
+          "range_r": 8.0, "centres": "inside", "gradient": "before"}  # fmt: skip
+#: the readings a robot scale lists only when they are not the default (issues 12, 24),
+#: so the sets recorded before they existed are still the same sets
+OPTIONAL = tuple(LEGACY)
+#: the readings that are the learner's (its params), not the world's
+LEARNER_READINGS = ("gradient",)
+#: what each reading is, in a few words, and the values it takes (a tuple of choices, or
+#: the (low, high) range of a float): the command line's options are made from this
+READING_OPTIONS = {
+    "crash": ("the crash test", CRASH_MODES),
+    "crash_radius": ("the crash test's radius (A.2's 'within 1 unit')", (0.0, 5.0)),
+    "angle_coding": ("how the goal angle feeds its six inputs", ANGLE_CODINGS),
+    "turn_order": ("whether an action turns before it moves or after", TURN_ORDERS),
+    "range_r": ("the range sensors' coding range r (A.2: 8)", (1.0, 100.0)),
+    "centres": ("where obstacle centres are drawn (A.2.1 as printed: literal)", CENTRE_RANGES),
+    "gradient": ("when the uncorrected on-line update takes its gradient (fig. 3.2: after)",
+                 GRADIENT_TIMINGS),
+}  # fmt: skip
 
 #: the thesis's counts, which every scale divides in proportion
 THESIS_TRIALS = 30_000
@@ -633,31 +663,52 @@ def scaled(count: int, trials: int) -> int:
     return max(1, round(count * trials / THESIS_TRIALS))
 
 
-def world_readings(
-    crash: str = CRASH_DEFAULT, crash_radius: float = 1.0, angle_coding: str = ANGLE_DEFAULT
-) -> dict:
-    """The world-dict entries of a sweep's readings, validated: ``crash`` always, the
-    radius and the angle coding only when not the values of :data:`LEGACY`."""
-    check_choice("crash", crash, CRASH_MODES, "crash modes")
-    check_choice("angle_coding", angle_coding, ANGLE_CODINGS, "angle codings")
-    out = {"crash": crash}
-    radius = check_range("crash_radius", crash_radius, 0.0, 5.0, lo_open=True)
-    if radius != LEGACY["crash_radius"]:
-        out["crash_radius"] = float(radius)
-    if angle_coding != LEGACY["angle_coding"]:
-        out["angle_coding"] = angle_coding
+def world_readings(**readings) -> dict:
+    """A sweep's readings (keywords of :data:`READINGS`; the rest at their defaults),
+    validated, as its scale dict holds them: ``crash`` always, the others only when not the
+    values of :data:`LEGACY`."""
+    unknown = sorted(set(readings) - set(READINGS))
+    if unknown:
+        raise ConfigError(
+            f"unknown reading {unknown[0]!r}; valid readings are: {', '.join(READINGS)}"
+        )
+    r = {**READINGS, **readings}
+    check_choice("crash", r["crash"], CRASH_MODES, "crash modes")
+    check_choice("angle_coding", r["angle_coding"], ANGLE_CODINGS, "angle codings")
+    check_choice("turn_order", r["turn_order"], TURN_ORDERS, "turn orders")
+    check_choice("centres", r["centres"], CENTRE_RANGES, "centre ranges")
+    check_choice("gradient", r["gradient"], GRADIENT_TIMINGS, "gradient timings")
+    r["crash_radius"] = float(check_range("crash_radius", r["crash_radius"], 0.0, 5.0,
+                                          lo_open=True))  # fmt: skip
+    r["range_r"] = float(check_range("range_r", r["range_r"], 1.0, 100.0))
+    out = {"crash": r["crash"]}
+    out.update({k: r[k] for k in OPTIONAL if r[k] != LEGACY[k]})
     return out
 
 
-def run_config_for(spec: RunSpec, *, trials: int, seed: int, crash: str = CRASH_DEFAULT,
-                   crash_radius: float = 1.0,
-                   angle_coding: str = ANGLE_DEFAULT) -> dict:  # fmt: skip
-    """The full configuration of one run of ``spec`` (everything that can change it)."""
-    readings = world_readings(crash, crash_radius, angle_coding)
+def split_readings(readings: dict, *, damaged: bool, learner: bool) -> tuple[dict, dict]:
+    """``(world entries, params entries)`` of validated readings (:func:`world_readings`)
+    for one run: the normal sensor's inputs are the same under ``clamped``, ``branch`` and
+    ``unclamped`` (they differ only for the damaged sensor's negative angles), so its runs
+    are stored as ``clamped`` (left out) and shared between those codings; the gradient
+    timing only for a learner that takes it (``learner``: on-line and uncorrected)."""
+    world = {k: v for k, v in readings.items() if k not in LEARNER_READINGS}
+    if not damaged and world.get("angle_coding") in SAME_AS_CLAMPED_WHEN_NORMAL:
+        del world["angle_coding"]
+    params = {k: v for k, v in readings.items() if k in LEARNER_READINGS and learner}
+    return world, params
+
+
+def run_config_for(spec: RunSpec, *, trials: int, seed: int, **readings) -> dict:
+    """The full configuration of one run of ``spec`` (everything that can change it), with
+    the readings (keywords of :data:`READINGS`)."""
+    takes_gradient = spec.method == "online" and not spec.corrected
+    world_r, params_r = split_readings(world_readings(**readings), damaged=spec.damaged,
+                                       learner=takes_gradient)  # fmt: skip
     n = scaled(spec.thesis_trials, trials)
     world = {
         "kind": "training",
-        **readings,
+        **world_r,
         "damaged": bool(spec.damaged),
         "max_steps": 200,
         "jump": False,
@@ -673,6 +724,7 @@ def run_config_for(spec: RunSpec, *, trials: int, seed: int, crash: str = CRASH_
         **EXPLORATION,
         "t_trials": scaled(THESIS_T_TRIALS, trials),
         "corrected": bool(spec.corrected),
+        **params_r,
     }
     return {
         "kind": "robot",
@@ -692,15 +744,12 @@ def experiment_configs(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = CRASH_DEFAULT,
-    crash_radius: float = 1.0,
-    angle_coding: str = ANGLE_DEFAULT,
+    **readings,
 ) -> dict[str, list[dict]]:
     """Run label -> the configurations of its ``runs`` robots (seed i is the same for
-    every label) with the world's readings (:data:`READINGS`)."""
+    every label) with the readings (keywords of :data:`READINGS`)."""
     seeds = [run_seed(base_seed, i) for i in range(runs)]
-    kw = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
-    return {r.label: [run_config_for(r, trials=trials, seed=s, **kw) for s in seeds]
+    return {r.label: [run_config_for(r, trials=trials, seed=s, **readings) for s in seeds]
             for r in exp.runs}  # fmt: skip
 
 

@@ -41,11 +41,9 @@ import numpy as np
 
 from sarsalab.experiments import chapter4 as ch4
 from sarsalab.experiments.chapter4 import (
-    ANGLE_DEFAULT,
     BEST,
     BLOCK,
     CONTOUR_LEVELS,  # figs. 5.5 and 5.7: 'the same as used in chapter 4'
-    CRASH_DEFAULT,
     ETAS,
     EXPLORATION,
     LAMBDAS,
@@ -60,6 +58,7 @@ from sarsalab.experiments.chapter4 import (
     resolve_scale,
     run_seed,
     scaled,
+    split_readings,
     world_readings,
 )
 from sarsalab.validation import ConfigError, check_choice
@@ -370,13 +369,11 @@ def _world(task: str, readings: dict) -> dict:
     }
 
 
-def run_config_for(spec: RunSpec5, *, trials: int, seed: int, crash: str = CRASH_DEFAULT,
-                   crash_radius: float = 1.0,
-                   angle_coding: str = ANGLE_DEFAULT) -> dict:  # fmt: skip
+def run_config_for(spec: RunSpec5, *, trials: int, seed: int, **kw) -> dict:
     """The full configuration of one run of ``spec`` (everything that can change it), with
-    the world's readings (:data:`sarsalab.experiments.chapter4.READINGS`)."""
-    kw = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
-    readings = world_readings(**kw)
+    the readings (keywords of :data:`sarsalab.experiments.chapter4.READINGS`; the learner's
+    own, the gradient timing, applies to the Modified-Q references only)."""
+    readings, _ = split_readings(world_readings(**kw), damaged=False, learner=False)
     if spec.learner == FIXED:
         return ch4.run_config_for(
             ch4.RunSpec(spec.label, spec.group, "modified", "online", spec.eta, spec.lam),
@@ -429,16 +426,13 @@ def experiment_configs(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = CRASH_DEFAULT,
-    crash_radius: float = 1.0,
-    angle_coding: str = ANGLE_DEFAULT,
     include_unavailable: bool = False,
+    **kw,
 ) -> dict[str, list[dict]]:
     """Run label -> the configurations of its ``runs`` robots (seed i is the same for
-    every label); runs that :func:`unavailable` refuses are left out unless
-    ``include_unavailable``."""
+    every label) with the readings ``kw``; runs that :func:`unavailable` refuses are left
+    out unless ``include_unavailable``."""
     seeds = [run_seed(base_seed, i) for i in range(runs)]
-    kw = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
     return {
         r.label: [run_config_for(r, trials=trials, seed=s, **kw) for s in seeds]
         for r in exp.runs

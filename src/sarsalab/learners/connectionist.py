@@ -137,6 +137,13 @@ from sarsalab.validation import ConfigError, check_choice, check_int, check_rang
 METHODS = ("online", "replay")
 #: the rules backward replay is defined for (section 3.3.3)
 REPLAY_RULES = ("standard", "q-lambda", "modified")
+#: when the uncorrected on-line update takes grad Q(x_{t+1}, a_{t+1}) (issue 24): "before"
+#: the update, from the forward pass its value was read with (every run before issue 24),
+#: or "after" it, at the new weights, as fig. 3.2 orders its steps (5: update, 6: the
+#: gradient), the value itself not re-read (that is step 5b, ``corrected``)
+GRADIENT_TIMINGS = ("before", "after")
+#: the re-reads after an update, as :func:`online_step` takes them (``Hyper.corrected``)
+READ_BEFORE, READ_CORRECTED, READ_GRADIENT_AFTER = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -159,6 +166,7 @@ class MLPParams:
     t_end: float = 0.01
     t_trials: int = 20000
     corrected: bool = False
+    gradient: str = "before"
 
     def __post_init__(self) -> None:
         check_choice("rule", self.rule, RULES)
@@ -182,6 +190,12 @@ class MLPParams:
         object.__setattr__(self, "corrected", bool(self.corrected))
         if self.corrected and self.method != "online":
             raise ConfigError("corrected applies to method 'online' only (replay reads afresh)")
+        check_choice("gradient", self.gradient, GRADIENT_TIMINGS, "gradient timings")
+        if self.gradient == "after" and (self.corrected or self.method != "online"):
+            raise ConfigError(
+                "gradient 'after' applies to the uncorrected on-line method only (corrected "
+                "takes the gradient after the update anyway; replay reads afresh)"
+            )
         if self.rule == "one-step" and self.lam != 0.0:
             # one-step Q has no traces: record lambda as 0 so equal runs hash equally
             object.__setattr__(self, "lam", 0.0)
@@ -227,14 +241,16 @@ class RobotTrainResult:
 
 class Hyper(NamedTuple):
     """The rule and its constants: ``rule`` (:data:`sarsalab.rules.RULES` id), ``lam``,
-    ``gamma``, ``eta``, ``corrected``, the temperature schedule ``t_start``, ``t_end``,
-    ``t_trials`` and the world's ``max_steps``."""
+    ``gamma``, ``eta``, ``corrected`` (what is read again after an update: READ_BEFORE,
+    nothing; READ_CORRECTED, the value and gradient; READ_GRADIENT_AFTER, the gradient),
+    the temperature schedule ``t_start``, ``t_end``, ``t_trials`` and the world's
+    ``max_steps``."""
 
     rule: int
     lam: float
     gamma: float
     eta: float
-    corrected: bool
+    corrected: int
     t_start: float
     t_end: float
     t_trials: int
@@ -280,10 +296,14 @@ class Policy(NamedTuple):
 
 
 def hyper_of(params: MLPParams, max_steps: int) -> Hyper:
+    if params.corrected:
+        reread = READ_CORRECTED
+    else:
+        reread = READ_GRADIENT_AFTER if params.gradient == "after" else READ_BEFORE
     return Hyper(
         rule_id(params.rule), float(params.lam), float(params.gamma), float(params.eta),
-        bool(params.corrected), float(params.t_start), float(params.t_end),
-        int(params.t_trials), int(max_steps),
+        reread, float(params.t_start), float(params.t_end), int(params.t_trials),
+        int(max_steps),
     )  # fmt: skip
 
 
@@ -308,15 +328,18 @@ def online_step(dims, w, e, now, nxt, a, a2, r, finished, live, hyper):
 
     ``now`` and ``nxt`` are ``(x, hid, q, p, g)`` of ``x_t`` and ``x_{t+1}`` (``p`` the
     probabilities each action was drawn from), ``hyper`` is ``(rule, eta, gamma, lam,
-    corrected)``, ``dims`` is ``(n_in, n_hid, n_out, multi)`` and ``live`` the mask of
-    networks with non-zero traces.  Returns ``(delta_new, ok, live)``; ``ok`` is False
-    (and nothing is changed) if an error is not finite.  The robot's loop and the
-    step-wise agent (:mod:`sarsalab.agents.mlp`) both call this, so the thesis's update
-    exists once."""
+    corrected)`` with ``corrected`` what is read again after the update (READ_BEFORE:
+    nothing, the gradient was taken with the value; READ_CORRECTED: value and gradient,
+    fig. 3.2 step 5b; READ_GRADIENT_AFTER: the gradient only, at the new weights, the value
+    kept as read; a bool is READ_BEFORE or READ_CORRECTED), ``dims`` is ``(n_in, n_hid,
+    n_out, multi)`` and ``live`` the mask of networks with non-zero traces.  Returns
+    ``(delta_new, ok, live)``; ``ok`` is False (and nothing is changed) if an error is not
+    finite.  The robot's loop and the step-wise agent (:mod:`sarsalab.agents.mlp`) both
+    call this, so the thesis's update exists once."""
     n_in, n_hid, n_out, multi = dims
     rule, eta, gamma, lam, corrected = hyper
     x_n, hid_n, q_n, p_n, g_n = nxt
-    if not finished and not corrected:  # grad Q_{t+1} at the weights it was read with
+    if not finished and corrected == READ_BEFORE:  # grad Q_{t+1} where it was read
         gradient(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2, eta, g_n)
     d_new, d_old, decay = row_errors(
         rule, r, gamma, finished, now[2], now[3], a, q_n, p_n, a2, n_out
@@ -325,12 +348,17 @@ def online_step(dims, w, e, now, nxt, a, a2, r, finished, live, hyper):
         return d_new, False, live
     factor = 0.0 if finished else decay * lam
     live = update(w, e, now[4], a, n_in, n_hid, n_out, multi, d_new, d_old, factor, live)
-    if corrected and not finished:  # fig. 3.2 step 5b
+    if corrected == READ_CORRECTED and not finished:  # fig. 3.2 step 5b
         if rule == Q_LAMBDA or rule == SUMMATION_Q_LAMBDA:
             forward(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n)
         else:
             forward_one(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2)
         gradient(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2, eta, g_n)
+    elif corrected == READ_GRADIENT_AFTER and not finished:  # fig. 3.2 step 6 after step 5
+        read = q_n[a2]  # the value stays the one the TD error used
+        forward_one(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2)
+        gradient(w, x_n, n_in, n_hid, n_out, multi, hid_n, q_n, a2, eta, g_n)
+        q_n[a2] = read
     return d_new, True, live
 
 

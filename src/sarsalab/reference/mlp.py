@@ -280,6 +280,7 @@ def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
 
     if params.corrected or params.method != "online":
         raise ValueError("numpy_online_train does the uncorrected on-line method only")
+    after = getattr(params, "gradient", "before") == "after"  # fig. 3.2: step 6 after step 5
     rule = params.rule
     two = rule in TWO_ERROR
     lay = Layout(env.N_INPUTS, params.hidden, world.n_actions, params.architecture)
@@ -316,7 +317,7 @@ def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
                 x = observe_np(wp, meta, segs, circs, pose)[1]
                 q = ref_forward(lay, w, x)
                 a, p = _draw(q, temp, agent)
-                grad = ref_gradient(lay, w, x, a)
+                grad = None if after else ref_gradient(lay, w, x, a)
                 target = gamma * _bootstrap(rule, q, p, a)
                 finished = False
             delta = target - q_prev[a_prev]
@@ -324,8 +325,12 @@ def numpy_online_train(world, params, n_trials: int, seed: int) -> dict:
                 base = q_prev.max() if rule == "q-lambda" else float(p_prev @ q_prev)
                 w = w + eta * (delta * grad_prev + (target - base) * e)
                 e = gamma * lam * (e + grad_prev)
+                if after and not finished:
+                    grad = ref_gradient(lay, w, x, a)  # at the weights just updated
             else:
                 w = w + eta * delta * e
+                if after and not finished:
+                    grad = ref_gradient(lay, w, x, a)
                 if not finished:
                     e = _trace_factor(rule, gamma, q, p, a) * lam * e + grad
             if finished:

@@ -206,12 +206,12 @@ def angle_halves_py(psi: float, coding: str = "clamped") -> tuple[float, float]:
     raise ValueError(f"unknown angle coding {coding!r}")
 
 
-def encode_np(raw, coding: str = "clamped") -> np.ndarray:
-    """The 26 coded inputs of ``raw[7]``: 15 range units (sensor by sensor), 5 goal
-    distance units, 3 left-angle units, 3 right-angle units."""
+def encode_np(raw, coding: str = "clamped", range_r: float = 8.0) -> np.ndarray:
+    """The 26 coded inputs of ``raw[7]``: 15 range units (sensor by sensor, over
+    ``[0, range_r]``), 5 goal distance units, 3 left-angle units, 3 right-angle units."""
     out: list[float] = []
     for i in range(5):
-        out += _units(float(raw[i]), 3, 8.0)
+        out += _units(float(raw[i]), 3, float(range_r))
     out += _units(float(raw[5]), 5, 25.0)
     left, right = angle_halves_py(float(raw[6]), coding)
     out += _units(left, 3, math.pi)
@@ -221,7 +221,7 @@ def encode_np(raw, coding: str = "clamped") -> np.ndarray:
 
 def observe_np(wp, meta, segs, circs, pose) -> tuple[np.ndarray, np.ndarray]:
     raw = sense_np(wp, meta, segs, circs, pose[0], pose[1], pose[2])
-    return raw, encode_np(raw, R.ANGLE_CODINGS[int(wp[R.W_CODING])])
+    return raw, encode_np(raw, R.ANGLE_CODINGS[int(wp[R.W_CODING])], float(wp[R.W_RANGE_R]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -282,18 +282,26 @@ def _segment_distances_np(x0, y0, x1, y1, edges: np.ndarray) -> np.ndarray:
     return np.where(crosses, 0.0, d)
 
 
-def crash_test_np(wp, meta, segs, circs, x, y, nx, ny, heading, moved: float) -> tuple[bool, bool]:
+def crash_test_np(
+    wp, meta, segs, circs, x, y, nx, ny, heading, moved: float, motion: float | None = None
+) -> tuple[bool, bool]:
     """``(crashed, moves)`` of a step from ``(x, y)`` to ``(nx, ny)`` with the new
-    ``heading``, ``moved`` the distance a forward move covers (0 for a turn or a jump), by
+    ``heading``, ``moved`` the distance a forward move covers (0 for a turn or a jump) along
+    ``motion`` (the heading moved along; ``heading`` unless the world moves first), by
     ``wp[W_CRASH]`` with radius ``wp[W_CRASH_R]`` (the package docstring's readings)."""
     mode = R.CRASH_MODES[int(wp[R.W_CRASH])]
     r = wp[R.W_CRASH_R]
     size = wp[R.W_SIZE]
     if mode == "forward":
         if moved > 0.0:
-            ahead = sense_np(wp, meta, segs, circs, x, y, heading)[2]
+            along = heading if motion is None else motion
+            ahead = sense_np(wp, meta, segs, circs, x, y, along)[2]
             return bool(ahead < moved + r), False
         return False, True
+    if mode.startswith("moving-"):
+        if moved == 0.0:
+            return False, True  # a turn on the spot never crashes
+        mode = mode.removeprefix("moving-")
     if mode == "proximity":
         return bool(clearance_np(wp, meta, segs, circs, nx, ny)[0] < r), True
     if mode == "rays":
@@ -325,18 +333,21 @@ def move_np(wp, meta, segs, circs, bounds, pose, action: int, rng: PyStream) -> 
         nx, ny = spot[0], spot[1]
     else:
         turn = {0: 1, 1: 0, 2: -1}[action % 3] * math.radians(15.0)
+        along = pose[2] if R.ORDERS[int(wp[R.W_ORDER])] == "move-first" else None
         h = (pose[2] + turn) % (2 * math.pi)
         pose[2] = h
+        along = h if along is None else along
         nx, ny = x, y
         if action < 3:
             forward = True
-            nx = x + wp[R.W_D] * math.cos(h)
-            ny = y + wp[R.W_D] * math.sin(h)
+            nx = x + wp[R.W_D] * math.cos(along)
+            ny = y + wp[R.W_D] * math.sin(along)
     if math.hypot(nx - meta[R.M_GOAL_X], ny - meta[R.M_GOAL_Y]) <= wp[R.W_GOAL_R]:
         pose[0], pose[1] = nx, ny
         return R.GOAL
     moved = float(wp[R.W_D]) if forward else 0.0
-    crashed, moves = crash_test_np(wp, meta, segs, circs, x, y, nx, ny, pose[2], moved)
+    crashed, moves = crash_test_np(wp, meta, segs, circs, x, y, nx, ny, pose[2], moved,
+                                   along if action != R.JUMP else None)  # fmt: skip
     if moves or not crashed:
         pose[0], pose[1] = nx, ny
     return R.CRASH if crashed else R.RUNNING
@@ -351,12 +362,13 @@ def move_real_np(wp, meta, segs, circs, bounds, pose, turn: float, speed: float,
     speed = min(max(float(speed), 0.0), float(wp[R.W_D]))
     x, y = float(pose[0]), float(pose[1])
     h = (pose[2] + turn) % (2 * math.pi)
+    along = pose[2] if R.ORDERS[int(wp[R.W_ORDER])] == "move-first" else h
     pose[2] = h
-    nx, ny = x + speed * math.cos(h), y + speed * math.sin(h)
+    nx, ny = x + speed * math.cos(along), y + speed * math.sin(along)
     if math.hypot(nx - meta[R.M_GOAL_X], ny - meta[R.M_GOAL_Y]) <= wp[R.W_GOAL_R]:
         pose[0], pose[1] = nx, ny
         return R.GOAL
-    crashed, moves = crash_test_np(wp, meta, segs, circs, x, y, nx, ny, h, speed)
+    crashed, moves = crash_test_np(wp, meta, segs, circs, x, y, nx, ny, h, speed, along)
     if moves or not crashed:
         pose[0], pose[1] = nx, ny
     return R.CRASH if crashed else R.RUNNING

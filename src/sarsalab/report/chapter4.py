@@ -18,10 +18,9 @@ import numpy as np
 from sarsalab import criteria
 from sarsalab.criteria import ABOVE
 from sarsalab.experiments.chapter4 import (
-    ANGLE_DEFAULT,
     BLOCK,
     CONTOUR_LEVELS,
-    CRASH_DEFAULT,
+    READINGS,
     TRAINING_ROOM,
     EvalSpec,
     Experiment,
@@ -90,16 +89,16 @@ def collect(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = CRASH_DEFAULT,
-    crash_radius: float = 1.0,
-    angle_coding: str = ANGLE_DEFAULT,
+    **readings,
 ) -> Chapter4Data:
     """Read every run of the experiment from the store (MissingRuns naming the ``sarsalab
     run`` command if any is absent) and compute its evaluations and trajectories from the
-    stored weights."""
-    readings = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
+    stored weights (``readings``: keywords of
+    :data:`sarsalab.experiments.chapter4.READINGS`)."""
     world_readings(**readings)  # checks them, naming the field
-    extra = other_readings(crash_radius, angle_coding)
+    readings = {**READINGS, **readings}
+    crash = readings["crash"]
+    extra = other_readings(**readings)
     configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, **readings)
     out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,

@@ -29,7 +29,7 @@ import numpy as np
 
 from sarsalab import criteria
 from sarsalab.criteria import AT_LEAST, AT_MOST
-from sarsalab.experiments.chapter4 import ANGLE_DEFAULT, CRASH_DEFAULT, world_readings
+from sarsalab.experiments.chapter4 import READINGS, world_readings
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
     Experiment5,
@@ -113,15 +113,14 @@ def collect(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = CRASH_DEFAULT,
-    crash_radius: float = 1.0,
-    angle_coding: str = ANGLE_DEFAULT,
+    **readings,
 ) -> RobotData:
     """Read every runnable run of the experiment from the store (MissingRuns naming the
     ``sarsalab run`` command if any is absent)."""
-    readings = {"crash": crash, "crash_radius": crash_radius, "angle_coding": angle_coding}
+    readings = {**READINGS, **readings}
+    crash = readings["crash"]
     world_readings(**readings)  # checks them, naming the field
-    extra = other_readings(crash_radius, angle_coding)
+    extra = other_readings(**readings)
     configs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed, **readings)
     out = read_runs(
         exp.id, exp.runs, configs, store, runs=runs, trials=trials, base_seed=base_seed,

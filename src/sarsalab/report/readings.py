@@ -1,6 +1,8 @@
-"""The readings of the robot world scored against the thesis (issue 12): the crash test
-and the goal angle's coding, each reading's tables beside the thesis's numbers, and the
-score fixed in ``docs/readings.md`` before any run was looked at.
+"""The readings of the robot world scored against the thesis: issue 12's crash test and
+goal-angle coding (``crash``, ``angle``), and issue 24's screen and final score (``screen``,
+``final``), each with the rule fixed in ``docs/readings.md`` before its runs were looked at.
+
+Issue 12's rule (``crash``, ``angle``):
 
 For every reading the runs are the ordinary stored sweeps (``sarsalab run table4.2 --runs
 3 --crash swept --crash-radius 0.5``, ...); this module reads each reading's reports
@@ -13,6 +15,22 @@ For every reading the runs are the ordinary stored sweeps (``sarsalab run table4
   seeds + ``max(thesis, 1)``;
 * a table's score is the root mean square of its z, a reading's the mean of its tables'
   scores; a table scoring above :data:`CONTRADICTS` is one the reading contradicts.
+
+Issue 24's rule (``screen``, ``final``), the same distance for every table with no term of
+our own spread (docs/readings.md):
+
+* a count of successful robots (tables 4.2, 4.4, 4.5: per rule or sensor), ``z = (our mean
+  count over the seeds - the thesis's) / sqrt(n p (1 - p))``, the thesis's binomial noise
+  over its ``n`` cells (36; the screen's 12, against the thesis's count scaled by 12 / 36),
+  ``p = thesis / 36`` kept within ``[1/36, 35/36]``;
+* an evaluation (tables 4.6-4.9: per row, its goal, crash and time-out counts of 1,000),
+  ``z = (our mean - the thesis's) / sqrt(1000 q (1 - q))``, ``q = thesis / 1000`` kept
+  within ``[1/1000, 999/1000]``;
+* a table's distance is the root mean square of its z (above :data:`CONTRADICTS`: the
+  reading contradicts it); the screen's score is the mean of its two tables' distances;
+  the final score of a candidate is the mean over the seven tables of its distance divided
+  by the median distance of all the candidates scored together on that table, so that each
+  table counts once whatever the size of its noise.
 """
 
 from __future__ import annotations
@@ -23,8 +41,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sarsalab.experiments.chapter4 import READINGS, get_experiment
-from sarsalab.experiments.store import MissingRuns, ResultStore
+from sarsalab.experiments.chapter4 import (
+    ETAS,
+    LEGACY,
+    READINGS,
+    experiment_configs,
+    get_experiment,
+    world_readings,
+)
+from sarsalab.experiments.store import MissingRuns, ResultStore, config_key
 from sarsalab.report import chapter4 as report4
 from sarsalab.report.robot_runs import run_command
 
@@ -209,6 +234,280 @@ def format_readings(res: dict) -> str:
         lines.append(f"{r['reading']:<26}{cells}{score}  {', '.join(r['contradicts']) or '-'}")
     lines += ["", f"best: {res['best'] or 'none complete'}"]
     todo = [c for r in res["readings"] for c in r["missing"]]
+    if todo:
+        lines += ["", "missing runs; make them with:", *(f"  {c}" for c in todo)]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# issue 24: the screen (item 1) and the final score over every table (item 2)
+
+#: the screen's cells: every eta with lambda 0.25 (the thesis's best cell's) and 0.85
+SCREEN_LAMBDAS = (0.25, 0.85)
+SCREEN_TABLES = ("table4.2", "table4.4")
+#: the screen's base: the crash test issue 12 chose, with the coding that scored best of
+#: the ones A.2's sentence allows ("if the robot is facing towards the goal, all the angle
+#: network inputs will be zero"; `literal` switches half of them on)
+SCREEN_BASE = {"crash": "rays", "crash_radius": 1.0, "angle_coding": "branch"}
+#: each reading screened: what it changes from the base
+SCREEN_READINGS = {
+    "base (rays, branch)": {},
+    "moving-rays": {"crash": "moving-rays"},
+    "moving-swept": {"crash": "moving-swept"},
+    "rays r=0.75": {"crash_radius": 0.75},
+    "rays r=0.5": {"crash_radius": 0.5},
+    "move-first": {"turn_order": "move-first"},
+    "range r=20": {"range_r": 20.0},
+    "gradient after": {"gradient": "after"},
+    "centres literal": {"centres": "literal"},
+}
+#: the codings consistent with A.2's sentence (facing the goal: every angle input off)
+TEXT_CODINGS = ("clamped", "branch", "unclamped")
+#: the final score's tables, each counted once
+FINAL_TABLES = ("table4.2", "table4.4", "table4.5", "table4.6", "table4.7", "table4.8",
+                "table4.9")  # fmt: skip
+EVAL_TRIALS = 1000
+
+
+def _binomial_z(ours: float, thesis: float, n: int, of: int) -> dict:
+    """One term: ``ours`` against ``thesis`` (a count of ``of``, compared over ``n`` of them)
+    in units of the thesis's binomial noise."""
+    p = min(max(thesis / of, 1.0 / of), 1.0 - 1.0 / of)
+    expected = thesis * n / of
+    sigma = math.sqrt(n * p * (1.0 - p))
+    return {"ours": ours, "thesis": expected, "sigma": sigma, "z": (ours - expected) / sigma}
+
+
+def thesis_terms(summ: dict) -> list[dict]:
+    """Issue 24's terms of one table's summary: per group of a grid (4.2, 4.4, 4.5) its
+    successful robots of 36, per row of an evaluation (4.6-4.9) its goal, crash and
+    time-out counts of 1,000, each against the thesis in its binomial noise only."""
+    terms = []
+    if summ["kind"] == "grid":
+        for g in summ["groups"]:
+            th = (g.get("thesis") or {}).get("successful")
+            if th is None:
+                continue
+            ours = float(np.mean(g["successful_per_seed"]))
+            terms.append({"what": f"{g['group']} successful",
+                          **_binomial_z(ours, float(th), CELLS, CELLS)})  # fmt: skip
+        return terms
+    for r in summ["rows"]:
+        if not r.get("thesis"):
+            continue
+        where = (f"speed {r['target_speed']:g}" if r.get("target_speed") is not None
+                 else f"{r['max_steps']} steps, T {r['T']:g}")  # fmt: skip
+        for name in ("goal", "crash", "timeout"):
+            ours = float(np.mean([s[name] for s in r["per_seed"]]))
+            terms.append({"what": f"{where}: {name}", **_binomial_z(
+                ours, float(r["thesis"][name]), EVAL_TRIALS, EVAL_TRIALS)})  # fmt: skip
+    return terms
+
+
+def distance(terms: list[dict]) -> float | None:
+    """A table's distance: the root mean square of its terms' z."""
+    return math.sqrt(sum(t["z"] ** 2 for t in terms) / len(terms)) if terms else None
+
+
+def screen_configs(changes: dict, *, runs: int, trials: int, base_seed: int = 0) -> dict:
+    """``{eid: {label: [configs]}}`` of the screen's cells (:data:`SCREEN_LAMBDAS`, every
+    eta) of tables 4.2 and 4.4 for the base readings with ``changes``."""
+    readings = {**SCREEN_BASE, **changes}
+    out = {}
+    for eid in SCREEN_TABLES:
+        exp = get_experiment(eid)
+        cfgs = experiment_configs(exp, runs=runs, trials=trials, base_seed=base_seed,
+                                  **readings)  # fmt: skip
+        out[eid] = {s.label: cfgs[s.label] for s in exp.runs if s.lam in SCREEN_LAMBDAS}
+    return out
+
+
+def score_screen(store: ResultStore, *, runs: int, trials: int, base_seed: int = 0) -> dict:
+    """Every reading of :data:`SCREEN_READINGS` on the screen's cells: per table and rule
+    the successful robots of the 12 cells (mean over the seeds) against the thesis's count
+    scaled by 12 / 36, the table's distance, the screen score (the mean of the two); a
+    reading *passes* when its score is below the base's.  Readings with runs missing give
+    their count of missing runs instead."""
+    rows = []
+    for name, changes in SCREEN_READINGS.items():
+        per_table, missing = {}, 0
+        for eid, by_label in screen_configs(changes, runs=runs, trials=trials,
+                                            base_seed=base_seed).items():  # fmt: skip
+            exp = get_experiment(eid)
+            counts: dict[str, list[int]] = {}
+            for spec in exp.runs:
+                if spec.label not in by_label:
+                    continue
+                got = [store.get(config_key(c)) for c in by_label[spec.label]]
+                missing += sum(g is None for g in got)
+                per_seed = counts.setdefault(spec.group, [0] * runs)
+                for i, g in enumerate(got):
+                    per_seed[i] += bool(g is not None and g.result.get("successful"))
+            thesis = dict((row[0], row[1]) for row in exp.thesis_table)
+            n_cells = len(ETAS) * len(SCREEN_LAMBDAS)
+            terms = [{"what": f"{g} successful", "per_seed": c,
+                      **_binomial_z(float(np.mean(c)), float(thesis[g]), n_cells, CELLS)}
+                     for g, c in counts.items()]  # fmt: skip
+            per_table[eid] = {"terms": terms, "distance": distance(terms)}
+        score = None if missing else float(np.mean([t["distance"] for t in per_table.values()]))
+        rows.append({"reading": name, "changes": changes, "tables": per_table,
+                     "missing": missing, "score": score})  # fmt: skip
+    base = rows[0]["score"]
+    for r in rows:
+        r["passes"] = (None if r["score"] is None or base is None or r is rows[0]
+                       else r["score"] < base)  # fmt: skip
+    return {"which": "screen", "runs": runs, "trials": trials, "base_seed": base_seed,
+            "base": SCREEN_BASE, "lambdas": list(SCREEN_LAMBDAS), "readings": rows}  # fmt: skip
+
+
+def screen_runs(*, runs: int, trials: int, base_seed: int = 0) -> list[dict]:
+    """Every configuration the screen needs (each once)."""
+    unique = {}
+    for changes in SCREEN_READINGS.values():
+        for by_label in screen_configs(changes, runs=runs, trials=trials,
+                                       base_seed=base_seed).values():  # fmt: skip
+            for cs in by_label.values():
+                unique.update((config_key(c), c) for c in cs)
+    return list(unique.values())
+
+
+def format_screen(res: dict) -> str:
+    """The screen's table: per reading each table's successful robots per rule (of the
+    12 cells; the thesis's scaled count in the head), the distances, the score, passes."""
+    lines = [
+        f"screen: {len(ETAS) * len(res['lambdas'])} of 36 cells (every eta, lambda "
+        f"{', '.join(f'{x:g}' for x in res['lambdas'])}), {res['runs']} robot(s) per cell, "
+        f"{res['trials']:,} trials per 30,000-trial run, base {res['base']}; score = mean "
+        "over tables 4.2 and 4.4 of the RMS of (ours - thesis x 12/36) / binomial noise",
+        "",
+    ]
+    head = None
+    for r in res["readings"]:
+        if head is None and r["missing"] == 0:
+            cols = [f"{eid[5:]} {t['what'].split()[0]}" for eid, tab in r["tables"].items()
+                    for t in tab["terms"]]  # fmt: skip
+            thes = [f"{t['thesis']:.1f}" for tab in r["tables"].values() for t in tab["terms"]]
+            head = f"{'reading':<22}" + "".join(f"{c:>15}" for c in cols)
+            lines += [head + f"{'score':>8}  passes",
+                      f"{'(thesis x 12/36)':<22}" + "".join(f"{t:>15}" for t in thes)]  # fmt: skip
+        if r["missing"]:
+            lines.append(f"{r['reading']:<22}  {r['missing']} run(s) missing")
+            continue
+        cells = "".join(f"{np.mean(t['per_seed']):>15.1f}" for tab in r["tables"].values()
+                        for t in tab["terms"])  # fmt: skip
+        ok = "-" if r["passes"] is None else ("yes" if r["passes"] else "no")
+        lines.append(f"{r['reading']:<22}{cells}{r['score']:>8.2f}  {ok}")
+    return "\n".join(lines)
+
+
+def final_candidates(screen: dict) -> dict[str, dict]:
+    """The final score's candidates (docs/readings.md): the codings of
+    :data:`TEXT_CODINGS` crossed with the crash tests (``rays`` r = 1 and every crash
+    reading that passed the screen), plus the screen's base with each other reading that
+    passed, and the base with all of them."""
+    passed = [r for r in screen["readings"] if r.get("passes")]
+    crash_kw = ("crash", "crash_radius")
+    crashes = [{"crash": "rays"}] + [
+        r["changes"] for r in passed if set(r["changes"]) <= set(crash_kw)
+    ]  # fmt: skip
+    others = [r for r in passed if not set(r["changes"]) <= set(crash_kw)]
+    out = {}
+    for crash in crashes:
+        for coding in TEXT_CODINGS:
+            c = {**SCREEN_BASE, **crash, "angle_coding": coding}
+            out[candidate_name(c)] = c
+    for r in others:
+        c = {**SCREEN_BASE, **r["changes"]}
+        out[candidate_name(c)] = c
+    if len(others) > 1:
+        c = dict(SCREEN_BASE)
+        for r in others:
+            c.update(r["changes"])
+        out[candidate_name(c)] = c
+    return out
+
+
+def candidate_name(readings: dict) -> str:
+    """A candidate's readings in a few words: the crash test (with its radius if not 1),
+    the coding, then every other reading that is not the legacy value."""
+    r = {**READINGS, **readings}
+    crash = r["crash"] if r["crash_radius"] == 1.0 else f"{r['crash']} r={r['crash_radius']:g}"
+    parts = [crash, r["angle_coding"]]
+    for k in ("turn_order", "range_r", "centres", "gradient"):
+        if r[k] != LEGACY[k]:
+            v = r[k]
+            parts.append(f"{k.replace('_', ' ')} {v:g}" if isinstance(v, float) else f"{k} {v}")
+    return ", ".join(parts)
+
+
+def candidate_run_commands(readings: dict, *, store: str, runs: int, trials: int,
+                           base_seed: int = 0) -> list[str]:  # fmt: skip
+    """The ``sarsalab run`` commands that store a candidate's runs for the final score
+    (tables 4.2, 4.4 and 4.5; the evaluations need none of their own)."""
+    world_readings(**{**READINGS, **readings})
+    return [run_command(eid, store=store, runs=runs, trials=trials, base_seed=base_seed,
+                        **{**READINGS, **readings})
+            for eid in ("table4.2", "table4.4", "table4.5")]  # fmt: skip
+
+
+def score_final(candidates: dict[str, dict], store: ResultStore, *, runs: int, trials: int,
+                base_seed: int = 0) -> dict:  # fmt: skip
+    """Every candidate scored on :data:`FINAL_TABLES` (the module docstring): per table its
+    terms and distance, the tables it contradicts, and its score, the mean over the tables
+    of its distance over the median distance of the complete candidates on that table;
+    ``best`` is the lowest score.  A candidate with runs missing lists their commands."""
+    rows = []
+    for name, readings in candidates.items():
+        tables, missing = {}, []
+        for eid in FINAL_TABLES:
+            exp = get_experiment(eid)
+            try:
+                data = report4.collect(exp, store, runs=runs, trials=trials,
+                                       base_seed=base_seed, **readings)  # fmt: skip
+            except MissingRuns:
+                missing = candidate_run_commands(readings, store=str(store.path), runs=runs,
+                                                 trials=trials, base_seed=base_seed)  # fmt: skip
+                break
+            terms = thesis_terms(report4.summary(exp, data))
+            tables[eid] = {"terms": terms, "distance": distance(terms)}
+        rows.append({"candidate": name, "readings": readings, "tables": tables,
+                     "missing": missing})  # fmt: skip
+    done = [r for r in rows if not r["missing"]]
+    medians = {eid: float(np.median([r["tables"][eid]["distance"] for r in done]))
+               for eid in FINAL_TABLES} if done else {}  # fmt: skip
+    for r in rows:
+        far = [e for e, t in r["tables"].items() if (t["distance"] or 0.0) > CONTRADICTS]
+        r["contradicts"] = far
+        r["score"] = (float(np.mean([r["tables"][e]["distance"] / medians[e]
+                                     for e in FINAL_TABLES if medians[e] > 0]))
+                      if not r["missing"] else None)  # fmt: skip
+    best = min(done, key=lambda r: r["score"])["candidate"] if done else None
+    return {"which": "final", "runs": runs, "trials": trials, "base_seed": base_seed,
+            "tables": list(FINAL_TABLES), "medians": medians, "contradicts_above": CONTRADICTS,
+            "candidates": rows, "best": best}  # fmt: skip
+
+
+def format_final(res: dict) -> str:
+    """The final table: per candidate each table's distance, the score, what it
+    contradicts; then the commands of the missing runs."""
+    tabs = res["tables"]
+    lines = [
+        f"final score, {res['runs']} robot(s) per cell, {res['trials']:,} trials per "
+        f"30,000-trial run, base seed {res['base_seed']}: per table the RMS of (ours - "
+        "thesis) / binomial noise; score = mean over the tables of distance / the "
+        "candidates' median distance (docs/readings.md); lower is closer",
+        "",
+        f"{'candidate':<34}" + "".join(f"{t[5:]:>8}" for t in tabs) + f"{'score':>8}  contradicts",
+    ]
+    for r in res["candidates"]:
+        if r["missing"]:
+            lines.append(f"{r['candidate']:<34}  runs missing")
+            continue
+        cells = "".join(f"{r['tables'][t]['distance']:>8.2f}" for t in tabs)
+        lines.append(f"{r['candidate']:<34}{cells}{r['score']:>8.3f}  "
+                     f"{', '.join(c[5:] for c in r['contradicts']) or '-'}")  # fmt: skip
+    lines += ["", f"best: {res['best'] or 'none complete'}"]
+    todo = [c for r in res["candidates"] for c in r["missing"]]
     if todo:
         lines += ["", "missing runs; make them with:", *(f"  {c}" for c in todo)]
     return "\n".join(lines)

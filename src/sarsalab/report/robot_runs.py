@@ -32,8 +32,6 @@ import numpy as np
 
 from sarsalab.experiments import scales
 from sarsalab.experiments.chapter4 import (
-    ANGLE_DEFAULT,
-    CRASH_DEFAULT,
     ETAS,
     LAMBDAS,
     READINGS,
@@ -168,7 +166,8 @@ class RobotData:
     base_seed: int
     crash: str
     seeds: list[int]
-    #: the world's other readings when they are not the default: crash_radius, angle_coding
+    #: the other readings (besides the crash test) where they are not the default
+    #: (:data:`sarsalab.experiments.chapter4.READINGS`)
     readings: dict = field(default_factory=dict)
 
     @property
@@ -190,32 +189,37 @@ def run_command(
     runs: int,
     trials: int,
     base_seed: int = 0,
-    crash: str = CRASH_DEFAULT,
-    crash_radius: float = 1.0,
-    angle_coding: str = ANGLE_DEFAULT,
+    **readings,
 ) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.scales.run_command`)."""
-    opts = {"runs": runs, "trials": trials, "crash": crash, "crash_radius": crash_radius,
-            "angle_coding": angle_coding, "seed": base_seed}  # fmt: skip
+    """The ``sarsalab run`` command that stores exactly these runs (``readings``: keywords
+    of :data:`sarsalab.experiments.chapter4.READINGS`;
+    :func:`sarsalab.experiments.scales.run_command`)."""
+    opts = {"runs": runs, "trials": trials, **READINGS, **readings, "seed": base_seed}
     return scales.run_command(eid, SCALES, "trials", opts, store=store, readings=READINGS)
 
 
-def other_readings(crash_radius: float, angle_coding: str) -> dict:
+def other_readings(**readings) -> dict:
     """The readings besides the crash test that are not today's defaults
     (:data:`sarsalab.experiments.chapter4.READINGS`): what a report names, and the options
     its commands need."""
-    given = {"crash_radius": crash_radius, "angle_coding": angle_coding}
-    return {k: v for k, v in given.items() if v != READINGS[k]}
+    return {k: v for k, v in readings.items() if k != "crash" and v != READINGS[k]}
+
+
+#: how a reading is named in a report's words
+_READING_WORDS = {"crash_radius": "radius", "angle_coding": "angle coding",
+                  "turn_order": "order", "range_r": "range r", "centres": "centres",
+                  "gradient": "gradient"}  # fmt: skip
 
 
 def readings_text(crash: str, readings: dict) -> str:
-    """``crash test C`` with the radius and the angle coding when not the default."""
+    """``crash test C`` with the radius and the other readings when not the default."""
     text = f"crash test {crash}"
     if "crash_radius" in readings:
         text += f" (radius {readings['crash_radius']:g})"
-    if "angle_coding" in readings:
-        text += f", angle coding {readings['angle_coding']}"
+    for k, words in _READING_WORDS.items():
+        if k != "crash_radius" and k in readings:
+            v = readings[k]
+            text += f", {words} {v:g}" if isinstance(v, float) else f", {words} {v}"
     return text
 
 
@@ -242,8 +246,8 @@ def read_runs(
     if missing:
         extra = readings or {}
         cmd = run_command(
-            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed, crash=crash,
-            **extra,
+            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed,
+            **{**extra, "crash": crash},
         )  # fmt: skip
         raise MissingRuns(
             f"the store {store.path} lacks {missing} of the {total} run(s) of {eid} at "

@@ -32,8 +32,11 @@ The ROOMS stream (id 0) alone is drawn, in this order:
    circle of radius 0, so no obstacle covers it.
 2. For each of ``n_obstacles`` obstacles: a centre uniform in
    ``[r_max + gap, size - r_max - gap]`` per axis (so the bounding circle stays ``gap``
-   inside the walls); ``r_allowed = min(r_max, min_n (d_n - r_n - gap))`` over the goal
-   and the circles placed so far; if ``r_allowed < r_min`` the centre is drawn again;
+   inside the walls; ``RobotWorld.centres`` ``inside``, the default; ``literal`` reads
+   A.2.1's "[d_size - 2(r_max + d_gap)] + d_gap" as printed, ``[gap, size - 2 r_max -
+   gap]``, [2, 28] in the training room, where an obstacle may cross the lower walls);
+   ``r_allowed = min(r_max, min_n (d_n - r_n - gap))`` over the goal and the circles
+   placed so far; if ``r_allowed < r_min`` the centre is drawn again;
    otherwise the radius is uniform in ``[r_min, r_allowed]``.  Polygon worlds then draw
    the vertices: ``theta_0 ~ U[0, pi]``, ``theta_{n+1} = theta_n + U(0, 2 pi / 3)``, stop
    at 4 vertices or when ``theta_n`` passes ``theta_0 + 2 pi`` (that vertex is dropped;
@@ -76,8 +79,9 @@ Each value ``x`` feeds ``N`` units ``i_n = 1 / (1 + exp(w (x - b_n)))``, ``w = 4
 ``w b_n = 2 (2n - 1)`` whatever ``N`` and ``r``, every value costs one ``exp``:
 ``exp(w (x - b_n)) = exp(w x) exp(-2 (2n - 1))``.  The 26 inputs, in order:
 
-* ``inputs[0:15]``: the five ranges (N = 3, r = 8), sensor by sensor (-30 deg first),
-  units ``n = 1, 2, 3`` of each;
+* ``inputs[0:15]``: the five ranges (N = 3, r = 8: ``RobotWorld.range_r``, ``wp[W_RANGE_R]``;
+  section 4.2's "sensitive to ranges of around half the width of the room" would be about
+  20), sensor by sensor (-30 deg first), units ``n = 1, 2, 3`` of each;
 * ``inputs[15:20]``: the goal distance (N = 5, r = 25);
 * ``inputs[20:23]``: the left half of the angle, fed ``u_left`` (N = 3, r = pi);
 * ``inputs[23:26]``: the right half, fed ``u_right``.
@@ -106,10 +110,14 @@ Dynamics (one step)
 -------------------
 Actions ``a = 3 m + k``: ``k = 0`` turns +15 degrees (left), ``k = 1`` keeps the heading,
 ``k = 2`` turns -15 degrees (right); ``m = 0`` then moves ``d`` = 0.9 along the new heading,
-``m = 1`` stays.  Action 4 (stay, no turn) is never useful.  ``JUMP`` (6, optional) puts
-the robot on a free place (the start rule, drawn from the EVENTS stream), heading kept.
+``m = 1`` stays.  A.2 does not say which comes first: ``RobotWorld.turn_order`` ``turn-first``
+(the default, NOTES.md's) turns and then moves along the new heading, ``move-first``
+moves along the old heading and then turns (the crash and goal tests are made at the end
+of the step either way, the forward test along the direction moved).  Action 4 (stay, no
+turn) is never useful.  ``JUMP`` (6, optional) puts the robot on a free place (the start
+rule, drawn from the EVENTS stream), heading kept.
 
-1. Turn, then compute the end position.
+1. Turn, then compute the end position (move-first: the end position along the old heading).
 2. Goal test first: an end position within ``W_GOAL_R`` (1) of the goal, distance ``<=``,
    is GOAL and the robot moves there.
 3. Crash test, ``W_CRASH`` (A.2: "crashed if within 1 unit of an obstacle"; section 4.2: a
@@ -117,12 +125,12 @@ the robot on a free place (the start rule, drawn from the EVENTS stream), headin
    made is not said, so ``RobotWorld.crash`` names the readings), radius ``W_CRASH_R``
    (``RobotWorld.crash_radius``, 1 by default):
 
-   * forward (default): a forward move crashes when the range straight ahead along the
-     new heading is less than ``d + W_CRASH_R`` (1.9).  The robot then does *not* move
-     (it keeps its new heading): it stops short of what it would have run into, so the
-     crash payoff is taken where it stood.  Turning or staying never crashes, and since a
-     move is always shorter than the free range ahead, the robot never enters an obstacle
-     or leaves the room.
+   * forward (NOTES.md's, the default before issue 12): a forward move crashes when the
+     range straight ahead along the new heading is less than ``d + W_CRASH_R`` (1.9).
+     The robot then does *not* move (it keeps its new heading): it stops short of what it
+     would have run into, so the crash payoff is taken where it stood.  Turning or staying
+     never crashes, and since a move is always shorter than the free range ahead, the
+     robot never enters an obstacle or leaves the room.
    * proximity: any end position whose clearance (distance to the nearest edge, circle or
      wall) is less than ``W_CRASH_R`` is a crash, whatever the action (side-swipes count);
      the robot moves to the end position and the payoff is taken there.
@@ -136,6 +144,8 @@ the robot on a free place (the start rule, drawn from the EVENTS stream), headin
      less than ``W_CRASH_R`` is a crash (so a turn on the spot towards a wall 0.9 ahead
      crashes: the "wall beside the robot that has fallen behind its forward sensor arc"
      of section 4.4.5).  The robot moves there.
+   * moving-rays, moving-swept (issue 24): rays and swept for a step that moves forward;
+     a turn or a stay on the spot (and a jump) never crashes.
 
 4. Otherwise the robot moves and the outcome is RUNNING.  TIMEOUT is the caller's
    decision (``max_steps``, 200).

@@ -30,9 +30,12 @@ from sarsalab.envs.robot.layout import (
     ANGLE_N,
     ANGLE_R,
     ANGLE_UNCLAMPED,
+    CENTRES_LITERAL,
     CIRCLES,
     CRASH,
     CRASH_FORWARD,
+    CRASH_MOVING_RAYS,
+    CRASH_MOVING_SWEPT,
     CRASH_OBSTACLES,
     CRASH_PROXIMITY,
     CRASH_RAYS,
@@ -54,6 +57,7 @@ from sarsalab.envs.robot.layout import (
     M_NSTARTS,
     M_STARTS,
     N_RANGES,
+    ORDER_MOVE_FIRST,
     R_GOAL_ANGLE,
     R_GOAL_DIST,
     RANGE_ANGLES,
@@ -63,6 +67,7 @@ from sarsalab.envs.robot.layout import (
     TIMEOUT,
     TURN,
     TURN_MAX,
+    W_CENTRES,
     W_CODING,
     W_CRASH,
     W_CRASH_R,
@@ -72,6 +77,8 @@ from sarsalab.envs.robot.layout import (
     W_GOAL_R,
     W_KIND,
     W_NOBST,
+    W_ORDER,
+    W_RANGE_R,
     W_RMAX,
     W_RMIN,
     W_SIZE,
@@ -81,7 +88,8 @@ from sarsalab.envs.robot.layout import (
 _RANGE_COS = np.cos(RANGE_ANGLES)
 _RANGE_SIN = np.sin(RANGE_ANGLES)
 # coarse coding: w = 4N/r for each value; exp(-w b_n) = exp(-2 (2n - 1)) whatever N and r
-_W_RANGE = 4.0 * RANGE_N / RANGE_R
+# (the ranges' r is the world's, wp[W_RANGE_R]; A.2's r = 8 gives encode's default)
+_W_RANGE_A2 = 4.0 * RANGE_N / RANGE_R
 _W_GOAL = 4.0 * GOAL_N / GOAL_R
 _W_ANGLE = 4.0 * ANGLE_N / ANGLE_R
 _C1, _C2, _C3, _C4, _C5 = (math.exp(-2.0 * (2 * n - 1)) for n in range(1, 6))
@@ -407,8 +415,10 @@ def generate_room(world, rng, body):
     meta[M_GOAL_Y] = gy
     meta[M_GOAL0_X] = gx
     meta[M_GOAL0_Y] = gy
-    lo = rmax + gap
-    span = size - 2.0 * lo
+    # obstacle centres per axis: "inside" [r_max + gap, size - r_max - gap]; "literal"
+    # (A.2.1 as printed) [gap, size - 2 (r_max + gap) + gap]; the same span either way
+    span = size - 2.0 * (rmax + gap)
+    lo = gap if wp[W_CENTRES] == CENTRES_LITERAL else rmax + gap
     nb = 0
     ns = 0
     ng = 0
@@ -555,13 +565,13 @@ def _angle_halves(psi, coding):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def encode(raw, inputs, coding):
+def encode(raw, inputs, coding, w_range=_W_RANGE_A2):
     """Coarse-code ``raw[7]`` into ``inputs[26]`` (eqs. A.4-A.6, NOTES.md reading: units
     ``1 / (1 + exp(w (x - b_n)))`` come on as the value gets small; order in the package
-    docstring), the goal angle by ``coding`` (an ANGLE_CODINGS index).  One exp per
-    value."""
+    docstring), the goal angle by ``coding`` (an ANGLE_CODINGS index), the ranges with
+    ``w_range`` = 4 N / r (A.2's r = 8: 1.5).  One exp per value."""
     for i in range(N_RANGES):
-        _units3(raw[i], _W_RANGE, inputs, 3 * i)
+        _units3(raw[i], w_range, inputs, 3 * i)
     e = math.exp(min(_W_GOAL * raw[R_GOAL_DIST], _EXP_MAX))
     inputs[15] = 1.0 / (1.0 + e * _C1)
     inputs[16] = 1.0 / (1.0 + e * _C2)
@@ -578,7 +588,8 @@ def observe(world, body, inputs):
     """sense + encode: ``body.raw`` and the 26 ``inputs`` at ``body.pose``."""
     pose = body.pose
     sense(world, pose[0], pose[1], pose[2], body.raw)
-    encode(body.raw, inputs, int(world.wp[W_CODING]))
+    wp = world.wp
+    encode(body.raw, inputs, int(wp[W_CODING]), (4.0 * RANGE_N) / wp[W_RANGE_R])
 
 
 # --------------------------------------------------------------------------------------------
@@ -604,18 +615,19 @@ def _rays_under(world, x, y, heading, radius):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _land(world, pose, x, y, nx, ny, ahead):
-    """The end of a step from ``(x, y)`` to ``(nx, ny)``, the heading ``pose[2]`` already
-    set: the goal test, then the crash test of ``wp[W_CRASH]`` with radius
-    ``wp[W_CRASH_R]`` (the package docstring); writes the position that results.
+def _land(world, pose, x, y, nx, ny, ahead, mh):
+    """The end of a step from ``(x, y)`` to ``(nx, ny)`` along the heading ``mh``, the new
+    heading ``pose[2]`` already set: the goal test, then the crash test of ``wp[W_CRASH]``
+    with radius ``wp[W_CRASH_R]`` (the package docstring); writes the position that results.
 
     forward: only a move (``ahead``, the distance moved, positive) crashes, when the range
-    along ``pose[2]`` from ``(x, y)`` is less than ``ahead + radius``; the robot keeps its
+    along ``mh`` from ``(x, y)`` is less than ``ahead + radius``; the robot keeps its
     place.  The other readings move the robot to ``(nx, ny)`` and test it there:
     proximity, its clearance (walls included) under the radius; obstacles, its distance to
     an obstacle under the radius or the room left; swept, the move segment's distance to
     an obstacle under the radius or the room left; rays, one of the five range rays at the
-    new pose under the radius."""
+    new pose under the radius; moving-rays and moving-swept, rays and swept for a step that
+    moves (``ahead > 0``), none for one that does not."""
     wp = world.wp
     meta = world.meta
     segs = world.segs
@@ -632,8 +644,7 @@ def _land(world, pose, x, y, nx, ny, ahead):
     radius = wp[W_CRASH_R]
     if mode == CRASH_FORWARD:
         if ahead > 0.0:
-            h = pose[2]
-            if ray(size, meta, segs, circs, x, y, math.cos(h), math.sin(h)) < ahead + radius:
+            if ray(size, meta, segs, circs, x, y, math.cos(mh), math.sin(mh)) < ahead + radius:
                 return CRASH
         pose[0] = nx
         pose[1] = ny
@@ -643,6 +654,10 @@ def _land(world, pose, x, y, nx, ny, ahead):
     if mode == CRASH_PROXIMITY:
         crashed = clearance(size, meta, segs, circs, nx, ny) < radius
     elif mode == CRASH_RAYS:
+        crashed = _rays_under(world, nx, ny, pose[2], radius)
+    elif ahead == 0.0 and (mode == CRASH_MOVING_RAYS or mode == CRASH_MOVING_SWEPT):
+        crashed = False  # a turn or a stay on the spot (or a jump) never crashes
+    elif mode == CRASH_MOVING_RAYS:
         crashed = _rays_under(world, nx, ny, pose[2], radius)
     elif nx < 0.0 or nx > size or ny < 0.0 or ny > size:
         crashed = True  # obstacles, swept: the walls count when the robot leaves the room
@@ -655,17 +670,19 @@ def _land(world, pose, x, y, nx, ny, ahead):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _turn_and_go(world, pose, turn, speed):
-    """Turn by ``turn``, then move ``speed`` (both already in range)."""
+    """Turn by ``turn`` and move ``speed`` (both already in range): the move goes along the
+    new heading (``wp[W_ORDER]`` turn-first) or the old one (move-first)."""
     x = pose[0]
     y = pose[1]
     h = _wrap_angle(pose[2] + turn)
+    mh = pose[2] if world.wp[W_ORDER] == ORDER_MOVE_FIRST else h
     pose[2] = h
     nx = x
     ny = y
     if speed > 0.0:
-        nx = x + speed * math.cos(h)
-        ny = y + speed * math.sin(h)
-    return _land(world, pose, x, y, nx, ny, speed)
+        nx = x + speed * math.cos(mh)
+        ny = y + speed * math.sin(mh)
+    return _land(world, pose, x, y, nx, ny, speed, mh)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -684,7 +701,7 @@ def move(world, body, action, rng):
         ny = pose[1]
         pose[0] = x
         pose[1] = y
-        return _land(world, pose, x, y, nx, ny, 0.0)
+        return _land(world, pose, x, y, nx, ny, 0.0, pose[2])
     speed = world.wp[W_D] if action < 3 else 0.0
     return _turn_and_go(world, pose, TURN * (1 - action % 3), speed)
 

@@ -41,8 +41,11 @@ TURN_MAX = TURN  # real-valued steering: the angle lies in [-TURN_MAX, TURN_MAX]
 RUNNING, GOAL, CRASH, TIMEOUT = 0, 1, 2, 3
 OUTCOME_NAMES = ("running", "goal", "crash", "timeout")
 CRASH_FORWARD, CRASH_PROXIMITY, CRASH_OBSTACLES, CRASH_SWEPT, CRASH_RAYS = 0, 1, 2, 3, 4
+#: issue 24: ``rays`` and ``swept`` applied only to steps that move (a turn or a stay on
+#: the spot never crashes)
+CRASH_MOVING_RAYS, CRASH_MOVING_SWEPT = 5, 6
 #: the readings of "crashed if within 1 unit of an obstacle" (A.2; the package docstring)
-CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays")
+CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays", "moving-rays", "moving-swept")
 #: the default crash test, chosen by the scored experiment of docs/readings.md (issue 12):
 #: of the nine readings run at table 4.2's scale, "rays" came closest to the thesis's
 #: tables 4.2, 4.6, 4.8 and 4.9 (docs/reproduction.md)
@@ -60,12 +63,27 @@ ANGLE_DEFAULT = "literal"
 #: the angle coding of every run and file made before issue 12 (NOTES.md's clamped halves;
 #: a world dict without an ``angle_coding`` entry was made with it)
 ANGLE_LEGACY = "clamped"
+#: the order of the turn and the move within one action (A.2 does not say; issue 24):
+#: turn, then move along the new heading (NOTES.md's, every run before issue 24), or move
+#: along the old heading, then turn
+ORDER_TURN_FIRST, ORDER_MOVE_FIRST = 0, 1
+ORDERS = ("turn-first", "move-first")
+ORDER_DEFAULT = "turn-first"
+#: where an obstacle's centre is drawn (A.2.1's range "[d_size - 2(r_max + d_gap)] +
+#: d_gap"; issue 24): NOTES.md's "inside", uniform in [r_max + gap, size - r_max - gap] so
+#: that the bounding circle stays gap inside the walls (every run before issue 24), or the
+#: formula as printed, "literal", uniform in [gap, size - 2 r_max - gap] ([2, 28] in the
+#: training room, so obstacles may cross the walls on the low side)
+CENTRES_INSIDE, CENTRES_LITERAL = 0, 1
+CENTRE_RANGES = ("inside", "literal")
+CENTRES_DEFAULT = "inside"
 TRAINING, CIRCLES, BIG, FIXED = 0, 1, 2, 3
 KINDS = ("training", "circles", "big", "file")
 TASK_DISCRETE, TASK_STEERING, TASK_VECTOR = 0, 1, 2
 TASKS = ("discrete", "steering", "vector")
 
-# coarse coding (A.4-A.6): N units per value over the range r
+# coarse coding (A.4-A.6): N units per value over the range r (the ranges' r is a reading
+# of the world, W_RANGE_R: A.2 gives 8, section 4.2 "around half the width of the room")
 RANGE_N, RANGE_R = 3, 8.0
 GOAL_N, GOAL_R = 5, 25.0
 ANGLE_N, ANGLE_R = 3, math.pi
@@ -90,7 +108,10 @@ W_MAXSTEPS = 13
 W_TRIES = 14
 W_TASK = 15  # TASKS index (appended: the indices before it keep chapter 4's meaning)
 W_CODING = 16  # ANGLE_CODINGS index
-WP_LEN = 17
+W_ORDER = 17  # ORDERS index (issue 24; appended, as the indices below)
+W_RANGE_R = 18  # the range sensors' coding range r (A.2: 8)
+W_CENTRES = 19  # CENTRE_RANGES index
+WP_LEN = 20
 
 D_MOVE = 0.9  # A.2.2
 GOAL_RADIUS = 1.0

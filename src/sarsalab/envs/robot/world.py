@@ -13,6 +13,8 @@ from sarsalab.envs.robot.layout import (
     ANGLE_CODINGS,
     ANGLE_DEFAULT,
     ANGLE_LEGACY,
+    CENTRE_RANGES,
+    CENTRES_DEFAULT,
     CRASH_DEFAULT,
     CRASH_LEGACY,
     CRASH_MODES,
@@ -33,8 +35,12 @@ from sarsalab.envs.robot.layout import (
     MAX_OBSTACLES,
     MAX_TRIES,
     N_MOVES,
+    ORDER_DEFAULT,
+    ORDERS,
+    RANGE_R,
     TASKS,
     TURN_MAX,
+    W_CENTRES,
     W_CODING,
     W_CRASH,
     W_CRASH_R,
@@ -47,6 +53,8 @@ from sarsalab.envs.robot.layout import (
     W_MAXSTEPS,
     W_NOBST,
     W_NSTARTS,
+    W_ORDER,
+    W_RANGE_R,
     W_RMAX,
     W_RMIN,
     W_SIZE,
@@ -108,6 +116,14 @@ class RobotWorld:
     ``angle_coding`` to :data:`ANGLE_DEFAULT`, the readings that the scored experiments of
     docs/readings.md and docs/reproduction.md chose.  Files and stored runs made
     before these options existed load as they were made (:meth:`from_dict`).
+
+    Issue 24's readings: ``turn_order`` (:data:`ORDERS`), whether an action turns before it
+    moves (``turn-first``, NOTES.md's) or moves along the old heading and then turns;
+    ``range_r``, the range sensors' coding range r of eqs. A.5-A.6 (A.2: 8; section 4.2
+    says the coding is "sensitive to ranges of around half the width of the room");
+    ``centres`` (:data:`CENTRE_RANGES`), the obstacle centres' range (NOTES.md's
+    ``inside`` or A.2.1's formula as printed, ``literal``).  Their defaults are the values
+    every earlier run was made with.
     """
 
     kind: str = "training"
@@ -124,6 +140,9 @@ class RobotWorld:
     task: str = "discrete"
     crash_radius: float = CRASH_RADIUS
     angle_coding: str = ANGLE_DEFAULT
+    turn_order: str = ORDER_DEFAULT
+    range_r: float = RANGE_R
+    centres: str = CENTRES_DEFAULT
     _room: object = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -131,6 +150,9 @@ class RobotWorld:
         check_choice("kind", self.kind, KINDS, "world kinds")
         check_choice("crash", self.crash, CRASH_MODES, "crash modes")
         check_choice("angle_coding", self.angle_coding, ANGLE_CODINGS, "angle codings")
+        check_choice("turn_order", self.turn_order, ORDERS, "turn orders")
+        check_choice("centres", self.centres, CENTRE_RANGES, "centre ranges")
+        set_(self, "range_r", check_range("range_r", self.range_r, 1.0, 100.0))
         set_(self, "crash_radius", check_range("crash_radius", self.crash_radius, 0.0, 5.0,
                                                lo_open=True))  # fmt: skip
         check_choice("task", self.task, TASKS, "tasks")
@@ -239,6 +261,9 @@ class RobotWorld:
         wp[W_TRIES] = MAX_TRIES
         wp[W_TASK] = TASKS.index(self.task)
         wp[W_CODING] = ANGLE_CODINGS.index(self.angle_coding)
+        wp[W_ORDER] = ORDERS.index(self.turn_order)
+        wp[W_RANGE_R] = self.range_r
+        wp[W_CENTRES] = CENTRE_RANGES.index(self.centres)
         return wp
 
     def arrays(self) -> World:
