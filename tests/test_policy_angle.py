@@ -311,8 +311,8 @@ def test_figure_panels_and_bars():
     panels = fig.axes[:4]  # normal all; damaged all, psi >= 0, psi < 0; then the count axes
     assert len(fig.axes) == 8
     titles = [ax.get_title() for ax in panels]
-    assert titles[0].startswith("normal: all readings")
-    assert titles[1].startswith("damaged: all readings")
+    assert titles[0].startswith("normal, all readings")
+    assert titles[1].startswith("damaged, all readings")
     assert "ψ ≥ 0" in titles[2] and "ψ < 0" in titles[3]
     assert sum("ψ < 0" in t for t in titles) == 1
     for ax, sub in zip(panels, [norm["subsets"]["all"], *dam["subsets"].values()], strict=True):

@@ -423,11 +423,12 @@ def angle_policy(
 #: the stay actions lighter and hatched
 _TURN_COLOURS = ("#1f77b4", "#7f7f7f", "#ff7f0e")
 _STAY_COLOURS = ("#aec7e8", "#c7c7c7", "#ffbb78")
-_RIGHT_SHADE = "#fbe9e7"
+_LEFT_SHADE = "#d6e6f4"
+_RIGHT_SHADE = "#fde3cc"
 _SUBSET_TITLES = {
     "all": "all readings",
-    "reading_nonneg": "readings ψ ≥ 0 (ψ* = ψ)",
-    "reading_neg": "readings ψ < 0 (ψ* = ψ + 2π)",
+    "reading_nonneg": "ψ ≥ 0 (ψ* = ψ)",
+    "reading_neg": "ψ < 0 (ψ* = ψ + 2π)",
 }
 
 
@@ -457,11 +458,12 @@ def policy_angle_figure(
     readings ``psi >= 0`` and ``psi < 0``, in a grid of ``ncols`` columns.  Each panel
     stacks, per bin, the shares of the actions (turn left blue, straight grey, right
     orange; the stay actions lighter and hatched, moving ones solid), with the bin's sample
-    count on the right axis (grey line) and ``psi*`` in ``(pi, 2 pi)``, the goal on the
-    right, shaded; a damaged result's "all readings" panel adds the share of readings
-    ``psi < 0`` (dashed black), which is where the damaged sensor codes the goal outside
-    the range its coding was designed for.  ``title`` defaults to one naming the source of
-    the samples.
+    count on the right axis (dark line) and, in a strip above the bars, ``psi*`` in
+    ``(0, pi)`` (the goal on the left) and ``(pi, 2 pi)`` (on the right); a damaged
+    result's "all readings" panel adds the share of readings ``psi < 0`` (dashed black),
+    where the damaged sensor codes the goal outside the range its coding was designed for
+    (mostly, not only, the goal on the right: the module docstring).  ``title`` defaults
+    to one naming the source of the samples.
 
     Returns the figure; ``fig.axes[i]`` for ``i`` below the number of panels is panel
     ``i`` (its ``containers`` the bar stacks, one per action), the count axes follow.
@@ -485,7 +487,6 @@ def policy_angle_figure(
         acts = np.asarray(sub["actions"], dtype=float).reshape(len(count), -1)
         with np.errstate(invalid="ignore", divide="ignore"):
             shares = np.where(count[:, None] > 0, acts / np.maximum(count[:, None], 1), 0.0)
-        ax.axvspan(180.0, 360.0, color=_RIGHT_SHADE, zorder=0, linewidth=0)
         bottom = np.zeros(len(count))
         for a, name in enumerate(res["action_names"]):
             k, m = a % 3, a // 3
@@ -498,28 +499,34 @@ def policy_angle_figure(
             centres = np.asarray(res["bin_centres_deg"], dtype=float)
             ax.plot(centres, _floats(res["reading_neg_share"]), color="black", linestyle="--",
                     marker=".", linewidth=1.2, zorder=4, gid="reading_neg_share")  # fmt: skip
-        twin = ax.twinx()
-        twin.step(edges, np.append(count, count[-1]), where="post", color="0.35",
-                  linewidth=1.0, gid="count")  # fmt: skip
-        twin.set_ylim(0, max(1.0, 1.1 * float(count.max(initial=0))))
-        twin.set_ylabel("samples per bin", color="0.35", fontsize="small")
-        twin.tick_params(axis="y", colors="0.35", labelsize="small")
+        # the sides above the bars: psi* in (0, pi) the goal on the left, (pi, 2 pi) the right
+        for lo, hi, colour, text in (
+            (0.0, 180.0, _LEFT_SHADE, "goal to the left"),
+            (180.0, 360.0, _RIGHT_SHADE, "goal to the right"),
+        ):
+            ax.fill_between([lo, hi], 1.015, 1.085, color=colour, linewidth=0, gid=text)
+            ax.text(0.5 * (lo + hi), 1.05, text, ha="center", va="center", fontsize="x-small")
+        twin = ax.twinx()  # drawn over the bars
+        twin.step(edges, np.append(count, count[-1]), where="post", color="0.1",
+                  linewidth=1.1, gid="count")  # fmt: skip
+        twin.set_ylim(0, max(1.0, 1.1 * float(count.max(initial=0))) * 1.085)
+        twin.set_ylabel("samples per bin (line)", color="0.1", fontsize="small")
+        twin.tick_params(axis="y", labelsize="small")
         ax.set_xlim(0.0, 360.0)
-        ax.set_ylim(0.0, 1.0)
+        ax.set_ylim(0.0, 1.085)
+        ax.set_yticks(np.linspace(0.0, 1.0, 6))
         ax.set_xticks(np.arange(0, 361, 45))
         ax.set_xlabel("true goal angle ψ* (degrees; 90 left, 180 behind, 270 right)")
         ax.set_ylabel("share of greedy actions")
-        ax.set_zorder(twin.get_zorder() + 1)
-        ax.patch.set_visible(False)
         total = sub["total"]
-        set_title(ax, f"{label}: {_SUBSET_TITLES[key]}, n = {total['count']}")
+        set_title(ax, f"{label}, {_SUBSET_TITLES[key]}: n = {total['count']}")
     handles: list[Any] = [
         Patch(facecolor=(_TURN_COLOURS if a // 3 == 0 else _STAY_COLOURS)[a % 3],
               hatch=None if a // 3 == 0 else "//", edgecolor="white", label=name)
         for a, name in enumerate(action_names(n_actions))
     ]  # fmt: skip
-    handles.append(Patch(facecolor=_RIGHT_SHADE, label="goal to the right, ψ* in (π, 2π)"))
-    handles.append(Line2D([], [], color="0.35", linewidth=1.0, label="samples per bin"))
+    handles.append(Line2D([], [], color="0.1", linewidth=1.1,
+                          label="samples per bin (right axis)"))  # fmt: skip
     if any("reading_neg_share" in res for _, res in items):
         handles.append(Line2D([], [], color="black", linestyle="--", marker=".",
                               label="share of readings ψ < 0 (damaged sensor)"))  # fmt: skip
