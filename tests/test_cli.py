@@ -49,6 +49,33 @@ def test_bad_input_exits_nonzero_naming_the_problem(args, needle, tmp_path, caps
     assert needle in err, err
 
 
+@pytest.mark.parametrize(
+    ("args", "abbreviated"),
+    [
+        (["--vers", "list"], "--vers"),
+        (["run", "fig2.2", "--scal", "quick"], "--scal"),
+        (["report", "fig2.2", "--scale", "quick", "--ht"], "--ht"),
+        (["readings", "crash", "--ru", "3"], "--ru"),
+        (["readings", "final", "--final", "2"], "--final"),
+        (["bench", "robot", "--python", "50"], "--python"),
+        (["train", "robot", "--learn", "ahc"], "--learn"),
+        (["evaluate", "robot.npz", "--room", "empty"], "--room"),
+        (["show", "robot.npz", "--start", "2"], "--start"),
+        (["list", "--js"], "--js"),
+    ],
+)
+def test_abbreviated_options_are_refused(args, abbreviated, tmp_path, capsys, monkeypatch):
+    """No option is matched by a prefix (argparse's allow_abbrev is off in every parser): an
+    abbreviation is an unknown option, exit code 2, before any work.  (`readings crash
+    --run` was once read as `--runs`.)"""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    assert e.value.code == 2
+    assert f"unrecognized arguments: {abbreviated}" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
 def test_bad_track_file(tmp_path, capsys):
     """A track with an unknown cell is refused with its line and column."""
     bad = tmp_path / "bad.txt"

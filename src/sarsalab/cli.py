@@ -9,6 +9,7 @@ names, out-of-range parameters, bad files) print one line naming the problem and
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import shlex
@@ -1469,13 +1470,21 @@ def _add_readings(p, prefix: str, default: str | None = None, *, learner: bool =
 def build_parser() -> argparse.ArgumentParser:
     from sarsalab.rules import ALL_METHODS
 
+    # allow_abbrev=False here and in every sub-command's parser (parser_class): an option is
+    # spelled out in full, so `readings crash --run` is refused, not read as `--runs`
     parser = argparse.ArgumentParser(
         prog="sarsalab",
+        allow_abbrev=False,
         description="Rummery (1995), Problem Solving with Reinforcement Learning: the "
         "algorithms and the thesis's experiments.",
     )
     parser.add_argument("--version", action="version", version=f"sarsalab {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(
+        dest="command",
+        required=True,
+        metavar="COMMAND",
+        parser_class=functools.partial(argparse.ArgumentParser, allow_abbrev=False),
+    )
 
     p = sub.add_parser("list", help="every experiment id and what it reproduces")
     p.add_argument("--json", action="store_true", help="print JSON")
