@@ -78,18 +78,18 @@ SKIP: dict[tuple[str, str], str] = {}
 """(page, command as written) -> why the command is not checked."""
 
 NOT_EXECUTED = {
-    ("README.md", 160): "trains the robot for 30,000 trials and evaluates it on 1,000 rooms",
-    ("README.md", 191): "a template: MyEnv is the reader's own environment",
-    ("docs/robot.md", 165): "trains the robot for 30,000 trials and evaluates it on 1,000 rooms",
+    ("README.md", "train_robot("): "trains the robot for 30,000 trials, evaluates 1,000 rooms",
+    ("README.md", "MyEnv()"): "a template: MyEnv is the reader's own environment",
+    ("docs/robot.md", "train_robot("): "trains the robot for 30,000 trials, evaluates 1,000 rooms",
 }
-"""(page, line of the opening fence) -> why the ``python`` block is only compiled."""
+"""(page, text in the block) -> why that ``python`` block is only compiled."""
 
 EXECUTED = {
-    "docs/gym.md": "every block, in order, in one session",
-    "docs/index.md:112": "the race track: 500 trials on the small track",
-    "docs/robot.md:181": "the robot as a Gymnasium environment: a reset and a step",
+    ("docs/gym.md", ""): "every block of the page, in order, in one session",
+    ("docs/index.md", "load_track("): "the race track: 500 trials on the small track",
+    ("docs/robot.md", "sarsalab/Robot-v0"): "the robot as a Gymnasium environment: reset, step",
 }
-"""The ``python`` blocks run (a page: all its blocks in one session; page:line: one block)."""
+"""(page, text in the block; "": every block of the page) -> the ``python`` blocks run."""
 
 
 # ---------------------------------------------------------------------------------------
@@ -348,17 +348,17 @@ def test_the_extraction_finds_the_docs_commands():
     assert len({c.page for c in cmds}) >= 10
     assert len([b for b in all_blocks() if b.lang == "python"]) >= 10
     # a continued line, a prompt, a `next:` hint, `&&`, `nice`, and a comment dropped
-    by_where = {}
-    for c in cmds:
-        by_where.setdefault(c.where, []).append(c.argv)
-    assert ("train", "gym", "CartPole-v1", "--low=-2.4,-3,-0.21,-3.5") == by_where["README.md:217"][
-        0
-    ][:4]
-    assert by_where["README.md:217"][0][-2:] == ("--save", "cartpole.npz")
-    assert ("report", "fig2.2", "--scale", "quick") in by_where["docs/index.md:100"]
-    assert by_where["docs/gym.md:228"][0][:3] == ("train", "gym", "valley:Valley-v0")
-    assert by_where["docs/reproduction.md:961"] == [("run", "sb10.1"), ("report", "sb10.1")]
-    assert by_where["README.md:43"] == [("run", "fig2.3")]
+    fenced = {(c.page, c.argv) for c in cmds if not c.inline}
+    cartpole = ("train", "gym", "CartPole-v1", "--low=-2.4,-3,-0.21,-3.5", "--high=2.4,3,0.21,3.5")
+    assert any(p == "README.md" and a[:5] == cartpole and a[-2:] == ("--save", "cartpole.npz")
+               for p, a in fenced)  # fmt: skip
+    assert ("docs/index.md", ("report", "fig2.2", "--scale", "quick")) in fenced
+    assert ("docs/gym.md", ("show", "valley.npz")) in fenced  # PYTHONPATH=. sarsalab ...
+    assert ("docs/gym_classic.md", ("report", "gym-classic", "--store", "/tmp/q.db")) in fenced
+    assert ("README.md", ("run", "fig2.3")) in fenced  # "# 25 runs per curve, ..."
+    assert ("README.md", ("run", "fig2.2", "--executor", "ray")) in {
+        (c.page, c.argv) for c in cmds if c.inline
+    }  # `sarsalab run EXPERIMENT --executor ray [--address HOST:PORT]`
 
 
 def test_every_skip_entry_matches_a_command():
@@ -425,23 +425,22 @@ def test_every_python_block_compiles(block: Block):
     compile(block.source, f"{block.page}:{block.line}", "exec")
 
 
-def _executed(block: Block) -> bool:
-    return block.page in EXECUTED or f"{block.page}:{block.line}" in EXECUTED
+def _matches(key: tuple[str, str], block: Block) -> bool:
+    page, text = key
+    return block.page == page and text in block.source
 
 
 def test_every_python_block_is_run_or_says_why_not():
-    blocks_ = python_blocks()
-    undecided = [
-        f"{b.page}:{b.line}"
-        for b in blocks_
-        if not _executed(b) and (b.page, b.line) not in NOT_EXECUTED
-    ]
-    assert undecided == [], "add each to EXECUTED or NOT_EXECUTED"
-    where = {(b.page, b.line) for b in blocks_}
-    assert set(NOT_EXECUTED) <= where, set(NOT_EXECUTED) - where
-    named = {b.page for b in blocks_} | {f"{b.page}:{b.line}" for b in blocks_}
-    assert set(EXECUTED) <= named, set(EXECUTED) - named
-    assert not [b for b in blocks_ if _executed(b) and (b.page, b.line) in NOT_EXECUTED]
+    """Each block is in exactly one entry of EXECUTED or NOT_EXECUTED; each entry of those
+    finds its block (one, for an entry naming a text)."""
+    tables = {**NOT_EXECUTED, **EXECUTED}
+    assert len(tables) == len(NOT_EXECUTED) + len(EXECUTED)
+    for b in python_blocks():
+        keys = [k for k in tables if _matches(k, b)]
+        assert len(keys) == 1, f"{b.page}:{b.line}: add it to EXECUTED or NOT_EXECUTED ({keys})"
+    for key in tables:
+        found = [b for b in python_blocks() if _matches(key, b)]
+        assert len(found) == 1 or (found and not key[1]), (key, len(found))
 
 
 _MARK = "\x1e--- block "
@@ -485,11 +484,11 @@ def _output_after(block: Block) -> str | None:
     return nxt.source if not any(t.strip() for t in between) else None
 
 
-@pytest.mark.parametrize("what", sorted(EXECUTED))
-def test_python_blocks_run(what, tmp_path):
-    page, _, line = what.partition(":")
-    chosen = [b for b in python_blocks() if b.page == page and (not line or b.line == int(line))]
-    assert chosen, what
+@pytest.mark.parametrize("key", sorted(EXECUTED), ids=lambda k: f"{k[0]} {k[1]}".strip())
+def test_python_blocks_run(key, tmp_path):
+    page = key[0]
+    chosen = [b for b in python_blocks() if _matches(key, b)]
+    assert chosen, key
     if page == "docs/gym.md":  # "This one, `valley.py`, ..."; the next blocks import it
         (tmp_path / "valley.py").write_text(chosen[0].source)
         chosen = chosen[1:]
