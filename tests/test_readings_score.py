@@ -75,3 +75,90 @@ def test_readings_on_a_store_without_them_name_the_commands(tmp_path, capsys, mo
     assert "sarsalab run table4.4" in text and "--angle-coding clamped" in text
     assert "clamped (rays)" in text and "literal (rays)" in text  # one row per coding
     assert main(["readings", "crash", "--crash", "rays", "--store", str(store)]) == 2
+
+
+# --------------------------------------------------------------------------------------------
+# issue 24's screen and final score
+
+
+def test_thesis_terms_use_the_thesis_binomial_noise_only():
+    """Grid: thesis 28 of 36, ours 26 / 27 / 31 (mean 28) -> 0; standard 23 against 30 ->
+    7 / sqrt(36 (23/36)(13/36)), whatever our seeds' spread.  Evaluation: goal 991 of
+    1,000 against ours 955 -> -36 / sqrt(1000 .991 .009); a thesis count of 0 uses q =
+    1/1000."""
+    from sarsalab.report.readings import distance, thesis_terms
+
+    grid = {"kind": "grid", "groups": [
+        {"group": "modified", "successful_per_seed": [26, 27, 31], "thesis": {"successful": 28}},
+        {"group": "standard", "successful_per_seed": [30, 30, 30], "thesis": {"successful": 23}},
+    ]}  # fmt: skip
+    t = thesis_terms(grid)
+    assert t[0]["z"] == 0.0
+    assert t[1]["z"] == pytest.approx(7 / math.sqrt(36 * (23 / 36) * (13 / 36)))
+    spread = {**grid, "groups": [{**grid["groups"][1], "successful_per_seed": [20, 40, 30]}]}
+    assert thesis_terms(spread)[0]["z"] == t[1]["z"]  # spreading its robots earns nothing
+    ev = {"kind": "evaluation", "rows": [
+        {"max_steps": 200, "T": 0.0, "target_speed": None,
+         "per_seed": [{"goal": 955, "crash": 13, "timeout": 32}],
+         "thesis": {"goal": 991, "crash": 5, "timeout": 0}}]}  # fmt: skip
+    z = [x["z"] for x in thesis_terms(ev)]
+    assert z[0] == pytest.approx(-36 / math.sqrt(1000 * 0.991 * 0.009))
+    assert z[1] == pytest.approx(8 / math.sqrt(1000 * 0.005 * 0.995))
+    assert z[2] == pytest.approx(32 / math.sqrt(1000 * 0.001 * 0.999))
+    assert distance(thesis_terms(ev)) == pytest.approx(math.sqrt(sum(v * v for v in z) / 3))
+
+
+def _screen(scores: dict, base: float = 2.0) -> dict:
+    from sarsalab.report.readings import SCREEN_READINGS
+
+    rows = []
+    for name, changes in SCREEN_READINGS.items():
+        s = base if not changes else scores.get(name, base + 1)
+        rows.append({"reading": name, "changes": changes, "score": s,
+                     "passes": None if not changes else s < base})  # fmt: skip
+    return {"readings": rows}
+
+
+def test_final_candidates_follow_the_rule_and_its_caps():
+    """Passing the screen: moving-rays 1.0 and rays r=0.5 1.5 (crash readings; the cap
+    keeps the lower), move-first 1.2, range r=20 1.9, centres literal 1.1 (the cap keeps
+    the two lowest): 2 crash tests x 3 codings + 2 others + their combination."""
+    from sarsalab.report.readings import final_candidates
+
+    c = final_candidates(_screen({"moving-rays": 1.0, "rays r=0.5": 1.5, "move-first": 1.2,
+                                  "range r=20": 1.9, "centres literal": 1.1}))  # fmt: skip
+    crashes = {(r["crash"], r["crash_radius"], r["angle_coding"]) for r in c.values()
+               if set(r) == {"crash", "crash_radius", "angle_coding"}}  # fmt: skip
+    assert crashes == {(k, 1.0, a) for k in ("rays", "moving-rays")
+                       for a in ("clamped", "branch", "unclamped")}  # fmt: skip
+    others = [r for r in c.values() if set(r) - {"crash", "crash_radius", "angle_coding"}]
+    extra = sorted(tuple(sorted(set(r) - {"crash", "crash_radius", "angle_coding"}))
+                   for r in others)  # fmt: skip
+    assert extra == [("centres",), ("centres", "turn_order"), ("turn_order",)]
+    assert all(r["angle_coding"] == "branch" and r["crash"] == "rays" for r in others)
+    assert len(c) == 9
+    none = final_candidates(_screen({}))  # nothing passed: the three codings with rays
+    assert len(none) == 3
+
+
+def test_the_final_score_weighs_every_table_alike(monkeypatch):
+    """Two candidates, two tables: A's distances 1 and 10, B's 3 and 30; the medians are
+    2 and 20, so A scores (1/2 + 10/20) / 2 = 0.5 and B 1.5."""
+    from sarsalab.report import readings as R
+
+    dist = {("A", "table4.2"): 1.0, ("A", "table4.6"): 10.0, ("B", "table4.2"): 3.0,
+            ("B", "table4.6"): 30.0}  # fmt: skip
+    monkeypatch.setattr(R, "FINAL_TABLES", ("table4.2", "table4.6"))
+    current = {}
+    monkeypatch.setattr(R.report4, "collect", lambda exp, *a, **kw: (exp.id, kw["crash"]))
+    monkeypatch.setattr(R.report4, "summary", lambda exp, data: {"kind": "grid", "groups": [],
+                                                                 "key": data})  # fmt: skip
+    monkeypatch.setattr(R, "thesis_terms", lambda summ: [summ["key"]])
+    monkeypatch.setattr(R, "distance", lambda terms: current[terms[0]])
+    for (name, eid), d in dist.items():
+        current[(eid, name)] = d
+    res = R.score_final({"A": {"crash": "A"}, "B": {"crash": "B"}}, None, runs=1, trials=60)
+    scores = {r["candidate"]: r["score"] for r in res["candidates"]}
+    assert scores == pytest.approx({"A": 0.5, "B": 1.5}) and res["best"] == "A"
+    # a distance over 3 contradicts; B's 3.0 on table 4.2 is on the line, not over it
+    assert res["candidates"][1]["contradicts"] == ["table4.6"]

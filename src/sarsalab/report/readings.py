@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sarsalab import criteria
 from sarsalab.experiments.chapter4 import (
     ETAS,
     LEGACY,
@@ -200,8 +201,10 @@ def score_readings(
         scores = [t["score"] for t in row["tables"].values() if t["score"] is not None]
         complete = not missing and len(scores) == len(tables)
         row["score"] = float(np.mean(scores)) if complete else None
-        row["contradicts"] = [eid for eid, t in row["tables"].items()
-                              if t["score"] is not None and t["score"] > CONTRADICTS]  # fmt: skip
+        row["contradicts"] = [
+            eid for eid, t in row["tables"].items()
+            if criteria.value_meets(t["score"], criteria.ABOVE, CONTRADICTS)
+        ]  # fmt: skip
         rows.append(row)
     done = [r for r in rows if r["score"] is not None]
     best = min(done, key=lambda r: r["score"])["reading"] if done else None
@@ -400,17 +403,23 @@ def format_screen(res: dict) -> str:
     return "\n".join(lines)
 
 
+#: the budget's caps (docs/readings.md): crash readings and other readings that enter
+CRASH_CAP, OTHER_CAP = 1, 2
+
+
 def final_candidates(screen: dict) -> dict[str, dict]:
     """The final score's candidates (docs/readings.md): the codings of
-    :data:`TEXT_CODINGS` crossed with the crash tests (``rays`` r = 1 and every crash
-    reading that passed the screen), plus the screen's base with each other reading that
-    passed, and the base with all of them."""
-    passed = [r for r in screen["readings"] if r.get("passes")]
+    :data:`TEXT_CODINGS` crossed with the crash tests (``rays`` r = 1 and the
+    :data:`CRASH_CAP` crash readings that passed the screen with the lowest scores), plus
+    the screen's base with each of the :data:`OTHER_CAP` other readings that passed with
+    the lowest scores, and the base with those together."""
+    passed = sorted((r for r in screen["readings"] if r.get("passes")),
+                    key=lambda r: r["score"])  # fmt: skip
     crash_kw = ("crash", "crash_radius")
     crashes = [{"crash": "rays"}] + [
         r["changes"] for r in passed if set(r["changes"]) <= set(crash_kw)
-    ]  # fmt: skip
-    others = [r for r in passed if not set(r["changes"]) <= set(crash_kw)]
+    ][:CRASH_CAP]  # fmt: skip
+    others = [r for r in passed if not set(r["changes"]) <= set(crash_kw)][:OTHER_CAP]
     out = {}
     for crash in crashes:
         for coding in TEXT_CODINGS:
@@ -476,7 +485,8 @@ def score_final(candidates: dict[str, dict], store: ResultStore, *, runs: int, t
     medians = {eid: float(np.median([r["tables"][eid]["distance"] for r in done]))
                for eid in FINAL_TABLES} if done else {}  # fmt: skip
     for r in rows:
-        far = [e for e, t in r["tables"].items() if (t["distance"] or 0.0) > CONTRADICTS]
+        far = [e for e, t in r["tables"].items()
+               if criteria.value_meets(t["distance"], criteria.ABOVE, CONTRADICTS)]  # fmt: skip
         r["contradicts"] = far
         r["score"] = (float(np.mean([r["tables"][e]["distance"] / medians[e]
                                      for e in FINAL_TABLES if medians[e] > 0]))
