@@ -1,0 +1,223 @@
+"""The committed summary of the paper-scale chapter 4-5 store, and the tables made from it
+(issue 24 §4: every number of the README and of docs/ comes from a committed summary).
+
+    python docs/scripts/results.py collect STORE OUT.json [--readings "--crash rays ..."]
+    python docs/scripts/results.py tables OUT.json
+
+``collect`` runs ``sarsalab report EID --runs K --json`` for every table and figure of
+:data:`SETS` (K seeds per cell) with the given readings (today's defaults if none), and
+writes one JSON file: the readings, the date, the machine, the package version, each
+experiment's report summary (its ``files`` left out) and each set's run costs from the
+store (the per-run wall times, one core each, summed into core-seconds).  ``tables``
+prints the markdown tables of docs/reproduction.md from that file alone;
+``tests/test_docs_results.py`` checks that the page holds them, character for character,
+and that the README's and the docs' numbers are the file's.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import io
+import json
+import platform
+import shlex
+import sqlite3
+import sys
+import tempfile
+from pathlib import Path
+
+#: experiment -> robots per cell (issue 24: 10 seeds for 4.2, 4.4, 4.5 and 5.1, 3 for the
+#: others; fig. 4.4 is table 4.2's runs, the evaluations are of the best cell's robots)
+SETS = {
+    "table4.1": 3, "table4.2": 10, "fig4.4": 10, "table4.3": 3, "table4.4": 10,
+    "table4.5": 10, "table4.6": 3, "table4.7": 3, "table4.8": 3, "table4.9": 3,
+    "fig5.4": 3, "table5.1": 10,
+}  # fmt: skip
+GRIDS = ("table4.1", "table4.2", "table4.3", "table4.4", "table4.5", "table5.1")
+EVALUATIONS = ("table4.6", "table4.7", "table4.8", "table4.9")
+
+
+def _machine() -> str:
+    cpu = platform.processor() or ""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    import os
+
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def _report(eid: str, runs: int, store: str, readings: list[str]) -> dict:
+    from sarsalab.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with tempfile.TemporaryDirectory() as tmp:
+        argv = ["report", eid, "--runs", str(runs), *readings, "--store", store, "--json",
+                "--out", tmp]  # fmt: skip
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(argv)
+    if code:
+        raise SystemExit(f"{eid}: {err.getvalue().strip()}")
+    summ = json.loads(out.getvalue())
+    summ.pop("files", None)
+    return summ
+
+
+def _costs(eid: str, runs: int, store: str, readings: list[str]) -> dict:
+    """Core-seconds of the set's runs (the store's per-run wall times, one core each)."""
+    from sarsalab.chapters import resolve
+    from sarsalab.cli import build_parser
+    from sarsalab.experiments.chapter4 import READINGS
+    from sarsalab.experiments.store import config_key
+
+    args = build_parser().parse_args(["run", eid, *readings])
+    chapter, ids = resolve(eid)
+    given = {k: getattr(args, k) for k in READINGS if getattr(args, k) is not None}
+    scale = chapter.scale("paper", runs=runs, **given)
+    keys = sorted({config_key(c) for cs in chapter.configs(ids, 0, scale).values() for c in cs})
+    con = sqlite3.connect(store)
+    walls = []
+    for i in range(0, len(keys), 500):
+        part = keys[i : i + 500]
+        q = f"select wall_time from runs where key in ({','.join('?' * len(part))})"
+        walls += [w for (w,) in con.execute(q, part)]
+    con.close()
+    return {"runs": len(keys), "core_seconds": round(sum(walls), 1),
+            "longest": round(max(walls, default=0.0), 1)}  # fmt: skip
+
+
+def collect(store: str, readings: list[str]) -> dict:
+    from sarsalab import __version__
+
+    out = {
+        "what": "sarsalab report EID --runs K --json of the paper-scale chapter 4-5 store",
+        "readings": " ".join(readings) or "(today's defaults)",
+        "date": datetime.date.today().isoformat(),
+        "machine": _machine(),
+        "sarsalab": __version__,
+        "sets": {},
+    }
+    for eid, k in SETS.items():
+        out["sets"][eid] = {"runs": k, "summary": _report(eid, k, store, readings),
+                            "cost": _costs(eid, k, store, readings)}  # fmt: skip
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the tables of docs/reproduction.md
+
+
+def _iv(iv: dict | None, key: str) -> str:
+    if not iv or iv.get(key) is None:
+        return "–"
+    lo, hi = iv[key]
+    return f"[{lo:.1f}, {hi:.1f}]"
+
+
+def _inside(iv: dict | None) -> str:
+    if not iv or iv.get("thesis_inside") is None:
+        return "–"
+    return "in" if iv["thesis_inside"] else "**out**"
+
+
+def grid_table(results: dict) -> str:
+    """Every count of successful robots with its intervals beside the thesis's."""
+    lines = [
+        "| table | group | robots per cell | successful per seed | mean | 95 % for one robot "
+        "| thesis | | updates, trial length (successful) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for eid in GRIDS:
+        s = results["sets"][eid]
+        for g in s["summary"]["groups"]:
+            iv = g.get("successful_interval")
+            th = (g.get("thesis") or {}).get("successful")
+            per = ", ".join(str(c) for c in g["successful_per_seed"])
+            upd, ln = g.get("updates_millions"), g.get("trial_length")
+            extra = f"{upd:.2f} M, {ln:.1f}" if upd is not None and ln is not None else "–"
+            lines.append(
+                f"| {eid} | {g['group']} | {s['runs']} | {per} | {g['successful']['mean']:.1f} "
+                f"| {_iv(iv, 'pi95')} | {'–' if th is None else th} | {_inside(iv)} | {extra} |"
+            )
+    return "\n".join(lines)
+
+
+def after_updates_table(results: dict) -> str:
+    s = results["sets"]["fig4.4"]
+    lines = [
+        "| fig. 4.4 | robots over 0.95 after 1 M updates, per seed | mean | 95 % for one robot "
+        "| thesis | |",
+        "|---|---|---|---|---|---|",
+    ]
+    for g in s["summary"]["groups"]:
+        iv = g.get("above_095_after_updates_interval")
+        th = g.get("thesis_above_095_after_updates")
+        per = ", ".join(str(c) for c in g["above_095_after_updates_per_seed"])
+        mean = g["above_095_after_updates"]["mean"]
+        lines.append(f"| {g['group']} | {per} | {mean:.1f} | {_iv(iv, 'pi95')} | "
+                     f"{'–' if th is None else th} | {_inside(iv)} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def evaluation_table(results: dict) -> str:
+    lines = [
+        "| table | setting | goal: mean [95 % for one robot] / thesis | crash | time-out |",
+        "|---|---|---|---|---|",
+    ]
+    for eid in EVALUATIONS:
+        for r in results["sets"][eid]["summary"]["rows"]:
+            if r["target_speed"] is not None:
+                setting = f"catcher speed {r['target_speed']:g}"
+            else:
+                setting = f"max {r['max_steps']}, T = {r['T']:g}"
+            th = r.get("thesis") or {}
+            ivs = r.get("intervals") or {}
+            cells = []
+            for n in ("goal", "crash", "timeout"):
+                iv = ivs.get(n)
+                t = th.get(n)
+                mark = "" if not iv or iv.get("thesis_inside") is None else (
+                    " in" if iv["thesis_inside"] else " **out**"
+                )  # fmt: skip
+                cells.append(f"{r[n]['mean']:.1f} {_iv(iv, 'pi95')} / "
+                             f"{'–' if t is None else t}{mark}")  # fmt: skip
+            lines.append(f"| {eid} | {setting} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def cost_table(results: dict) -> str:
+    lines = ["| set | robots per cell | distinct runs | core-seconds | longest run (s) |",
+             "|---|---|---|---|---|"]  # fmt: skip
+    for eid, s in results["sets"].items():
+        c = s["cost"]
+        lines.append(f"| {eid} | {s['runs']} | {c['runs']:,} | {c['core_seconds']:,.0f} | "
+                     f"{c['longest']:.1f} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+#: the blocks of docs/reproduction.md made from the file, by name
+TABLES = {"grid": grid_table, "after-updates": after_updates_table,
+          "evaluations": evaluation_table, "costs": cost_table}  # fmt: skip
+
+
+def tables(results: dict) -> str:
+    return "\n\n".join(f"<!-- results:{name} -->\n{fn(results)}\n<!-- /results -->"
+                       for name, fn in TABLES.items())  # fmt: skip
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if len(args) >= 3 and args[0] == "collect":
+        readings = shlex.split(args[4]) if len(args) > 4 and args[3] == "--readings" else []
+        res = collect(args[1], readings)
+        tmp = Path(args[2]).with_suffix(".tmp")
+        tmp.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+        tmp.replace(args[2])
+        print(f"wrote {args[2]}")
+    elif len(args) == 2 and args[0] == "tables":
+        print(tables(json.loads(Path(args[1]).read_text())))
+    else:
+        sys.exit(__doc__)

@@ -1,0 +1,135 @@
+"""The numbers of the README and of docs/ against the committed summaries of the stores
+they come from (``docs/results/*.json``; issue 24 §4): each table the docs print from a
+summary is made again from the file and must appear in the page character for character,
+and each number quoted in prose is the file's, formatted as the prose gives it.  A change
+to a summary, a table or a sentence that is not carried to the others fails here."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "docs" / "results"
+
+
+def _load(name: str) -> dict:
+    return json.loads((RESULTS / name).read_text())
+
+
+def _page(rel: str) -> str:
+    return (ROOT / rel).read_text()
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("results", ROOT / "docs/scripts/results.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _get(obj, path: str):
+    """``a.b.0.c`` into nested dicts and lists; ``[k=v]`` picks the list item whose k is v."""
+    for part in path.split("."):
+        m = re.fullmatch(r"\[(\w+)=([^\]]+)\]", part)
+        if m:
+            obj = next(x for x in obj if str(x[m[1]]) == m[2])
+        elif isinstance(obj, list):
+            obj = obj[int(part)]
+        else:
+            obj = obj[part]
+    return obj
+
+
+# --------------------------------------------------------------------------------------------
+# tables made from a summary
+
+
+def test_the_gym_classic_table_is_the_summarys():
+    from sarsalab.report.gymclassic import format_table
+
+    lines = format_table(_load("gym-classic.json")).splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("env "))
+    j = next(k for k, line in enumerate(lines) if line.startswith("solved: "))
+    assert "\n".join(lines[i : j + 1]) in _page("docs/gym_classic.md")
+
+
+def test_the_screen_table_is_the_summarys():
+    from sarsalab.report.readings import format_screen
+
+    assert format_screen(_load("readings-screen.json")) in _page("docs/readings.md")
+
+
+def test_a_changed_summary_is_caught():
+    """The check cannot pass whatever the page says: one count changed in a copy of the
+    summary gives a table the page does not hold."""
+    from sarsalab.report.readings import format_screen
+
+    res = _load("readings-screen.json")
+    res["readings"][0]["tables"]["table4.2"]["terms"][0]["per_seed"] = [99]
+    assert format_screen(res) not in _page("docs/readings.md")
+
+
+# --------------------------------------------------------------------------------------------
+# numbers in prose: (page, text with {path:format} fields, summary file)
+
+CLAIMS = [
+    ("docs/gym_classic.md", "median steps to solved moved from\n122,929 to "
+     "{rows.7.median_steps_to_solved:,.0f}", "gym-classic.json"),
+    ("docs/gym_classic.md", "Watkins's Q(λ) at α 0.5 solves on all 10 seeds (median "
+     "{rows.7.median_steps_to_solved:,.0f} steps", "gym-classic.json"),
+    ("docs/gym_classic.md", "{runs_total} runs, none diverged, {wall_total:.0f} s of run wall time",
+     "gym-classic.json"),
+    ("README.md", "Acrobot-v1 on every seed (median {rows.7.median_steps_to_solved:,.0f} steps)",
+     "gym-classic.json"),
+    ("README.md", "MountainCar-v0 on every seed (median {rows.3.median_steps_to_solved:,.0f} and "
+     "{rows.4.median_steps_to_solved:,.0f} steps)", "gym-classic.json"),
+    ("docs/readings.md", "`rays` r = 0.5 ({readings.4.score:.2f}) and r = 0.75 "
+     "({readings.3.score:.2f})", "readings-screen.json"),
+    ("docs/readings.md", "`moving-rays` ({readings.1.score:.2f}),\n  `centres literal` "
+     "({readings.8.score:.2f}), `move-first` ({readings.5.score:.2f}) and `gradient after` "
+     "({readings.7.score:.2f})", "readings-screen.json"),
+    ("docs/readings.md", "({provenance.runs} runs, {provenance.core_seconds:,.0f} core-seconds",
+     "readings-screen.json"),
+]  # fmt: skip
+
+
+def _render(template: str, summary: dict) -> str:
+    def field(m: re.Match) -> str:
+        path, _, fmt = m[1].partition(":")
+        return format(_get(summary, path), fmt)
+
+    return re.sub(r"\{([^{}]+)\}", field, template)
+
+
+@pytest.mark.parametrize(("page", "template", "summary"), CLAIMS,
+                         ids=[f"{p}:{i}" for i, (p, _, _) in enumerate(CLAIMS)])  # fmt: skip
+def test_a_number_in_prose_is_the_summarys(page, template, summary):
+    text = _render(template, _load(summary))
+    assert text in _page(page), f"{page} should say: {text!r}"
+
+
+def test_claims_pick_what_they_name():
+    """The paths point where the prose says: row 7 of the gym summary is Acrobot's
+    watkins-tiles, reading 4 of the screen is rays r = 0.5."""
+    gym = _load("gym-classic.json")
+    assert (gym["rows"][7]["env"], gym["rows"][7]["learner"]) == ("Acrobot-v1", "watkins-tiles")
+    assert [gym["rows"][k]["env"] for k in (3, 4)] == ["MountainCar-v0"] * 2
+    screen = _load("readings-screen.json")
+    names = [r["reading"] for r in screen["readings"]]
+    assert names[4] == "rays r=0.5" and names[3] == "rays r=0.75"
+    assert (names[1], names[8], names[5], names[7]) == (
+        "moving-rays",
+        "centres literal",
+        "move-first",
+        "gradient after",
+    )
+
+
+def test_the_results_script_renders_every_table_it_names():
+    mod = _script()
+    assert set(mod.TABLES) == {"grid", "after-updates", "evaluations", "costs"}
