@@ -149,3 +149,17 @@ def test_train_evaluate_and_show_take_the_readings(tmp_path, capsys):
 def test_race_track_train_refuses_the_robot_readings(capsys):
     assert main(["train", "--angle-coding", "branch", "--trials", "2"]) == 2
     assert "--angle-coding applies to `sarsalab train robot`" in capsys.readouterr().err
+
+
+def test_files_of_earlier_scores_are_options_of_the_final_only(tmp_path, capsys):
+    """--screen and --from name files of earlier scores; any other readings command
+    refuses them before touching a store, saying where they belong."""
+    store = str(tmp_path / "none.db")
+    for argv in (["readings", "screen", "--from", "f.json"],
+                 ["readings", "screen", "--screen", "s.json"],
+                 ["readings", "crash", "--from", "f.json"]):  # fmt: skip
+        assert main([*argv, "--store", store]) == 2
+        assert "apply to `readings final`" in capsys.readouterr().err
+    assert main(["readings", "final", "--screen", str(tmp_path / "no.json"), "--store",
+                 store, "--run", "--workers", "1"]) == 2  # fmt: skip
+    assert "--screen" in capsys.readouterr().err and not (tmp_path / "none.db").exists()

@@ -162,3 +162,69 @@ def test_the_final_score_weighs_every_table_alike(monkeypatch):
     assert scores == pytest.approx({"A": 0.5, "B": 1.5}) and res["best"] == "A"
     # a distance over 3 contradicts; B's 3.0 on table 4.2 is on the line, not over it
     assert res["candidates"][1]["contradicts"] == ["table4.6"]
+
+
+def test_a_final_taken_from_its_file_scores_as_from_the_store(monkeypatch, tmp_path):
+    """A candidate scored before and written to JSON is read back with its tables, never
+    asks the store again, and ranks with the others as if it had been scored today; a file
+    of another final (robots, trials, seed, readings, tables) is refused, naming the field."""
+    import json
+
+    from sarsalab.report import readings as R
+    from sarsalab.validation import ConfigError
+
+    monkeypatch.setattr(R, "FINAL_TABLES", ("table4.2", "table4.6"))
+    dist = {("table4.2", "A"): 1.0, ("table4.6", "A"): 10.0, ("table4.2", "B"): 3.0,
+            ("table4.6", "B"): 30.0}  # fmt: skip
+    asked = []
+
+    def collect(exp, *a, **kw):
+        asked.append(kw["crash"])
+        return (exp.id, kw["crash"])
+
+    monkeypatch.setattr(R.report4, "collect", collect)
+    monkeypatch.setattr(R.report4, "summary", lambda exp, data: {"key": data})
+    monkeypatch.setattr(R, "thesis_terms", lambda summ: [{"key": list(summ["key"])}])
+    monkeypatch.setattr(R, "distance", lambda terms: dist[tuple(terms[0]["key"])])
+    cands = {"A": {"crash": "A"}, "B": {"crash": "B"}}
+    whole = R.score_final(cands, None, runs=1, trials=60)
+    path = tmp_path / "final.json"
+    only_a = {**whole, "candidates": [whole["candidates"][0]]}
+    path.write_text(json.dumps(only_a))
+    asked.clear()
+    scored = R.final_from_file(str(path), cands, runs=1, trials=60)
+    assert list(scored) == ["A"]
+    again = R.score_final(cands, None, runs=1, trials=60, scored=scored)
+    assert asked == ["B", "B"]  # A's tables came from the file
+    assert [r["score"] for r in again["candidates"]] == [r["score"] for r in whole["candidates"]]
+    assert again["best"] == "A"
+    for field, value in (("runs", 3), ("trials", 30), ("base_seed", 1)):
+        kw = {"runs": 1, "trials": 60, "base_seed": 0, field: value}
+        with pytest.raises(ConfigError, match=field):
+            R.final_from_file(str(path), cands, **kw)
+    with pytest.raises(ConfigError, match="readings"):
+        R.final_from_file(str(path), {"A": {"crash": "other"}}, runs=1, trials=60)
+    path.write_text(json.dumps({**only_a, "candidates": [
+        {**only_a["candidates"][0], "tables": {"table4.2": {}}}]}))  # fmt: skip
+    with pytest.raises(ConfigError, match="lacks tables"):
+        R.final_from_file(str(path), cands, runs=1, trials=60)
+    path.write_text(json.dumps({"which": "screen"}))
+    with pytest.raises(ConfigError, match="which"):
+        R.final_from_file(str(path), cands, runs=1, trials=60)
+
+
+def test_the_screen_read_from_its_file_gives_the_committed_candidates():
+    """The committed screen summary yields the same nine candidates as the store did (the
+    budget's rule); a file of other trials is refused."""
+    from pathlib import Path
+
+    from sarsalab.report import readings as R
+    from sarsalab.validation import ConfigError
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "results" / "readings-screen.json"
+    screen = R.screen_from_file(str(path), trials=30_000, base_seed=0)
+    cands = R.final_candidates(screen)
+    assert len(cands) == 9
+    assert {c["crash_radius"] for c in cands.values()} == {1.0, 0.5}
+    with pytest.raises(ConfigError, match="trials"):
+        R.screen_from_file(str(path), trials=3_000, base_seed=0)

@@ -435,6 +435,8 @@ def cmd_readings(args) -> int:
         return _readings_24(args)
     if args.run:
         raise ConfigError("--run applies to `readings screen` and `readings final`")
+    if args.screen is not None or args.from_ is not None:
+        raise ConfigError("--screen and --from apply to `readings final`")
     if args.which == "crash" and (args.crash is not None or args.crash_radius is not None):
         raise ConfigError("--crash and --crash-radius choose the crash test of `readings angle`")
     scale = CHAPTERS["chapter4"].scale(
@@ -464,31 +466,43 @@ def _readings_24(args) -> int:
 
     if args.crash is not None or args.crash_radius is not None:
         raise ConfigError(f"`readings {args.which}` sets its own readings (docs/readings.md)")
+    if args.which == "screen" and (
+        args.finalists is not None or args.screen is not None or args.from_ is not None
+    ):
+        raise ConfigError("--finalists, --screen and --from apply to `readings final`")
     chapter = CHAPTERS["chapter4"]
     scale = chapter.scale(args.scale, runs=args.runs, trials=args.trials)
     runs, trials, seed = scale["runs"], scale["trials"], _base_seed(args)
+    # the files of earlier scores are read (and refused) before any store is opened
+    screen = None
+    if args.which == "final" and args.screen is not None:
+        screen = R.screen_from_file(args.screen, trials=trials, base_seed=seed)
     if not args.run and not Path(args.store).exists():
         raise FileNotFoundError(f"no results store at {args.store}")
     with ResultStore(args.store) as store:
         if args.which == "screen":
-            if args.finalists is not None:
-                raise ConfigError("--finalists applies to `readings final`")
             if args.run:
                 _run_missing(R.screen_runs(runs=runs, trials=trials, base_seed=seed), store,
                              args, "readings screen")  # fmt: skip
             res = R.score_screen(store, runs=runs, trials=trials, base_seed=seed)
             render = R.format_screen
         else:
-            screen = R.score_screen(store, runs=1, trials=trials, base_seed=seed)
+            if screen is None:
+                screen = R.score_screen(store, runs=1, trials=trials, base_seed=seed)
             if any(r["missing"] for r in screen["readings"]):
                 raise ConfigError(
                     "the final candidates come from the screen: run "
                     f"`sarsalab readings screen --run{_store_option(args)}` first"
                 )
             cands = R.final_candidates(screen)
+            scored = {}
             if args.finalists is not None:
                 k = check_int("finalists", args.finalists, 1, len(cands))
-                first = R.score_final(cands, store, runs=1, trials=trials, base_seed=seed)
+                first = R.score_final(
+                    cands, store, runs=1, trials=trials, base_seed=seed,
+                    scored=args.from_ and R.final_from_file(
+                        args.from_, cands, runs=1, trials=trials, base_seed=seed),
+                )  # fmt: skip
                 if first["best"] is None or any(c["missing"] for c in first["candidates"]):
                     raise ConfigError(
                         "--finalists needs every candidate at 1 robot per cell: "
@@ -496,15 +510,21 @@ def _readings_24(args) -> int:
                     )
                 ranked = sorted(first["candidates"], key=lambda c: c["score"])[:k]
                 cands = {c["candidate"]: c["readings"] for c in ranked}
+            elif args.from_ is not None:
+                scored = R.final_from_file(args.from_, cands, runs=runs, trials=trials,
+                                           base_seed=seed)  # fmt: skip
             if args.run:
                 for name, readings in cands.items():
+                    if name in scored:
+                        continue
                     sc = chapter.scale("paper", runs=runs, trials=trials, **readings)
                     ids = ("table4.2", "table4.4", "table4.5")
                     per = chapter.configs(ids, seed, sc)
                     _run_missing([c for cs in per.values() for c in cs], store, args, name)
                     for i in ids:
                         store.add_sweep([i], {**sc, "seed": seed})
-            res = R.score_final(cands, store, runs=runs, trials=trials, base_seed=seed)
+            res = R.score_final(cands, store, runs=runs, trials=trials, base_seed=seed,
+                                scored=scored)  # fmt: skip
             res["finalists"] = args.finalists
             render = R.format_final
     out = Path(args.out) / f"readings-{args.which}"
@@ -1566,6 +1586,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--finalists", type=int, default=None,
         help="final: score only the K best candidates at one robot per cell (at --runs)",
+    )  # fmt: skip
+    p.add_argument(
+        "--screen", default=None, metavar="JSON",
+        help="final: the screen's scores from this file (as `readings screen` wrote it, "
+        "for example docs/results/readings-screen.json) instead of the store",
+    )  # fmt: skip
+    p.add_argument(
+        "--from", dest="from_", default=None, metavar="JSON",
+        help="final: the candidates complete in this earlier final's JSON are taken from "
+        "it, not from the store or --run (with --finalists: the 1-robot final's JSON)",
     )  # fmt: skip
     p.add_argument("--workers", type=int, default=None, help="with --run: worker processes")
     p.add_argument("--scale", default=None, help="paper (default) or quick")

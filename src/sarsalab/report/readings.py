@@ -363,6 +363,34 @@ def score_screen(store: ResultStore, *, runs: int, trials: int, base_seed: int =
             "base": SCREEN_BASE, "lambdas": list(SCREEN_LAMBDAS), "readings": rows}  # fmt: skip
 
 
+def screen_from_file(path: str, *, trials: int, base_seed: int = 0) -> dict:
+    """A screen's scores as :func:`score_screen` returned them and ``readings screen``
+    wrote them (for example the committed ``docs/results/readings-screen.json``), checked
+    to be a screen of the same readings, trials and base seed, so that the final's
+    candidates can be drawn without the screen's store."""
+    import json
+
+    from sarsalab.validation import ConfigError
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            res = json.load(f)
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"--screen {path}: cannot read a screen's JSON ({e})") from None
+    if not isinstance(res, dict) or res.get("which") != "screen":
+        raise ConfigError(f"--screen {path}: not a screen's result (field 'which' is not 'screen')")
+    for field, want in (("trials", trials), ("base_seed", base_seed)):
+        if res.get(field) != want:
+            raise ConfigError(f"--screen {path}: field '{field}' is {res.get(field)!r}, "
+                              f"this final uses {want!r}")  # fmt: skip
+    rows = res.get("readings")
+    got = {r.get("reading"): r.get("changes") for r in rows} if isinstance(rows, list) else {}
+    if got != SCREEN_READINGS:
+        raise ConfigError(f"--screen {path}: its readings are not the screen's "
+                          f"({', '.join(SCREEN_READINGS)})")  # fmt: skip
+    return res
+
+
 def screen_runs(*, runs: int, trials: int, base_seed: int = 0) -> list[dict]:
     """Every configuration the screen needs (each once)."""
     unique = {}
@@ -460,13 +488,21 @@ def candidate_run_commands(readings: dict, *, store: str, runs: int, trials: int
 
 
 def score_final(candidates: dict[str, dict], store: ResultStore, *, runs: int, trials: int,
-                base_seed: int = 0) -> dict:  # fmt: skip
+                base_seed: int = 0, scored: dict | None = None) -> dict:  # fmt: skip
     """Every candidate scored on :data:`FINAL_TABLES` (the module docstring): per table its
     terms and distance, the tables it contradicts, and its score, the mean over the tables
     of its distance over the median distance of the complete candidates on that table;
-    ``best`` is the lowest score.  A candidate with runs missing lists their commands."""
+    ``best`` is the lowest score.  A candidate with runs missing lists their commands.
+
+    ``scored`` (from :func:`final_from_file`) holds the tables of candidates scored
+    before, by name; those are taken from it, not from the store (a store does not outlive
+    the machine it ran on; the tables it gave do, committed)."""
     rows = []
     for name, readings in candidates.items():
+        if scored and name in scored:
+            rows.append({"candidate": name, "readings": readings, "tables": scored[name],
+                         "missing": []})  # fmt: skip
+            continue
         tables, missing = {}, []
         for eid in FINAL_TABLES:
             exp = get_experiment(eid)
@@ -495,6 +531,43 @@ def score_final(candidates: dict[str, dict], store: ResultStore, *, runs: int, t
     return {"which": "final", "runs": runs, "trials": trials, "base_seed": base_seed,
             "tables": list(FINAL_TABLES), "medians": medians, "contradicts_above": CONTRADICTS,
             "candidates": rows, "best": best}  # fmt: skip
+
+
+def final_from_file(path: str, candidates: dict[str, dict], *, runs: int, trials: int,
+                    base_seed: int = 0) -> dict[str, dict]:  # fmt: skip
+    """The tables of the complete candidates of a final score that ``readings final``
+    wrote (``--from``), by name: checked to be a final at the same robots per cell, trials
+    and base seed, each row's readings those of today's candidate of that name and its
+    tables every table of :data:`FINAL_TABLES`.  Rows of names that are not candidates, or
+    with runs missing, are left out."""
+    import json
+
+    from sarsalab.validation import ConfigError
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            res = json.load(f)
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"--from {path}: cannot read a final's JSON ({e})") from None
+    if not isinstance(res, dict) or res.get("which") != "final":
+        raise ConfigError(f"--from {path}: not a final's result (field 'which' is not 'final')")
+    for field, want in (("runs", runs), ("trials", trials), ("base_seed", base_seed)):
+        if res.get(field) != want:
+            raise ConfigError(f"--from {path}: field '{field}' is {res.get(field)!r}, "
+                              f"this final uses {want!r}")  # fmt: skip
+    out = {}
+    for r in res.get("candidates") or []:
+        name = r.get("candidate")
+        if name not in candidates or r.get("missing"):
+            continue
+        if r.get("readings") != candidates[name]:
+            raise ConfigError(f"--from {path}: candidate {name!r} has readings "
+                              f"{r.get('readings')}, today's are {candidates[name]}")  # fmt: skip
+        if set(r.get("tables") or {}) != set(FINAL_TABLES):
+            raise ConfigError(f"--from {path}: candidate {name!r} lacks tables "
+                              f"(needs {', '.join(FINAL_TABLES)})")  # fmt: skip
+        out[name] = r["tables"]
+    return out
 
 
 def format_final(res: dict) -> str:
