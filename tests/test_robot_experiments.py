@@ -427,6 +427,32 @@ def test_real_evaluation_and_picture_reports(tmp_path: Path):
         names = {p.name for p in rep.write_report(ex.get_experiment(eid), data, tmp_path / eid)}
         assert all(f"{eid}_{p['picture']}" in " ".join(names) for p in summ["pictures"])
         assert f"{eid}.json" in names
+    # fig. 4.10's policy by goal angle: both controllers, the damaged one split by the sign
+    # of its reading; its greedy runs are evaluate_robot's on the training rooms (same goals)
+    pol = rep.summary(ex.get_experiment("fig4.10"), pics["fig4.10"])["policy_by_angle"]
+    assert {(r["controller"], r["readings"]) for r in pol} == {
+        ("normal", "all"), ("damaged", "all"), ("damaged", "reading_nonneg"),
+        ("damaged", "reading_neg")}  # fmt: skip
+    for damaged, run in stored.items():
+        world, params = ex.make_controller(run.config)
+        direct = connectionist.evaluate_robot(
+            rep._eval_world(run.config, "training", world.max_steps), run.result["weights"],
+            params, n_rooms=rep.POLICY_ROOMS, temperature=0.0, seed=run.config["seed"],
+        )  # fmt: skip
+        rows = [r for r in pol if r["damaged"] == damaged]
+        assert {r["goal"] for r in rows} == {direct["goal"]}
+    for r in pol:
+        if r["samples"]:
+            assert r["left"] + r["straight"] + r["right"] == pytest.approx(1.0)
+            assert 0.0 <= r["stay"] <= 1.0
+    whole = {(r["controller"], r["readings"], r["goal_side"]): r["samples"] for r in pol}
+    split = whole[("damaged", "reading_neg", "any")] + whole[("damaged", "reading_nonneg", "any")]
+    assert whole[("damaged", "all", "any")] == split
+    assert whole[("normal", "all", "right")] < whole[("normal", "all", "any")]
+    names = {p.name for p in (tmp_path / "fig4.10").iterdir()}
+    assert {"fig4.10_policy.png", "fig4.10_policy.csv", "fig4.10_policy_bins.csv"} <= names
+    assert "greedy action by true goal angle" in rep.format_table(
+        rep.summary(ex.get_experiment("fig4.10"), pics["fig4.10"]))  # fmt: skip
     p11 = rep.summary(ex.get_experiment("fig4.11"), pics["fig4.11"])["pictures"]
     assert [p["room"] for p in p11] == list(ex.HAND_BUILT)
     assert all(p["paths"] >= 5 for p in p11)  # every start pose of the shipped rooms

@@ -57,6 +57,9 @@ def test_old_store_reports_the_same_numbers(eid, old_store, tmp_path):
         assert got["scale"].pop("angle_coding") == "clamped"
     # issue 23: an evaluation's mean payoff is now the exact mean rounded once, not NumPy's
     # pairwise float sum, so it may move by one unit in the last place; nothing else may
+    # issue 24: fig. 4.10's report adds the controllers' policy by goal angle, a new table
+    if eid == "fig4.10":
+        assert got.pop("policy_by_angle") and "policy_by_angle" not in want
     moved = _differences(got, want)
     assert all("payoff" in path and ulps <= 1 for path, ulps in moved), moved
     if eid == "table4.6":

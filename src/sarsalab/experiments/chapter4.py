@@ -236,6 +236,9 @@ class Experiment:
     #: curves: run labels per panel (a payoff and a steps panel each); empty: one panel per
     #: run with its payoff and (dashed) steps, as the thesis draws its training curves
     panels: tuple[tuple[str, ...], ...] = field(default=())
+    #: run labels whose greedy action against the true goal angle the report gives
+    #: (:mod:`sarsalab.report.policy`; fig. 4.10's "keep the goal slightly to the left")
+    policy_runs: tuple[str, ...] = ()
 
     def run(self, label: str) -> RunSpec:
         for r in self.runs:
@@ -524,6 +527,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                 Picture("normal", "correct goal-angle sensor", "normal", room_index=1),
                 Picture("damaged", "damaged goal-angle sensor", "damaged", room_index=1),
             ),
+            policy_runs=("normal", "damaged"),
         ),
         Experiment(
             "fig4.11",

@@ -80,6 +80,8 @@ class Chapter4Data(RobotData):
 
     evaluations: list[dict] = field(default_factory=list)
     pictures: list[dict] = field(default_factory=list)
+    #: per label of ``exp.policy_runs``, per seed: :func:`sarsalab.report.policy.angle_policy`
+    policies: dict[str, list[dict]] = field(default_factory=dict)
 
 
 def collect(
@@ -110,6 +112,8 @@ def collect(
         data.evaluations = _evaluate(exp.evaluation, out[exp.evaluation.run])
     for pic in exp.pictures:
         data.pictures.append(_picture(pic, out[pic.run]))
+    for label in exp.policy_runs:
+        data.policies[label] = _policies(out[label])
     return data
 
 
@@ -250,6 +254,52 @@ def _picture(pic: Picture, rd: RunData) -> dict:
             best = tr
             break
     return {"picture": pic, "rooms": [picture_record("", best)]}
+
+
+#: the greedy walks of the policy-by-angle analysis: as many new rooms as an evaluation
+POLICY_ROOMS = 1000
+
+
+def _policies(rd: RunData) -> list[dict]:
+    """Each seed's controller: its greedy action against the true goal angle over every
+    state of greedy runs in :data:`POLICY_ROOMS` new training-kind rooms, drawn as the
+    evaluations draw them (the run's seed)."""
+    from sarsalab.report.policy import angle_policy
+
+    out = []
+    for cfg, res in zip(rd.configs, rd.results, strict=True):
+        world, params = make_controller(cfg)
+        world = _eval_world(cfg, "training", world.max_steps)
+        out.append(angle_policy(world, np.asarray(res["weights"]), params,
+                                n_rooms=POLICY_ROOMS, seed=cfg["seed"]))  # fmt: skip
+    return out
+
+
+def _policy_rows(data: Chapter4Data) -> list[dict]:
+    """The policy table: per controller, seed and subset of readings (all; with the
+    damaged sensor psi >= 0 and psi < 0; and, for every sensor, the goal on the right,
+    psi* in (pi, 2 pi)) the shares of greedy actions that turn left / keep straight / turn
+    right and that stay, with the greedy runs' goals."""
+    rows = []
+    for label, per_seed in data.policies.items():
+        for seed, res in zip(data.seeds, per_seed, strict=True):
+            centres = np.asarray(res["bin_centres_deg"])
+            right = centres > 180.0
+            for key, sub in res["subsets"].items():
+                for side, mask in (("any", np.ones_like(right)), ("right", right)):
+                    count = np.asarray(sub["count"])[mask]
+                    acts = np.asarray(sub["actions"]).reshape(len(centres), -1)[mask].sum(0)
+                    n = int(count.sum())
+                    rows.append({
+                        "controller": label, "seed": seed, "damaged": res["damaged"],
+                        "readings": key, "goal_side": side, "samples": n,
+                        "left": float(acts[0::3].sum() / n) if n else None,
+                        "straight": float(acts[1::3].sum() / n) if n else None,
+                        "right": float(acts[2::3].sum() / n) if n else None,
+                        "stay": float(acts[3:].sum() / n) if n else None,
+                        "goal": res["evaluation"]["goal"], "rooms": res["n_rooms"],
+                    })  # fmt: skip
+    return rows
 
 
 # --------------------------------------------------------------------------------------------
@@ -408,6 +458,8 @@ def summary(exp: Experiment, data: Chapter4Data) -> dict:
         "evaluation": _eval_summary,
         "pictures": _pictures_summary,
     }[exp.kind](exp, data)
+    if data.policies:
+        body["policy_by_angle"] = _policy_rows(data)
     return {**head, **body}
 
 
@@ -444,6 +496,38 @@ def _picture_files(exp, data, out: Path) -> list[Path]:
                     rows,
                 )
             )
+    return written
+
+
+def _policy_files(exp: Experiment, data: Chapter4Data, summ: dict, out: Path) -> list[Path]:
+    """Seed 0's controllers' policy by goal angle as a picture, every seed's per bin as
+    CSV, and the summary's table of shares as CSV."""
+    from sarsalab.report.policy import policy_angle_figure
+
+    first = [(label, per_seed[0]) for label, per_seed in data.policies.items()]
+    fig = policy_angle_figure(
+        first, title=f"{exp.id}: greedy action against the true goal angle, seed "
+        f"{data.seeds[0]}'s controllers, every state of greedy runs in {POLICY_ROOMS:,} "
+        f"new rooms\n({scale_note(data)})",
+    )  # fmt: skip
+    written = [save_figure(fig, out / f"{exp.id}_policy.png")]
+    bins = []
+    for label, per_seed in data.policies.items():
+        for seed, res in zip(data.seeds, per_seed, strict=True):
+            for key, sub in res["subsets"].items():
+                for b, lo in enumerate(res["bin_edges_deg"][:-1]):
+                    bins.append([label, seed, key, lo, res["bin_edges_deg"][b + 1],
+                                 sub["count"][b], *sub["actions"][b]])  # fmt: skip
+    n_act = len(next(iter(data.policies.values()))[0]["action_names"])
+    written.append(write_csv(
+        out / f"{exp.id}_policy_bins.csv",
+        ["controller", "seed", "readings", "psi_star_from_deg", "psi_star_to_deg", "samples",
+         *(f"action_{a}" for a in range(n_act))],
+        bins,
+    ))  # fmt: skip
+    cols = list(summ["policy_by_angle"][0])
+    written.append(write_csv(out / f"{exp.id}_policy.csv", cols,
+                             [[r[c] for c in cols] for r in summ["policy_by_angle"]]))  # fmt: skip
     return written
 
 
@@ -501,6 +585,8 @@ def write_report(exp: Experiment, data: Chapter4Data, out: Path) -> list[Path]:
         )  # fmt: skip
     else:
         written += _picture_files(exp, data, out)
+    if data.policies:
+        written += _policy_files(exp, data, summ, out)
     written.append(write_json(out / f"{exp.id}.json", summ))
     return written
 
@@ -613,6 +699,22 @@ def _format_pictures(summ: dict) -> list[str]:
     return lines
 
 
+def _format_policy(rows: list[dict]) -> list[str]:
+    def pct(v):
+        return "     -" if v is None else f"{100 * v:6.1f}"
+
+    lines = ["", "greedy action by true goal angle psi* (% of the states of greedy runs; "
+             "'right': the goal on the right, psi* in (180, 360) degrees)",
+             f"{'controller':<10}{'seed':>6}  {'readings':<15}{'goal':>6}{'samples':>9}"
+             f"{'left':>7}{'straight':>9}{'right':>7}{'stay':>7}{'goals':>7}"]  # fmt: skip
+    for r in rows:
+        lines.append(f"{r['controller']:<10}{r['seed']:>6}  {r['readings']:<15}"
+                     f"{r['goal_side']:>6}{r['samples']:>9,}{pct(r['left'])} "
+                     f"{pct(r['straight'])}  {pct(r['right'])}{pct(r['stay'])}"
+                     f"{r['goal']:>7}")  # fmt: skip
+    return lines
+
+
 def format_table(summ: dict) -> str:
     """The summary as text: the thesis's statement, the scale, then ours beside theirs."""
     lines = format_head(summ)
@@ -622,4 +724,6 @@ def format_table(summ: dict) -> str:
         "evaluation": _format_eval,
         "pictures": _format_pictures,
     }[summ["kind"]](summ)
+    if summ.get("policy_by_angle"):
+        lines += _format_policy(summ["policy_by_angle"])
     return "\n".join(lines)
