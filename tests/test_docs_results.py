@@ -133,3 +133,26 @@ def test_claims_pick_what_they_name():
 def test_the_results_script_renders_every_table_it_names():
     mod = _script()
     assert set(mod.TABLES) == {"grid", "after-updates", "evaluations", "costs"}
+
+
+def test_collect_makes_the_sets_named_and_keeps_the_others(monkeypatch):
+    """``collect --only`` remakes the sets it names, keeps an earlier summary's others (in
+    the order of SETS), stamps each set with its own date and machine, and refuses an
+    unknown set or a summary of other readings."""
+    mod = _script()
+    made = []
+    monkeypatch.setattr(mod, "_report", lambda eid, k, store, r: made.append(eid) or {"id": eid})
+    monkeypatch.setattr(mod, "_costs", lambda eid, k, store, r: {"runs": k})
+    monkeypatch.setattr(mod, "_machine", lambda: "here")
+    first = mod.collect("s.db", ["--crash", "rays"], only=["table4.4"])
+    assert list(first["sets"]) == ["table4.4"] and made == ["table4.4"]
+    old = {**first["sets"]["table4.4"], "machine": "elsewhere"}
+    first["sets"]["table4.4"] = old
+    both = mod.collect("s.db", ["--crash", "rays"], only=["table5.1", "table4.2"], into=first)
+    assert list(both["sets"]) == ["table4.2", "table4.4", "table5.1"]
+    assert both["sets"]["table4.4"] is old and both["sets"]["table4.2"]["machine"] == "here"
+    assert both["sets"]["table5.1"]["runs"] == mod.SETS["table5.1"]
+    with pytest.raises(SystemExit, match="readings"):
+        mod.collect("s.db", [], only=["table4.2"], into=both)
+    with pytest.raises(SystemExit, match="table9.9"):
+        mod.collect("s.db", [], only=["table9.9"])

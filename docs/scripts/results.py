@@ -2,13 +2,16 @@
 (issue 24 §4: every number of the README and of docs/ comes from a committed summary).
 
     python docs/scripts/results.py collect STORE OUT.json [--readings "--crash rays ..."]
+                                   [--only table4.2,fig4.4]
     python docs/scripts/results.py tables OUT.json
 
 ``collect`` runs ``sarsalab report EID --runs K --json`` for every table and figure of
 :data:`SETS` (K seeds per cell) with the given readings (today's defaults if none), and
-writes one JSON file: the readings, the date, the machine, the package version, each
-experiment's report summary (its ``files`` left out) and each set's run costs from the
-store (the per-run wall times, one core each, summed into core-seconds).  ``tables``
+writes one JSON file: the readings and, per experiment, its report summary (its ``files``
+left out), its run costs from the store (the per-run wall times, one core each, summed into
+core-seconds) and the date, machine and package version it was made with.  ``--only``
+makes the sets named and keeps the file's others (the sets can be made on different
+machines, one store each).  ``tables``
 prints the markdown tables of docs/reproduction.md from that file alone;
 ``tests/test_docs_results.py`` checks that the page holds them, character for character,
 and that the README's and the docs' numbers are the file's.
@@ -89,20 +92,33 @@ def _costs(eid: str, runs: int, store: str, readings: list[str]) -> dict:
             "longest": round(max(walls, default=0.0), 1)}  # fmt: skip
 
 
-def collect(store: str, readings: list[str]) -> dict:
+def collect(store: str, readings: list[str], *, only: list[str] | None = None,
+            into: dict | None = None) -> dict:  # fmt: skip
+    """The summary of every set of :data:`SETS` (or of ``only``), each with the date, the
+    machine and the package version it was made with; ``into``, an earlier summary of the
+    same readings, keeps its other sets (a store does not outlive its machine: the sets
+    made on one machine are kept while the next ones are run on another)."""
     from sarsalab import __version__
 
-    out = {
+    names = list(SETS) if only is None else only
+    unknown = [e for e in names if e not in SETS]
+    if unknown:
+        raise SystemExit(f"unknown set(s) {', '.join(unknown)}; the sets are {', '.join(SETS)}")
+    said = " ".join(readings) or "(today's defaults)"
+    out = into or {
         "what": "sarsalab report EID --runs K --json of the paper-scale chapter 4-5 store",
-        "readings": " ".join(readings) or "(today's defaults)",
-        "date": datetime.date.today().isoformat(),
-        "machine": _machine(),
-        "sarsalab": __version__,
+        "readings": said,
         "sets": {},
     }
-    for eid, k in SETS.items():
+    if out["readings"] != said:
+        raise SystemExit(f"the summary is of readings {out['readings']!r}, not {said!r}")
+    for eid in names:
+        k = SETS[eid]
         out["sets"][eid] = {"runs": k, "summary": _report(eid, k, store, readings),
-                            "cost": _costs(eid, k, store, readings)}  # fmt: skip
+                            "cost": _costs(eid, k, store, readings),
+                            "date": datetime.date.today().isoformat(), "machine": _machine(),
+                            "sarsalab": __version__}  # fmt: skip
+    out["sets"] = {e: out["sets"][e] for e in SETS if e in out["sets"]}
     return out
 
 
@@ -211,8 +227,13 @@ def tables(results: dict) -> str:
 if __name__ == "__main__":
     args = sys.argv[1:]
     if len(args) >= 3 and args[0] == "collect":
-        readings = shlex.split(args[4]) if len(args) > 4 and args[3] == "--readings" else []
-        res = collect(args[1], readings)
+        opts = dict(zip(args[3::2], args[4::2], strict=False))
+        if set(opts) - {"--readings", "--only"} or len(args[3:]) % 2:
+            sys.exit(__doc__)
+        readings = shlex.split(opts.get("--readings", ""))
+        only = opts["--only"].split(",") if "--only" in opts else None
+        into = json.loads(Path(args[2]).read_text()) if Path(args[2]).exists() else None
+        res = collect(args[1], readings, only=only, into=into)
         tmp = Path(args[2]).with_suffix(".tmp")
         tmp.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
         tmp.replace(args[2])
