@@ -182,3 +182,22 @@ def test_only_bench_uses_the_plain_twins():
         and any(dep.startswith("sarsalab.reference") for dep, _ in _imports(mod, tree))
     )
     assert users == ["sarsalab.bench"]
+
+
+def test_one_table_of_policy_ids():
+    """Every family's behaviour policies are names of sarsalab.policy's one table, with its
+    ids; each family refuses the others' naming what it accepts."""
+    from sarsalab import policy
+    from sarsalab.agents import linear
+    from sarsalab.agents.agent import Agent
+    from sarsalab.agents.features import DiscreteTable
+    from sarsalab.learners.tabular import TableParams
+    from sarsalab.validation import ConfigError
+
+    assert len(set(policy.POLICIES.values())) == len(policy.POLICIES)
+    assert linear.POLICIES == {n: policy.POLICIES[n] for n in policy.AGENT_POLICIES}
+    assert set(policy.TABULAR_POLICIES) | set(policy.AGENT_POLICIES) == set(policy.POLICIES)
+    with pytest.raises(ConfigError, match="boltzmann, uniform, greedy"):
+        TableParams(policy="epsilon-greedy")
+    with pytest.raises(ConfigError, match="boltzmann, epsilon-greedy, greedy"):
+        Agent(2, DiscreteTable(4), policy="uniform")

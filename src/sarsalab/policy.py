@@ -16,8 +16,15 @@ from numba import njit
 
 from sarsalab import _rng
 
-BOLTZMANN, UNIFORM, GREEDY = 0, 1, 2
-POLICIES = {"boltzmann": BOLTZMANN, "uniform": UNIFORM, "greedy": GREEDY}
+#: the one table of behaviour-policy ids, for every learner family (each accepts a subset)
+BOLTZMANN, EPSILON_GREEDY, GREEDY, UNIFORM = 0, 1, 2, 3
+POLICIES = {"boltzmann": BOLTZMANN, "epsilon-greedy": EPSILON_GREEDY, "greedy": GREEDY,
+            "uniform": UNIFORM}  # fmt: skip
+#: the race track's tabular learners (:func:`select`; uniform: a fixed behaviour policy for
+#: the policy-evaluation checks)
+TABULAR_POLICIES = ("boltzmann", "uniform", "greedy")
+#: the step-wise agents (:mod:`sarsalab.agents`)
+AGENT_POLICIES = ("boltzmann", "epsilon-greedy", "greedy")
 
 
 # exp(-37) < 2**-53: a weight that small cannot change a sum that contains the maximum's 1.0
@@ -93,9 +100,22 @@ def uniform(q, rng, p_out, n):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def epsilon_greedy(q, epsilon, rng, p_out, n):
+    """With probability ``epsilon`` a uniformly random action, else a greedy one (ties
+    broken at random); ``p_out`` the resulting distribution."""
+    a = greedy(q, rng, p_out, n)
+    if epsilon > 0.0:
+        for i in range(n):
+            p_out[i] = (1.0 - epsilon) * p_out[i] + epsilon / n
+        if _rng.uniform(rng) < epsilon:
+            a = _rng.randint(rng, n)
+    return a
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def select(policy, q, temperature, rng, p_out, n):
-    """Dispatch on the policy id; ``n`` actions (a constant where the caller knows it, so
-    that the loops over actions unroll)."""
+    """Dispatch on the id of one of :data:`TABULAR_POLICIES`; ``n`` actions (a constant
+    where the caller knows it, so that the loops over actions unroll)."""
     if policy == BOLTZMANN:
         return boltzmann(q, temperature, rng, p_out, n)
     if policy == GREEDY:

@@ -41,7 +41,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from sarsalab import _rng
 from sarsalab import policy as pol
 from sarsalab.agents.featurize import featurize
 from sarsalab.rules import td_errors
@@ -49,8 +48,9 @@ from sarsalab.rules import td_errors
 ACCUMULATING, REPLACING, DUTCH, TRUE_ONLINE = 0, 1, 2, 3
 TRACES = {"accumulating": ACCUMULATING, "replacing": REPLACING, "dutch": DUTCH,
           "true-online": TRUE_ONLINE}  # fmt: skip
-BOLTZMANN, EPSILON_GREEDY, GREEDY = 0, 1, 2
-POLICIES = {"boltzmann": BOLTZMANN, "epsilon-greedy": EPSILON_GREEDY, "greedy": GREEDY}
+# the policy ids are sarsalab.policy's (its one table); the agents take AGENT_POLICIES
+BOLTZMANN, EPSILON_GREEDY = pol.BOLTZMANN, pol.EPSILON_GREEDY
+POLICIES = {name: pol.POLICIES[name] for name in pol.AGENT_POLICIES}
 
 # hyper.f
 H_ETA, H_GAMMA, H_LAM, H_T0, H_TMIN, H_BETA, H_EPS, H_FLOOR = range(8)
@@ -125,19 +125,6 @@ def q_row(w, idx, val, k, n_actions, n_features, q_out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def epsilon_greedy(q, epsilon, rng, p_out, n):
-    """With probability ``epsilon`` a uniformly random action, else a greedy one (ties
-    broken at random); ``p_out`` the resulting distribution."""
-    a = pol.greedy(q, rng, p_out, n)
-    if epsilon > 0.0:
-        for i in range(n):
-            p_out[i] = (1.0 - epsilon) * p_out[i] + epsilon / n
-        if _rng.uniform(rng) < epsilon:
-            a = _rng.randint(rng, n)
-    return a
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def choose(hy, st, q, p):
     """The behaviour policy's action for the values ``q`` (probabilities into ``p``); the
     Boltzmann temperature then falls one step along eq. A.2's schedule."""
@@ -149,7 +136,7 @@ def choose(hy, st, q, p):
         st.floats[S_TEMP] = pol.next_temperature(t, hy.f[H_TMIN], hy.f[H_BETA])
         return a
     if kind == EPSILON_GREEDY:
-        return epsilon_greedy(q, hy.f[H_EPS], st.rng, p, n)
+        return pol.epsilon_greedy(q, hy.f[H_EPS], st.rng, p, n)
     return pol.greedy(q, st.rng, p, n)
 
 

@@ -46,7 +46,7 @@ from sarsalab.envs.racetrack import (
     reset_kernel,
     step_kernel,
 )
-from sarsalab.policy import GREEDY, POLICIES, next_temperature, select
+from sarsalab.policy import GREEDY, POLICIES, TABULAR_POLICIES, next_temperature, select
 from sarsalab.rules import RULES, row_errors, rule_id
 from sarsalab.solvers import q_from_v
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
@@ -91,7 +91,7 @@ class TableParams:
             raise ConfigError(f"t_min = {self.t_min} must not exceed t_max = {self.t_max}")
         check_range("beta", self.beta, 0.0, 1.0)
         check_range("threshold (eligibility buffer)", self.threshold, 0.0, 1.0, hi_open=True)
-        check_choice("policy", self.policy, POLICIES, "policies")
+        check_choice("policy", self.policy, TABULAR_POLICIES, "policies")
         check_int("max_steps", self.max_steps, 1)
         if self.buffer_capacity is not None:
             check_int("buffer_capacity", self.buffer_capacity, 1, 1 << 30)
