@@ -282,7 +282,7 @@ def _policy_rows(data: Chapter4Data) -> list[dict]:
     right and that stay, with the greedy runs' goals."""
     rows = []
     for label, per_seed in data.policies.items():
-        for seed, res in zip(data.seeds, per_seed, strict=True):
+        for robot, (seed, res) in enumerate(zip(data.seeds, per_seed, strict=True)):
             centres = np.asarray(res["bin_centres_deg"])
             right = centres > 180.0
             for key, sub in res["subsets"].items():
@@ -291,7 +291,8 @@ def _policy_rows(data: Chapter4Data) -> list[dict]:
                     acts = np.asarray(sub["actions"]).reshape(len(centres), -1)[mask].sum(0)
                     n = int(count.sum())
                     rows.append({
-                        "controller": label, "seed": seed, "damaged": res["damaged"],
+                        "controller": label, "robot": robot, "seed": seed,
+                        "damaged": res["damaged"],
                         "readings": key, "goal_side": side, "samples": n,
                         "left": float(acts[0::3].sum() / n) if n else None,
                         "straight": float(acts[1::3].sum() / n) if n else None,
@@ -506,9 +507,9 @@ def _policy_files(exp: Experiment, data: Chapter4Data, summ: dict, out: Path) ->
 
     first = [(label, per_seed[0]) for label, per_seed in data.policies.items()]
     fig = policy_angle_figure(
-        first, title=f"{exp.id}: greedy action against the true goal angle, seed "
-        f"{data.seeds[0]}'s controllers, every state of greedy runs in {POLICY_ROOMS:,} "
-        f"new rooms\n({scale_note(data)})",
+        first, title=f"{exp.id}: greedy action against the true goal angle, the first "
+        f"robot's controllers, every state of greedy runs in {POLICY_ROOMS:,} new rooms"
+        f"\n({scale_note(data)})",
     )  # fmt: skip
     written = [save_figure(fig, out / f"{exp.id}_policy.png")]
     bins = []
@@ -705,10 +706,10 @@ def _format_policy(rows: list[dict]) -> list[str]:
 
     lines = ["", "greedy action by true goal angle psi* (% of the states of greedy runs; "
              "'right': the goal on the right, psi* in (180, 360) degrees)",
-             f"{'controller':<10}{'seed':>6}  {'readings':<15}{'goal':>6}{'samples':>9}"
+             f"{'controller':<10}{'robot':>6}  {'readings':<15}{'goal':>6}{'samples':>9}"
              f"{'left':>7}{'straight':>9}{'right':>7}{'stay':>7}{'goals':>7}"]  # fmt: skip
     for r in rows:
-        lines.append(f"{r['controller']:<10}{r['seed']:>6}  {r['readings']:<15}"
+        lines.append(f"{r['controller']:<10}{r['robot']:>6}  {r['readings']:<15}"
                      f"{r['goal_side']:>6}{r['samples']:>9,}{pct(r['left'])} "
                      f"{pct(r['straight'])}  {pct(r['right'])}{pct(r['stay'])}"
                      f"{r['goal']:>7}")  # fmt: skip
