@@ -299,7 +299,7 @@ def parser():
 def check(argv: list[str] | tuple[str, ...], *, mention: bool = False) -> str | None:
     """Why ``sarsalab ARGV`` is not a valid command (None if it is); nothing is run."""
     from sarsalab.chapters import resolve
-    from sarsalab.cli import _scale
+    from sarsalab.cli.common import chapter_scale
     from sarsalab.validation import ConfigError
 
     argv = [a for a in argv if a not in ("-h", "--help")]
@@ -318,7 +318,7 @@ def check(argv: list[str] | tuple[str, ...], *, mention: bool = False) -> str | 
             return None if args.html else "`report all` needs --html"
         try:
             chapter, _ids = resolve(args.experiment)
-            _scale(chapter, args)
+            chapter_scale(chapter, args)
         except ConfigError as e:
             return str(e)
     return None

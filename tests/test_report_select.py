@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from sarsalab.cli import _same_options, build_parser, main
+from sarsalab.cli import build_parser, main
+from sarsalab.cli.common import same_options
 from sarsalab.experiments.store import ResultStore
 
 FAST = ["--workers", "1", "--no-progress"]
@@ -205,7 +206,7 @@ def test_printed_options_always_select_explicitly():
     """`run`'s next hint never is the bare `report X`, which would pick a set by itself."""
 
     def same(*argv: str) -> str:
-        return _same_options(build_parser().parse_args(["run", "fig2.1", *argv]))
+        return same_options(build_parser().parse_args(["run", "fig2.1", *argv]))
 
     assert same() == " --scale paper"
     assert same("--scale", "paper", "--seed", "0") == " --scale paper"

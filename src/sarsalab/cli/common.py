@@ -1,0 +1,158 @@
+"""What the commands share: the scale options and how they read, the printing of
+``--json`` or text, and the one-line errors (exit 2)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+from sarsalab.experiments.chapter4 import READINGS
+from sarsalab.experiments.scales import store_option
+from sarsalab.experiments.store import DEFAULT_STORE
+
+EXIT_BAD_INPUT = 2
+
+
+def chapter_scale(chapter, args) -> dict:
+    """The chapter's scale dict from the scale options given (see Chapter.scale)."""
+    return chapter.scale(
+        args.scale, runs=args.runs, epochs=args.epochs, trials=args.trials,
+        **{k: getattr(args, k, None) for k in READINGS},
+    )  # fmt: skip
+
+
+#: the robot's readings (``--crash``, ``--crash-radius``, ...), options of run and report
+READING_NAMES = tuple(READINGS)
+SCALE_OPTIONS = ("scale", "runs", "epochs", "trials", *READING_NAMES, "seed")
+DEFAULT_OUT = "sarsalab-report"
+
+
+def scale_given(args) -> bool:
+    """True if any option that selects a set of runs (``--scale``, ``--runs``, ``--epochs``,
+    ``--trials``, a robot reading such as ``--crash``, ``--seed``) was given; their
+    defaults are None for this."""
+    return any(getattr(args, opt, None) is not None for opt in SCALE_OPTIONS)
+
+
+def base_seed(args) -> int:
+    return 0 if args.seed is None else args.seed
+
+
+def same_options(args) -> str:
+    """The scale and store options the user gave, so that a printed next step selects
+    exactly the same runs.  If that leaves no scale option (none given, or only the
+    defaults), it says ``--scale paper``: a bare ``sarsalab report X`` picks the store's one
+    complete set of runs, so a printed next step must not depend on what else is stored."""
+    parts = []
+    if args.scale not in (None, "paper"):
+        parts.append(f"--scale {args.scale}")
+    for opt in ("runs", "epochs", "trials", *READING_NAMES):
+        val = getattr(args, opt, None)
+        if val is not None:
+            parts.append(f"--{opt.replace('_', '-')} {val}")
+    if args.seed:
+        parts.append(f"--seed {args.seed}")
+    if not parts:
+        parts.append("--scale paper")
+    return "".join(" " + p for p in parts) + store_suffix(args)
+
+
+def dump(obj) -> None:
+    print(json.dumps(obj, indent=2, sort_keys=True, default=float))
+
+
+def emit(args, obj, render) -> int:
+    """Print ``obj`` as JSON with ``--json``, else the text ``render(obj)``."""
+    if args.json:
+        dump(obj)
+    else:
+        print(render(obj))
+    return 0
+
+
+def store_suffix(args) -> str:
+    """`` --store PATH`` unless the store is the default one."""
+    return store_option(args.store)
+
+
+def add_scale(p: argparse.ArgumentParser) -> None:
+    # --scale and --seed default to None, not paper and 0, so that `report` can tell "no
+    # scale options" (report the store's one complete set) from options given (scale_given)
+    p.add_argument(
+        "--scale",
+        default=None,
+        help="paper (the thesis's scale) or quick (a short look); default paper",
+    )
+    p.add_argument("--runs", type=int, help="runs per curve (overrides the scale)")
+    p.add_argument(
+        "--epochs", type=int, help="race track: epochs of 20 trials (overrides the scale)"
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        help="robot: trials of a run the thesis trains for 30,000 (overrides the scale; "
+        "schedule, window and the 50,000-trial runs scale with it)",
+    )
+    add_readings(p, "robot: ")
+    p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
+    p.add_argument(
+        "--store",
+        default=DEFAULT_STORE,
+        help="SQLite results store (default ./sarsalab-results.db)",
+    )
+
+
+def add_readings(p, prefix: str, default: str | None = None, *, learner: bool = True) -> None:
+    """One option per reading of the robot that the thesis leaves open (``--crash``,
+    ``--crash-radius``, ``--angle-coding``, ``--turn-order``, ``--range-r``, ``--centres``,
+    ``--gradient``), made from :data:`sarsalab.experiments.chapter4.READING_OPTIONS` with
+    each default read from ``READINGS`` (``default`` names it instead, for a command whose
+    default is the controller's own); ``learner`` False leaves out the learner's readings
+    (src/sarsalab/envs/robot/__init__.py defines the world's)."""
+    from sarsalab.experiments.chapter4 import LEARNER_READINGS, READING_OPTIONS, READINGS
+
+    for name, (what, values) in READING_OPTIONS.items():
+        if not learner and name in LEARNER_READINGS:
+            continue
+        shown = default if default is not None else f"{READINGS[name]:g}" if isinstance(
+            READINGS[name], float) else READINGS[name]  # fmt: skip
+        kind = {"choices": values} if isinstance(values[0], str) else {"type": float}
+        p.add_argument("--" + name.replace("_", "-"), default=None,
+                       help=f"{prefix}{what} (default {shown})", **kind)  # fmt: skip
+
+
+def dispatch(args) -> int:
+    """Run the command ``args`` names (``args.fn``); an error in the input prints one line
+    naming the problem and returns :data:`EXIT_BAD_INPUT`."""
+    from sarsalab.envs.racetrack import TrackError
+    from sarsalab.envs.robot import RoomError
+    from sarsalab.experiments.store import MissingRuns, StoreError
+    from sarsalab.experiments.sweep import ExecutorUnavailable
+    from sarsalab.validation import ConfigError
+
+    try:
+        return args.fn(args)
+    except (
+        ConfigError,
+        TrackError,
+        RoomError,
+        StoreError,
+        MissingRuns,
+        FileNotFoundError,
+        ExecutorUnavailable,
+    ) as e:
+        print(f"sarsalab: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # e.g. `sarsalab list --json | head`: stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    except KeyboardInterrupt:
+        print(
+            "\nsarsalab: interrupted; finished runs are in the store, run the same command "
+            "again to do the rest",
+            file=sys.stderr,
+        )
+        return 130

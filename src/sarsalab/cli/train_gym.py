@@ -1,0 +1,158 @@
+"""``sarsalab train gym ENV_ID``: the step-wise agent on a Gymnasium environment."""
+
+from __future__ import annotations
+
+import time
+
+from sarsalab.cli.common import emit
+from sarsalab.validation import ConfigError
+
+
+def cmd_train_gym(args) -> int:
+    """`sarsalab train gym ENV_ID`: the step-wise agent on a Gymnasium environment (the
+    Q-learners for a Discrete action space; with --learner ahc|srv|q-ahc chapter 5's
+    ACAgent for a Box, through Gymnasium's environment over the MLP's scaled inputs)."""
+    import math
+
+    import gymnasium
+    import numpy as np
+
+    import sarsalab.envs  # noqa: F401 (registers sarsalab's own ids)
+    from sarsalab.agents import SOLVED, evaluate, fit, solved_at
+    from sarsalab.agents.io import save_agent
+    from sarsalab.agents.spaces import AC_LEARNERS, LEARNERS, agent_for
+
+    learner = args.learner or "q"
+    if learner not in LEARNERS:
+        raise ConfigError(
+            f"--learner {learner!r}: `train gym` takes one of {', '.join(LEARNERS)} (q: the "
+            "Q-learners for a Discrete action space; the others chapter 5's for a Box)"
+        )
+    ac = learner in AC_LEARNERS
+    if ac:
+        for name, given in (("--rule", args.rule != "modified"), ("--trace", args.trace),
+                            ("--policy", args.policy), ("--epsilon", args.epsilon is not None),
+                            ("--initial-value", args.initial_value is not None),
+                            ("--tilings", args.tilings), ("--tiles", args.tiles),
+                            ("--hashed-size", args.hashed_size is not None)):  # fmt: skip
+            if given:
+                raise ConfigError(f"{name} applies to --learner q, not to {learner!r}")
+        if args.approx not in (None, "mlp"):
+            raise ConfigError(
+                f"--learner {learner} is made of MLPs: --approx mlp, not {args.approx}"
+            )
+        if args.engine == "twin":
+            raise ConfigError(f"--learner {learner} runs through Gymnasium: --engine gymnasium")
+    if args.env_id is None:
+        raise ConfigError("`sarsalab train gym` needs an environment id, e.g. CartPole-v1")
+    if args.episodes is not None and args.steps is not None:
+        raise ConfigError("give one of --episodes and --steps, not both")
+    try:
+        env = gymnasium.make(args.env_id)
+    except gymnasium.error.Error as e:
+        raise ConfigError(f"unknown or unusable environment {args.env_id!r}: {e}") from None
+    approx = args.approx or ("mlp" if ac else None)
+    scale = 1.0 if args.reward_scale is None else float(args.reward_scale)
+    raw_env = env
+    if args.reward_scale is not None:
+        if approx != "mlp":
+            raise ConfigError(
+                "--reward-scale is for the sigmoid networks (--approx mlp or --learner "
+                "ahc|srv|q-ahc), whose values lie in (0, 1)"
+            )
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise ConfigError(f"--reward-scale must be a finite number > 0, got {scale}")
+        # the agent learns from scaled rewards; every return printed or saved is in the
+        # environment's own units (training returns divided back, greedy episodes run on
+        # the unscaled environment), so the solved threshold and `evaluate` compare alike
+        env = gymnasium.wrappers.TransformReward(raw_env, lambda r: scale * r)
+    feature_options = {}
+    for opt in ("low", "high"):
+        if getattr(args, opt) is not None:
+            feature_options[opt] = [float(x) for x in getattr(args, opt).split(",")]
+    if args.tilings is not None:
+        feature_options["n_tilings"] = args.tilings
+    if args.tiles is not None:
+        feature_options["tiles"] = args.tiles
+    if args.hashed_size is not None:
+        feature_options["hashed_size"] = args.hashed_size or None
+    discrete_obs = isinstance(env.observation_space, gymnasium.spaces.Discrete)
+    approx = approx or ("table" if discrete_obs else "tiles")
+    n_tilings = feature_options.get("n_tilings", 8) if approx == "tiles" else 1
+    eta = (0.5 / n_tilings) if args.eta is None else args.eta
+    if approx == "mlp":  # the MLP takes only the input bounds
+        feature_options = {k: v for k, v in feature_options.items() if k in ("low", "high")}
+    hidden = {} if args.hidden is None else {"hidden": args.hidden}
+    if ac:  # chapter 5's defaults (the robot's) unless given
+        ac_opts = {k: v for k, v in (("eta", args.eta), ("lam", args.lam),
+                                      ("gamma", args.gamma)) if v is not None}  # fmt: skip
+        agent = agent_for(env, "mlp", learner=learner, feature_options=feature_options,
+                          seed=args.seed, **ac_opts, **hidden)  # fmt: skip
+    elif hidden and approx != "mlp":
+        raise ConfigError("--hidden applies to --approx mlp (the networks' hidden units)")
+    else:
+        agent = agent_for(
+        env, approx, feature_options=feature_options, rule=args.rule,
+        trace=args.trace or {"rbf": "accumulating", "mlp": None}.get(approx, "replacing"),
+        policy=args.policy or "epsilon-greedy", eta=eta,
+        lam=0.9 if args.lam is None else args.lam, gamma=1.0 if args.gamma is None else args.gamma,
+        epsilon=0.0 if args.epsilon is None else args.epsilon, seed=args.seed,
+        initial_value=args.initial_value or 0.0, **hidden,
+    )  # fmt: skip
+    episodes = args.episodes if args.steps is None else None
+    if episodes is None and args.steps is None:
+        episodes = 500
+    from sarsalab.envs.classic import TWINS
+
+    engine = args.engine or ("twin" if args.env_id in TWINS and args.steps is None
+                             and approx != "mlp" else "gymnasium")  # fmt: skip
+    if engine == "twin" and approx == "mlp":
+        raise ConfigError("the fused twin loop takes the linear agents so far: use "
+                          "--engine gymnasium with --approx mlp")  # fmt: skip
+    if engine == "twin" and args.env_id not in TWINS:
+        raise ConfigError(f"no compiled twin of {args.env_id}; twins: {', '.join(TWINS)}")
+    if engine == "twin" and args.steps is not None:
+        raise ConfigError("--steps runs through Gymnasium's environment: add --engine gymnasium")
+    t0 = time.perf_counter()
+    if engine == "twin":
+        from sarsalab.agents.fused import fit_twin
+
+        res = fit_twin(args.env_id, agent, episodes=episodes, seed=args.seed)
+    else:
+        res = fit(env, agent, episodes=episodes, steps=args.steps, seed=args.seed)
+    seconds = time.perf_counter() - t0
+    ev = (
+        evaluate(raw_env, agent, episodes=100, seed=args.seed + 1) if res.diverged is None else None
+    )
+    returns = res.returns if scale == 1.0 else [r / scale for r in res.returns]
+    threshold = SOLVED.get(args.env_id)
+    solved = solved_at(returns, threshold) if threshold is not None else None
+    out = {
+        "env_id": args.env_id,
+        "engine": engine,
+        "learner": learner,
+        "reward_scale": scale,
+        "agent": agent.config,
+        "features": agent.inputs.spec()
+        if approx == "mlp"
+        else agent.features.spec() | {"size": agent.features.size},
+        "episodes": len(returns),
+        "steps": int(sum(res.lengths)),
+        "diverged": res.diverged,
+        "mean_return_last_100": float(np.mean(returns[-100:])) if returns else None,
+        "solved_threshold": threshold,
+        "solved_after_episodes": solved,
+        "solved_after_steps": int(sum(res.lengths[:solved])) if solved else None,
+        "greedy_mean_return": float(np.mean(ev.returns)) if ev else None,
+        "seconds": seconds,
+        "steps_per_second": sum(res.lengths) / seconds if seconds > 0 else None,
+        "saved": None,
+    }
+    if args.save:
+        summary = {k: out[k] for k in ("episodes", "steps", "diverged", "mean_return_last_100",
+                                       "greedy_mean_return")}  # fmt: skip
+        summary["returns"] = [float(r) for r in returns]
+        out["saved"] = str(save_agent(args.save, agent, env_id=args.env_id, summary=summary))
+    return emit(args, out, lambda o: "\n".join(
+        f"{k:<22} {v}" for k, v in o.items() if k not in ("agent", "features")
+    ))  # fmt: skip

@@ -1,0 +1,131 @@
+"""``sarsalab train robot``: one robot controller (chapter 4's Q-learner or a
+chapter-5 learner), saved with ``--save`` for ``evaluate`` and ``show``."""
+
+from __future__ import annotations
+
+import time
+
+from sarsalab.cli.common import emit
+from sarsalab.cli.saved import describe_learner
+from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS
+
+
+def _ac():
+    """The chapter-5 learners (imported on demand)."""
+    from sarsalab.learners import actor_critic
+
+    return actor_critic
+
+
+def cmd_train_robot(args) -> int:
+    from sarsalab.envs.robot import RobotWorld
+    from sarsalab.experiments.chapter4 import compact_result
+    from sarsalab.experiments.progress import Progress
+    from sarsalab.learners.connectionist import MLPParams, train_robot
+    from sarsalab.learners.controller import save_controller
+    from sarsalab.validation import ConfigError
+
+    learner = args.learner or "q"
+    task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
+    world = RobotWorld(
+        kind=args.world_kind or "training",
+        **{
+            k: (READINGS[k] if getattr(args, k) is None else getattr(args, k))
+            for k in READINGS
+            if k not in LEARNER_READINGS
+        },
+        damaged=bool(args.damaged_sensor),
+        max_steps=200 if args.max_steps is None else args.max_steps,
+        jump=bool(args.jump),
+        task=task,
+    )
+    common = {
+        "eta": 2.0 if args.eta is None else args.eta,
+        "lam": 0.25 if args.lam is None else args.lam,
+        "gamma": 0.99 if args.gamma is None else args.gamma,
+        "hidden": 3 if args.hidden is None else args.hidden,
+    }
+    if learner == "q":
+        if task != "discrete":
+            raise ConfigError(
+                f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
+                f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
+            )
+        params = MLPParams(
+            rule=args.rule,
+            method=args.method or "online",
+            architecture=args.architecture or "separate",
+            corrected=args.corrected,
+            gradient=args.gradient or READINGS["gradient"],
+            **common,
+        )
+    else:
+        only_q = (("--method", args.method), ("--architecture", args.architecture),
+                  ("--corrected", args.corrected), ("--gradient", args.gradient))  # fmt: skip
+        for opt, val in only_q:
+            if val not in (None, False):
+                raise ConfigError(f"{opt} applies to --learner q, not to {learner!r}")
+        params = _ac().ACParams(learner=learner, **common)
+        if params.task != task:
+            raise ConfigError(
+                f"--learner {learner} acts on the {params.task} task, not on --task {task}"
+            )
+        train_robot = _ac().train_ac
+    from sarsalab.validation import check_int
+
+    n_trials = check_int("trials", 30_000 if args.trials is None else args.trials, 1)
+    t0 = time.perf_counter()
+    with Progress(n_trials, desc="train robot", enabled=not args.json) as bar:
+        res = train_robot(world, params, n_trials=n_trials, seed=args.seed, progress=bar.update)
+    seconds = time.perf_counter() - t0
+    r = compact_result(res, block=100, window=min(5_000, n_trials))
+    out = {
+        "learner": learner,
+        "world": world.to_dict(),
+        "params": {"learner": learner, **params.to_dict()},
+        "trials": r["trials_done"],
+        "seed": args.seed,
+        "status": r["status"],
+        "window": r["window"],
+        "final_payoff": r["mean_payoff"],
+        "successful": r["successful"],
+        "goal": r["window_goal"],
+        "crash": r["window_crash"],
+        "timeout": r["window_timeout"],
+        "updates": r["updates"],
+        "mean_steps": r["mean_steps"],
+        "seconds": seconds,
+        "saved": str(args.save) if args.save else None,  # without --save, nothing is written
+    }
+    if args.save:
+        save_controller(
+            args.save,
+            weights=res.weights,
+            world=world.to_dict(),
+            params=out["params"],
+            n_trials=n_trials,
+            seed=args.seed,
+            summary=out,
+        )
+    return emit(args, out, format_robot_training)
+
+
+def format_robot_training(o: dict) -> str:
+    w = o["window"]
+    return "\n".join(
+        [
+            f"robot, {describe_learner(o['params'])}, eta = {o['params']['eta']}, "
+            f"lambda = {o['params']['lam']}, gamma = {o['params']['gamma']}, "
+            f"{o['trials']:,} trials (seed {o['seed']}), {o['seconds']:.1f} s, "
+            f"status {o['status']}",
+            f"  average final payoff, last {w:,} trials: {o['final_payoff']:.4f}"
+            f"  (successful: {'yes' if o['successful'] else 'no'}, threshold 0.98)",
+            f"  goal / crash / time-out, last {w:,} trials: {o['goal']} / {o['crash']} / "
+            f"{o['timeout']}",
+            f"  updates taken: {o['updates']:,}",
+            f"  mean trial length, last {w:,} trials: {o['mean_steps']:.1f} steps",
+            f"  saved: {o['saved']}"
+            if o["saved"]
+            else "  not saved (--save FILE keeps the controller for evaluate and show)",
+        ]
+    )
