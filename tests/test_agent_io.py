@@ -128,7 +128,7 @@ def test_train_gym_from_the_command_line(tmp_path, capsys):
     assert main(["train", "gym"]) == 2
     assert "needs an environment id" in capsys.readouterr().err
     assert main(["train", "gym", "FrozenLake-v1", "--track", "small"]) == 2
-    assert "--track applies to `sarsalab train racetrack|robot`" in capsys.readouterr().err
+    assert "--track applies to `sarsalab train [racetrack]`" in capsys.readouterr().err
     assert main(["train", "--approx", "tiles", "--trials", "2"]) == 2
     assert "--approx applies to `sarsalab train gym ENV_ID`" in capsys.readouterr().err
     assert main(["train", "gym", "Nope-v9"]) == 2

@@ -62,6 +62,8 @@ def test_bad_input_exits_nonzero_naming_the_problem(args, needle, tmp_path, caps
         (["evaluate", "robot.npz", "--room", "empty"], "--room"),
         (["show", "robot.npz", "--start", "2"], "--start"),
         (["list", "--js"], "--js"),
+        (["train", "--tra", "small"], "--tra"),
+        (["train", "gym", "CartPole-v1", "--epis", "3"], "--epis"),
     ],
 )
 def test_abbreviated_options_are_refused(args, abbreviated, tmp_path, capsys, monkeypatch):
@@ -74,6 +76,47 @@ def test_abbreviated_options_are_refused(args, abbreviated, tmp_path, capsys, mo
     assert e.value.code == 2
     assert f"unrecognized arguments: {abbreviated}" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["train", "gym", "CartPole-v1", "--trials", "5"],
+         "--trials applies to `sarsalab train [racetrack]` and `sarsalab train robot`, not to "
+         "`sarsalab train gym ENV_ID`"),
+        (["train", "--gamma", "0.9"],
+         "--gamma applies to `sarsalab train robot` and `sarsalab train gym ENV_ID`, not to "
+         "`sarsalab train [racetrack]`"),
+        (["train", "racetrack", "--world=big"], "--world applies to `sarsalab train robot`, not"),
+        (["train", "robot", "--policy", "greedy"],
+         "--policy applies to `sarsalab train [racetrack]` and `sarsalab train gym ENV_ID`"),
+        (["train", "--trials", "5", "robot"], "'robot' names a world: it comes first"),
+        (["train", "robot", "CartPole-v1"], "an environment id is for `sarsalab train gym ENV_ID`"),
+    ],
+)  # fmt: skip
+def test_an_option_of_another_world_is_refused_naming_its_world(args, needle, capsys):
+    """`train [racetrack]`, `train robot` and `train gym ENV_ID` each parse their own options;
+    another world's exits 2 before any work, naming the world that takes it (as the worlds'
+    parsers say)."""
+    assert main(args) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_train_without_a_world_word_is_the_race_track(capsys):
+    """`train` alone or starting with an option is `train racetrack`; `train --help` lists
+    the three forms."""
+    from sarsalab.cli import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["train"]).world == "racetrack"
+    bare = parse(["train", "--track", "large", "--trials", "3"])
+    assert vars(bare) == vars(parse(["train", "racetrack", "--track", "large", "--trials", "3"]))
+    assert (bare.world, bare.track, bare.trials) == ("racetrack", "large", 3)
+    with pytest.raises(SystemExit):
+        parse(["train", "--help"])
+    out = capsys.readouterr().out
+    for form in ("train [racetrack] [options]", "train robot [options]", "train gym ENV_ID"):
+        assert form in out, out
 
 
 def test_bad_track_file(tmp_path, capsys):

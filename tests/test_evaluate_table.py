@@ -73,3 +73,19 @@ def test_other_files_options_are_refused_in_one_line(optimal, tmp_path, capsys):
         err = capsys.readouterr().err
         assert needle in err, err
         assert len(err.strip().splitlines()) == 1
+
+
+def test_save_table_writes_what_load_table_reads(tmp_path):
+    """`train --save`'s file (report.replay.save_table) is a table file that load_table reads
+    back whole, its track named."""
+    from sarsalab.envs.racetrack import load_track
+    from sarsalab.report.replay import is_table_file, load_table, save_table
+
+    q = value_iteration("small").q
+    params = {"rule": "modified", "lam": 0.75}
+    path = save_table(tmp_path / "t.npz", load_track("small"), q, np.arange(3), params)
+    assert is_table_file(path)
+    track, q2, params2 = load_table(path)
+    assert track.name == "small" and np.array_equal(q2, q) and params2 == params
+    with np.load(path) as z:
+        assert list(z["steps"]) == [0, 1, 2] and str(z["track"][()]) == "small"

@@ -9,11 +9,10 @@ names, out-of-range parameters, bad files) print one line naming the problem and
 from __future__ import annotations
 
 import argparse
-import functools
 
 from sarsalab import __version__
 from sarsalab.cli import bench, demo, evaluate, listing, readings, report, run, show, train
-from sarsalab.cli.common import EXIT_BAD_INPUT, dispatch
+from sarsalab.cli.common import EXIT_BAD_INPUT, Parser, dispatch
 
 __all__ = ["EXIT_BAD_INPUT", "build_parser", "main"]
 
@@ -23,20 +22,16 @@ COMMANDS = (listing, run, report, readings, bench, demo, train, evaluate, show)
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``sarsalab`` parser: each command's own (its module's ``add_parser``)."""
-    # allow_abbrev=False here and in every sub-command's parser (parser_class): an option is
+    # allow_abbrev=False here and in every sub-command's parser (common.Parser): an option is
     # spelled out in full, so `readings crash --run` is refused, not read as `--runs`
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="sarsalab",
-        allow_abbrev=False,
         description="Rummery (1995), Problem Solving with Reinforcement Learning: the "
         "algorithms and the thesis's experiments.",
     )
     parser.add_argument("--version", action="version", version=f"sarsalab {__version__}")
     sub = parser.add_subparsers(
-        dest="command",
-        required=True,
-        metavar="COMMAND",
-        parser_class=functools.partial(argparse.ArgumentParser, allow_abbrev=False),
+        dest="command", required=True, metavar="COMMAND", parser_class=Parser
     )
     for command in COMMANDS:
         command.add_parser(sub)
@@ -44,4 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return dispatch(build_parser().parse_args(argv))
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    # parse_args's refusal of what no option takes, unless the command names where those
+    # options belong (``misplaced``: the worlds of `train`), then exit 2 as for bad input
+    misplaced = getattr(args, "misplaced", None)
+    refused = misplaced(extra) if extra and misplaced is not None else None
+    if extra and refused is None:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return dispatch(args, refused)

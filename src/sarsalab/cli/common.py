@@ -123,9 +123,30 @@ def add_readings(p, prefix: str, default: str | None = None, *, learner: bool = 
                        help=f"{prefix}{what} (default {shown})", **kind)  # fmt: skip
 
 
-def dispatch(args) -> int:
+class Parser(argparse.ArgumentParser):
+    """The parser of the command and of each sub-command: options spelled out in full
+    (``allow_abbrev=False``: `readings crash --run` is refused, not read as `--runs`), and
+    ``default_command``, the sub-command meant when the words start with an option or are
+    none (`sarsalab train --track small` is `sarsalab train racetrack --track small`); a
+    lone ``-h`` or ``--help`` still lists the sub-commands."""
+
+    def __init__(self, *args, default_command: str | None = None, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        self.default_command = default_command
+
+    def parse_known_args(self, args=None, namespace=None):
+        if self.default_command is not None:
+            args = list(sys.argv[1:] if args is None else args)
+            if not args or (args[0].startswith("-") and args[0] not in ("-h", "--help")):
+                args.insert(0, self.default_command)
+        return super().parse_known_args(args, namespace)
+
+
+def dispatch(args, refused: str | None = None) -> int:
     """Run the command ``args`` names (``args.fn``); an error in the input prints one line
-    naming the problem and returns :data:`EXIT_BAD_INPUT`."""
+    naming the problem and returns :data:`EXIT_BAD_INPUT`, as does ``refused`` (options the
+    command does not take, named by where they belong) before anything runs."""
     from sarsalab.envs.racetrack import TrackError
     from sarsalab.envs.robot import RoomError
     from sarsalab.experiments.store import MissingRuns, StoreError
@@ -133,6 +154,8 @@ def dispatch(args) -> int:
     from sarsalab.validation import ConfigError
 
     try:
+        if refused is not None:
+            raise ConfigError(refused)
         return args.fn(args)
     except (
         ConfigError,

@@ -156,3 +156,97 @@ def cmd_train_gym(args) -> int:
     return emit(args, out, lambda o: "\n".join(
         f"{k:<22} {v}" for k, v in o.items() if k not in ("agent", "features")
     ))  # fmt: skip
+
+
+def add_parser(worlds):
+    """The ``train gym ENV_ID`` parser."""
+    from sarsalab.rules import ALL_METHODS
+
+    p = worlds.add_parser(
+        "gym",
+        help="the step-wise agent (sarsalab.agents) on a Gymnasium environment",
+        description="`sarsalab train gym ENV_ID` trains the step-wise agent (sarsalab.agents) "
+        "on a Gymnasium environment: the Q-learners for a Discrete action space, or with "
+        "--learner ahc|srv|q-ahc chapter 5's for a bounded Box; with --save FILE it saves "
+        "the agent for `evaluate` and `show`.",
+    )
+    p.add_argument(
+        "env_id", nargs="?", default=None, metavar="ENV_ID",
+        help="the environment id (any Gymnasium environment with a Discrete action space, or "
+        "a bounded Box one with --learner ahc|srv|q-ahc)",
+    )  # fmt: skip
+    p.add_argument(
+        "--rule", default="modified", help=f"--learner q: one of: {', '.join(ALL_METHODS)}"
+    )
+    p.add_argument(
+        "--lam", "--lambda", dest="lam", type=float, default=None,
+        help="lambda in [0, 1] (default 0.9; chapter 5's with --learner ahc|srv|q-ahc)",
+    )  # fmt: skip
+    p.add_argument(
+        "--eta", "--alpha0", dest="eta", type=float, default=None,
+        help="learning rate > 0 (default 0.5 / the tilings with tiles, else 0.5; chapter 5's "
+        "with --learner ahc|srv|q-ahc)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gamma", type=float, default=None,
+        help="discount in [0, 1] (default 1; chapter 5's with --learner ahc|srv|q-ahc)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument(
+        "--save",
+        help="write the agent file (for `evaluate` and `show`); without it nothing is written",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--learner", default=None,
+        help="q (the Q-learners, Discrete actions; default) or ahc, srv, q-ahc (a bounded "
+        "Box of actions, the MLP's inputs, the gymnasium engine)",
+    )  # fmt: skip
+    p.add_argument(
+        "--approx",
+        default=None,
+        help="tiles (default for a Box), rbf, table (default for Discrete) or mlp",
+    )
+    p.add_argument(
+        "--trace", default=None, help="accumulating, replacing (default), dutch or true-online"
+    )
+    p.add_argument("--policy", default=None, help="epsilon-greedy (default), greedy or boltzmann")
+    p.add_argument("--epsilon", type=float, default=None, help="epsilon-greedy's (default 0)")
+    p.add_argument("--episodes", type=int, default=None, help="episodes (default 500)")
+    p.add_argument("--steps", type=int, default=None, help="environment steps instead")
+    p.add_argument("--tilings", type=int, default=None, help="tilings (default 8)")
+    p.add_argument("--tiles", type=int, default=None, help="tiles per dimension (default 8)")
+    p.add_argument(
+        "--hashed-size",
+        type=int,
+        default=None,
+        help="tiles3 index table size (default 4096; 0: an unhashed grid)",
+    )
+    p.add_argument(
+        "--initial-value",
+        type=float,
+        default=None,
+        help="every action value's start (default 0; optimism explores)",
+    )
+    p.add_argument(
+        "--engine",
+        default=None,
+        choices=["twin", "gymnasium"],
+        help="twin: the compiled twin fused with the agent (default where one "
+        "exists: MountainCar-v0, CartPole-v1, Acrobot-v1); gymnasium: "
+        "Gymnasium's own environment, step by step",
+    )
+    p.add_argument("--low", default=None, help="observation bounds, comma-separated")
+    p.add_argument("--high", default=None, help="observation bounds, comma-separated")
+    p.add_argument(
+        "--reward-scale", type=float, default=None,
+        help="multiply every reward by this (default 1; --approx mlp and --learner "
+        "ahc|srv|q-ahc only: their sigmoid values lie in (0, 1)); the returns reported are "
+        "of the scaled rewards",
+    )  # fmt: skip
+    p.add_argument(
+        "--hidden", type=int, default=None,
+        help="hidden units per network (--approx mlp, --learner ahc|srv|q-ahc)",
+    )  # fmt: skip
+    p.set_defaults(fn=cmd_train_gym)
+    return p

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from sarsalab.cli.common import emit
+from sarsalab.cli.common import add_readings, emit
 from sarsalab.cli.saved import describe_learner
 from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS
 
@@ -129,3 +129,68 @@ def format_robot_training(o: dict) -> str:
             else "  not saved (--save FILE keeps the controller for evaluate and show)",
         ]
     )
+
+
+def add_parser(worlds):
+    """The ``train robot`` parser."""
+    from sarsalab.rules import ALL_METHODS
+
+    p = worlds.add_parser(
+        "robot",
+        help="a robot controller (chapter 4's Q-learner or a chapter-5 learner)",
+        description="`sarsalab train robot` trains a robot controller (chapter 4's Q-learner "
+        "or, with --learner, a chapter-5 learner), and with --save FILE saves it for "
+        "`evaluate` and `show`.",
+    )
+    p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
+    p.add_argument(
+        "--lam", "--lambda", dest="lam", type=float, default=None,
+        help="lambda in [0, 1] (default 0.25)",
+    )  # fmt: skip
+    p.add_argument(
+        "--eta", "--alpha0", dest="eta", type=float, default=None,
+        help="learning rate eta > 0 (default 2.0)",
+    )  # fmt: skip
+    p.add_argument("--trials", type=int, default=None, help="training trials (default 30000)")
+    p.add_argument(
+        "--corrected", action="store_true",
+        help="corrected outputs (fig. 3.2 step 5b): read Q afresh after each update",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument(
+        "--save",
+        help="write the controller file (for `evaluate` and `show`); without it nothing is written",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--learner", default=None,
+        help="q (chapter 4's Q-learner, default), or a chapter-5 learner: ahc, srv, q-ahc, "
+        "vector-ahc, separate-q-ahc, combined-q-ahc, grouped-q-ahc",
+    )  # fmt: skip
+    p.add_argument(
+        "--task", default=None,
+        help="discrete (six actions, default for q), steering (angle only, speed d) or "
+        "vector (angle and speed); default: the learner's",
+    )  # fmt: skip
+    p.add_argument("--method", default=None, help="q: online (default) or replay")
+    p.add_argument("--gamma", type=float, default=None, help="discount in [0, 1] (default 0.99)")
+    p.add_argument(
+        "--damaged-sensor", action="store_true",
+        help="goal angle without the mod (section 4.4.1)",
+    )  # fmt: skip
+    add_readings(p, "")
+    p.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
+    p.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
+    p.add_argument(
+        "--architecture", default=None,
+        help="separate (one network per action, default) or multi (one network)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-steps", type=int, default=None, help="steps before a time-out (default 200)"
+    )
+    p.add_argument(
+        "--world", dest="world_kind", default=None,
+        help="rooms to train in: training (default), circles or big",
+    )  # fmt: skip
+    p.set_defaults(fn=cmd_train_robot)
+    return p

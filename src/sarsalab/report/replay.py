@@ -30,6 +30,7 @@ drew (room, start, frame, pose).
 from __future__ import annotations
 
 import html
+import io
 import json
 import math
 import os
@@ -40,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarsalab.io import atomic_write_text
+from sarsalab.io import atomic_write_bytes, atomic_write_text
 from sarsalab.validation import ConfigError, check_int
 
 #: the version of the page's JSON (``data.format``)
@@ -232,6 +233,21 @@ def is_table_file(path: str | os.PathLike[str]) -> bool:
     except (OSError, ValueError, zipfile.BadZipFile, EOFError):
         return False
     return set(TABLE_KEYS) <= names and "config" not in names
+
+
+def save_table(
+    path: str | os.PathLike[str], track, q: np.ndarray, steps: np.ndarray, params: dict
+) -> Path:
+    """Write a race-track table file (``sarsalab train --save``; what :func:`load_table`
+    reads), atomically: ``q``, the trial lengths ``steps``, the training ``params`` as JSON,
+    and the track, a built-in's name or the track file's absolute path."""
+    from sarsalab.envs.racetrack import BUILTIN_TRACKS
+
+    buf = io.BytesIO()
+    named = track.name if track.name in BUILTIN_TRACKS else str(Path(track.name).resolve())
+    np.savez_compressed(buf, q=q, steps=steps, params=np.array(json.dumps(params)),
+                        track=np.array(named))  # fmt: skip
+    return atomic_write_bytes(path, buf.getvalue())
 
 
 def load_table(path: str | os.PathLike[str], track: str | None = None):
