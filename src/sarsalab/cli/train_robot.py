@@ -1,0 +1,196 @@
+"""``sarsalab train robot``: one robot controller (chapter 4's Q-learner or a
+chapter-5 learner), saved with ``--save`` for ``evaluate`` and ``show``."""
+
+from __future__ import annotations
+
+import time
+
+from sarsalab.cli.common import add_readings, emit
+from sarsalab.cli.saved import describe_learner
+from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS
+
+
+def _ac():
+    """The chapter-5 learners (imported on demand)."""
+    from sarsalab.learners import actor_critic
+
+    return actor_critic
+
+
+def cmd_train_robot(args) -> int:
+    from sarsalab.envs.robot import RobotWorld
+    from sarsalab.experiments.chapter4 import compact_result
+    from sarsalab.experiments.progress import Progress
+    from sarsalab.learners.connectionist import MLPParams, train_robot
+    from sarsalab.learners.controller import save_controller
+    from sarsalab.validation import ConfigError
+
+    learner = args.learner or "q"
+    task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
+    world = RobotWorld(
+        kind=args.world_kind or "training",
+        **{
+            k: (READINGS[k] if getattr(args, k) is None else getattr(args, k))
+            for k in READINGS
+            if k not in LEARNER_READINGS
+        },
+        damaged=bool(args.damaged_sensor),
+        max_steps=200 if args.max_steps is None else args.max_steps,
+        jump=bool(args.jump),
+        task=task,
+    )
+    common = {
+        "eta": 2.0 if args.eta is None else args.eta,
+        "lam": 0.25 if args.lam is None else args.lam,
+        "gamma": 0.99 if args.gamma is None else args.gamma,
+        "hidden": 3 if args.hidden is None else args.hidden,
+    }
+    if learner == "q":
+        if task != "discrete":
+            raise ConfigError(
+                f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
+                f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
+            )
+        params = MLPParams(
+            rule=args.rule,
+            method=args.method or "online",
+            architecture=args.architecture or "separate",
+            corrected=args.corrected,
+            gradient=args.gradient or READINGS["gradient"],
+            **common,
+        )
+    else:
+        only_q = (("--method", args.method), ("--architecture", args.architecture),
+                  ("--corrected", args.corrected), ("--gradient", args.gradient))  # fmt: skip
+        for opt, val in only_q:
+            if val not in (None, False):
+                raise ConfigError(f"{opt} applies to --learner q, not to {learner!r}")
+        params = _ac().ACParams(learner=learner, **common)
+        if params.task != task:
+            raise ConfigError(
+                f"--learner {learner} acts on the {params.task} task, not on --task {task}"
+            )
+        train_robot = _ac().train_ac
+    from sarsalab.validation import check_int
+
+    n_trials = check_int("trials", 30_000 if args.trials is None else args.trials, 1)
+    t0 = time.perf_counter()
+    with Progress(n_trials, desc="train robot", enabled=not args.json) as bar:
+        res = train_robot(world, params, n_trials=n_trials, seed=args.seed, progress=bar.update)
+    seconds = time.perf_counter() - t0
+    r = compact_result(res, block=100, window=min(5_000, n_trials))
+    out = {
+        "learner": learner,
+        "world": world.to_dict(),
+        "params": {"learner": learner, **params.to_dict()},
+        "trials": r["trials_done"],
+        "seed": args.seed,
+        "status": r["status"],
+        "window": r["window"],
+        "final_payoff": r["mean_payoff"],
+        "successful": r["successful"],
+        "goal": r["window_goal"],
+        "crash": r["window_crash"],
+        "timeout": r["window_timeout"],
+        "updates": r["updates"],
+        "mean_steps": r["mean_steps"],
+        "seconds": seconds,
+        "saved": str(args.save) if args.save else None,  # without --save, nothing is written
+    }
+    if args.save:
+        save_controller(
+            args.save,
+            weights=res.weights,
+            world=world.to_dict(),
+            params=out["params"],
+            n_trials=n_trials,
+            seed=args.seed,
+            summary=out,
+        )
+    return emit(args, out, format_robot_training)
+
+
+def format_robot_training(o: dict) -> str:
+    w = o["window"]
+    return "\n".join(
+        [
+            f"robot, {describe_learner(o['params'])}, eta = {o['params']['eta']}, "
+            f"lambda = {o['params']['lam']}, gamma = {o['params']['gamma']}, "
+            f"{o['trials']:,} trials (seed {o['seed']}), {o['seconds']:.1f} s, "
+            f"status {o['status']}",
+            f"  average final payoff, last {w:,} trials: {o['final_payoff']:.4f}"
+            f"  (successful: {'yes' if o['successful'] else 'no'}, threshold 0.98)",
+            f"  goal / crash / time-out, last {w:,} trials: {o['goal']} / {o['crash']} / "
+            f"{o['timeout']}",
+            f"  updates taken: {o['updates']:,}",
+            f"  mean trial length, last {w:,} trials: {o['mean_steps']:.1f} steps",
+            f"  saved: {o['saved']}"
+            if o["saved"]
+            else "  not saved (--save FILE keeps the controller for evaluate and show)",
+        ]
+    )
+
+
+def add_parser(worlds):
+    """The ``train robot`` parser."""
+    from sarsalab.rules import ALL_METHODS
+
+    p = worlds.add_parser(
+        "robot",
+        help="a robot controller (chapter 4's Q-learner or a chapter-5 learner)",
+        description="`sarsalab train robot` trains a robot controller (chapter 4's Q-learner "
+        "or, with --learner, a chapter-5 learner), and with --save FILE saves it for "
+        "`evaluate` and `show`.",
+    )
+    p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
+    p.add_argument(
+        "--lam", "--lambda", dest="lam", type=float, default=None,
+        help="lambda in [0, 1] (default 0.25)",
+    )  # fmt: skip
+    p.add_argument(
+        "--eta", "--alpha0", dest="eta", type=float, default=None,
+        help="learning rate eta > 0 (default 2.0)",
+    )  # fmt: skip
+    p.add_argument("--trials", type=int, default=None, help="training trials (default 30000)")
+    p.add_argument(
+        "--corrected", action="store_true",
+        help="corrected outputs (fig. 3.2 step 5b): read Q afresh after each update",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument(
+        "--save",
+        help="write the controller file (for `evaluate` and `show`); without it nothing is written",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--learner", default=None,
+        help="q (chapter 4's Q-learner, default), or a chapter-5 learner: ahc, srv, q-ahc, "
+        "vector-ahc, separate-q-ahc, combined-q-ahc, grouped-q-ahc",
+    )  # fmt: skip
+    p.add_argument(
+        "--task", default=None,
+        help="discrete (six actions, default for q), steering (angle only, speed d) or "
+        "vector (angle and speed); default: the learner's",
+    )  # fmt: skip
+    p.add_argument("--method", default=None, help="q: online (default) or replay")
+    p.add_argument("--gamma", type=float, default=None, help="discount in [0, 1] (default 0.99)")
+    p.add_argument(
+        "--damaged-sensor", action="store_true",
+        help="goal angle without the mod (section 4.4.1)",
+    )  # fmt: skip
+    add_readings(p, "")
+    p.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
+    p.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
+    p.add_argument(
+        "--architecture", default=None,
+        help="separate (one network per action, default) or multi (one network)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-steps", type=int, default=None, help="steps before a time-out (default 200)"
+    )
+    p.add_argument(
+        "--world", dest="world_kind", default=None,
+        help="rooms to train in: training (default), circles or big",
+    )  # fmt: skip
+    p.set_defaults(fn=cmd_train_robot)
+    return p
