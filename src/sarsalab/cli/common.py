@@ -143,6 +143,34 @@ class Parser(argparse.ArgumentParser):
         return super().parse_known_args(args, namespace)
 
 
+def add_record_options(p, record, names: tuple[str, ...], *, note: str = "") -> None:
+    """One option per field ``names`` of a parameter record (:mod:`sarsalab.params`):
+    ``--field-name`` and the field's aliases, its help with the allowed values and the
+    default read from the record; the option's own default is None, so that
+    :func:`record_values` passes on only what was given and the record decides the rest.
+    ``note`` heads each help (for example "q: " for options of one learner only)."""
+    from sarsalab.params import default_of, spec_of
+
+    for name in names:
+        spec, default = spec_of(record, name), default_of(record, name)
+        flags = ["--" + name.replace("_", "-"), *spec.aliases]
+        if spec.kind == "bool":
+            if default:
+                raise ValueError(f"{name}: a flag needs a default of False")
+            p.add_argument(*flags, dest=name, action="store_true", default=None,
+                           help=f"{note}{spec.help}")  # fmt: skip
+            continue
+        kind = {"float": float, "int": int, "choice": str}[spec.kind]
+        shown = f"{default:g}" if spec.kind == "float" else f"{default}"
+        p.add_argument(*flags, dest=name, type=kind, default=None,
+                       help=f"{note}{spec.help}, {spec.allowed()} (default {shown})")  # fmt: skip
+
+
+def record_values(args, names: tuple[str, ...]) -> dict:
+    """The record fields among ``names`` that were given on the command line."""
+    return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+
+
 def dispatch(args, refused: str | None = None) -> int:
     """Run the command ``args`` names (``args.fn``); an error in the input prints one line
     naming the problem and returns :data:`EXIT_BAD_INPUT`, as does ``refused`` (options the

@@ -5,9 +5,15 @@ from __future__ import annotations
 
 import time
 
-from sarsalab.cli.common import add_readings, emit
+from sarsalab.cli.common import add_readings, add_record_options, emit, record_values
 from sarsalab.cli.saved import describe_learner
 from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS
+from sarsalab.learners.connectionist import MLPParams, NetParams
+
+#: the options of the networks every robot learner shares, and of chapter 4's Q-learner
+#: alone (``--gradient`` is a reading: its option comes with the others, add_readings)
+NET_OPTIONS = ("eta", "lam", "gamma", "hidden")
+Q_OPTIONS = ("method", "architecture", "corrected", "gradient")
 
 
 def _ac():
@@ -21,7 +27,7 @@ def cmd_train_robot(args) -> int:
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.experiments.chapter4 import compact_result
     from sarsalab.experiments.progress import Progress
-    from sarsalab.learners.connectionist import MLPParams, train_robot
+    from sarsalab.learners.connectionist import train_robot
     from sarsalab.learners.controller import save_controller
     from sarsalab.validation import ConfigError
 
@@ -39,26 +45,15 @@ def cmd_train_robot(args) -> int:
         jump=bool(args.jump),
         task=task,
     )
-    common = {
-        "eta": 2.0 if args.eta is None else args.eta,
-        "lam": 0.25 if args.lam is None else args.lam,
-        "gamma": 0.99 if args.gamma is None else args.gamma,
-        "hidden": 3 if args.hidden is None else args.hidden,
-    }
+    # the records hold every default (sarsalab.params): only what was given is passed on
+    common = record_values(args, NET_OPTIONS)
     if learner == "q":
         if task != "discrete":
             raise ConfigError(
                 f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
                 f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
             )
-        params = MLPParams(
-            rule=args.rule,
-            method=args.method or "online",
-            architecture=args.architecture or "separate",
-            corrected=args.corrected,
-            gradient=args.gradient or READINGS["gradient"],
-            **common,
-        )
+        params = MLPParams(rule=args.rule, **record_values(args, Q_OPTIONS), **common)
     else:
         only_q = (("--method", args.method), ("--architecture", args.architecture),
                   ("--corrected", args.corrected), ("--gradient", args.gradient))  # fmt: skip
@@ -143,19 +138,9 @@ def add_parser(worlds):
         "`evaluate` and `show`.",
     )
     p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
-    p.add_argument(
-        "--lam", "--lambda", dest="lam", type=float, default=None,
-        help="lambda in [0, 1] (default 0.25)",
-    )  # fmt: skip
-    p.add_argument(
-        "--eta", "--alpha0", dest="eta", type=float, default=None,
-        help="learning rate eta > 0 (default 2.0)",
-    )  # fmt: skip
+    add_record_options(p, NetParams, ("lam", "eta"))
     p.add_argument("--trials", type=int, default=None, help="training trials (default 30000)")
-    p.add_argument(
-        "--corrected", action="store_true",
-        help="corrected outputs (fig. 3.2 step 5b): read Q afresh after each update",
-    )  # fmt: skip
+    add_record_options(p, MLPParams, ("corrected",), note="q: ")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument(
         "--save",
@@ -172,19 +157,16 @@ def add_parser(worlds):
         help="discrete (six actions, default for q), steering (angle only, speed d) or "
         "vector (angle and speed); default: the learner's",
     )  # fmt: skip
-    p.add_argument("--method", default=None, help="q: online (default) or replay")
-    p.add_argument("--gamma", type=float, default=None, help="discount in [0, 1] (default 0.99)")
+    add_record_options(p, MLPParams, ("method",), note="q: ")
+    add_record_options(p, NetParams, ("gamma",))
     p.add_argument(
         "--damaged-sensor", action="store_true",
         help="goal angle without the mod (section 4.4.1)",
     )  # fmt: skip
     add_readings(p, "")
     p.add_argument("--jump", action="store_true", help="a 7th action: jump to a random free place")
-    p.add_argument("--hidden", type=int, default=None, help="hidden units per network (default 3)")
-    p.add_argument(
-        "--architecture", default=None,
-        help="separate (one network per action, default) or multi (one network)",
-    )  # fmt: skip
+    add_record_options(p, NetParams, ("hidden",))
+    add_record_options(p, MLPParams, ("architecture",), note="q: ")
     p.add_argument(
         "--max-steps", type=int, default=None, help="steps before a time-out (default 200)"
     )

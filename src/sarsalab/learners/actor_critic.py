@@ -147,9 +147,10 @@ from sarsalab.envs.robot import (
     observe,
 )
 from sarsalab.learners import robot_core as core
-from sarsalab.learners.connectionist import Net, RobotTrainResult
+from sarsalab.learners.connectionist import Net, NetParams, RobotTrainResult
+from sarsalab.params import check_fields, param
 from sarsalab.rules import MODIFIED, td_errors
-from sarsalab.validation import ConfigError, check_choice, check_int, check_range
+from sarsalab.validation import ConfigError, check_int, check_range
 
 STEERING_LEARNERS = ("ahc", "srv", "q-ahc")
 VECTOR_LEARNERS = ("vector-ahc", "separate-q-ahc", "combined-q-ahc", "grouped-q-ahc")
@@ -162,61 +163,43 @@ RESTART = 8
 
 
 @dataclass(frozen=True)
-class ACParams:
-    """Everything that defines a chapter-5 run besides the world, trials and seed.
+class ACParams(NetParams):
+    """Everything that defines a chapter-5 run besides the world, trials and seed: the
+    networks' :class:`~sarsalab.learners.connectionist.NetParams` (defaults as chapter 4's
+    best Q-learner where the thesis says nothing else: eta 2, lambda 0.25, the temperature
+    schedule, initial weights +-0.1) and the learner's own.
 
     ``elements``: K (q-ahc, grouped; per component for separate; the angle elements of
-    combined, whose speed elements are ``speed_elements``).  Defaults as chapter 4's best
-    Q-learner where the thesis says nothing else (eta 2, lambda 0.25, the temperature
-    schedule, initial weights +-0.1).  ``restart``, ``restart_after`` (agent steps),
-    ``bonus`` and ``bonus_decay`` (per step): the restart remedy (module docstring).
+    combined, whose speed elements are ``speed_elements``).  ``restart``,
+    ``restart_after`` (agent steps), ``bonus`` and ``bonus_decay`` (per step): the restart
+    remedy (module docstring).
     """
 
-    learner: str = "q-ahc"
-    eta: float = 2.0
-    lam: float = 0.25
-    gamma: float = 0.99
-    hidden: int = 3
-    elements: int = 3
-    speed_elements: int = 2
-    sigma_min: float = 0.02
-    sigma_max: float = 0.5
-    bound: str = "clip"
-    boosted: bool = True
-    init_scale: float = 0.1
-    t_start: float = 0.05
-    t_end: float = 0.01
-    t_trials: int = 20000
-    spread: bool = False
-    partition: bool = False
-    restart: bool = False
-    restart_after: int = 5000
-    bonus: float = 0.1
-    bonus_decay: float = 0.995
+    learner: str = param("q-ahc", "chapter 5's learner", choices=LEARNERS)
+    elements: int = param(3, "action elements K per component", lo=1, hi=20)
+    speed_elements: int = param(2, "combined Q-AHC: speed elements", lo=1, hi=20)
+    sigma_min: float = param(0.02, "sigma at f_s = 0, a fraction of the range", lo=0.0, hi=1.0,
+                             lo_open=True)  # fmt: skip
+    sigma_max: float = param(
+        0.5, "sigma at f_s = 1, a fraction of the range (>= sigma_min)", hi=1.0
+    )
+    bound: str = param("clip", "how a sample is kept in its range", choices=BOUNDS,
+                       plural="bounds")  # fmt: skip
+    boosted: bool = param(True, "boosted log-likelihood coefficients (section 5.1.1)")
+    spread: bool = param(
+        False, "remedy (5.5.1): the K elements start at means spread over the range"
+    )
+    partition: bool = param(False, "remedy (5.5.1): element i of K keeps to part i of the range")
+    restart: bool = param(False, "remedy (5.5.1): restart idle elements with a selection bonus")
+    restart_after: int = param(5000, "restart: agent steps an element may stay idle",
+                               lo=1)  # fmt: skip
+    bonus: float = param(0.1, "restart: a restarted element's selection bonus", lo=0.0)
+    bonus_decay: float = param(0.995, "restart: the bonus's decay per step", lo=0.0, hi=1.0)
 
     def __post_init__(self) -> None:
-        check_choice("learner", self.learner, LEARNERS)
-        check_range("eta (the learning rate)", self.eta, 0.0, None, lo_open=True)
-        check_range("lam (lambda)", self.lam, 0.0, 1.0)
-        check_range("gamma", self.gamma, 0.0, 1.0)
-        check_int("hidden", self.hidden, 1, 1000)
-        check_int("elements", self.elements, 1, 20)
-        check_int("speed_elements", self.speed_elements, 1, 20)
-        check_range("sigma_min", self.sigma_min, 0.0, 1.0, lo_open=True)
+        check_fields(self)
+        # sigma_max's lower bound is another field: checked here, as before
         check_range("sigma_max", self.sigma_max, self.sigma_min, 1.0)
-        check_choice("bound", self.bound, BOUNDS, "bounds")
-        check_range("init_scale", self.init_scale, 0.0, None)
-        check_range("t_start (initial temperature)", self.t_start, 0.0, None)
-        check_range("t_end (final temperature)", self.t_end, 0.0, None)
-        check_int("t_trials", self.t_trials, 0)
-        check_int("restart_after", self.restart_after, 1)
-        check_range("bonus", self.bonus, 0.0, None)
-        check_range("bonus_decay", self.bonus_decay, 0.0, 1.0)
-        for name in ("boosted", "spread", "partition", "restart"):
-            v = getattr(self, name)
-            if not isinstance(v, (bool, np.bool_)):
-                raise ConfigError(f"{name} must be true or false, got {v!r}")
-            object.__setattr__(self, name, bool(v))
         if self.learner in ("ahc", "srv", "vector-ahc") and (self.spread or self.partition):
             raise ConfigError(
                 f"spread and partition act on several elements per component; learner "

@@ -122,6 +122,7 @@ from sarsalab.learners.robot_core import (
     temperature,
     training_streams,
 )
+from sarsalab.params import check_fields, param
 from sarsalab.rules import (
     MODIFIED,
     Q_LAMBDA,
@@ -132,7 +133,7 @@ from sarsalab.rules import (
     row_errors,
     rule_id,
 )
-from sarsalab.validation import ConfigError, check_choice, check_int, check_range
+from sarsalab.validation import ConfigError, check_int, check_range
 
 METHODS = ("online", "replay")
 #: the rules backward replay is defined for (section 3.3.3)
@@ -147,50 +148,54 @@ READ_BEFORE, READ_CORRECTED, READ_GRADIENT_AFTER = 0, 1, 2
 
 
 @dataclass(frozen=True)
-class MLPParams:
-    """Everything that defines a connectionist run besides the world, trials and seed.
+class NetParams:
+    """What every robot learner over the thesis's networks shares (chapter 4's Q-learner,
+    :class:`MLPParams`, and chapter 5's, ``actor_critic.ACParams``): the step size, the
+    trace, the discount, the hidden units, the initial weights and the Boltzmann
+    temperature's schedule (linear from ``t_start`` to ``t_end`` over ``t_trials`` trials,
+    section 4.3).  Defaults are the thesis's best controller (section 4.4: eta = 2.0,
+    lambda = 0.25) and set-up (section 4.3)."""
 
-    Defaults are the thesis's best controller (section 4.4: on-line Modified Q,
-    eta = 2.0, lambda = 0.25) and set-up (section 4.3).
-    """
+    eta: float = param(2.0, "learning rate eta", lo=0.0, lo_open=True,
+                       label="eta (the learning rate)", aliases=("--alpha0",))  # fmt: skip
+    lam: float = param(0.25, "lambda", lo=0.0, hi=1.0, label="lam (lambda)",
+                       aliases=("--lambda",))  # fmt: skip
+    gamma: float = param(0.99, "discount", lo=0.0, hi=1.0)
+    hidden: int = param(3, "hidden units per network", lo=1, hi=1000)
+    init_scale: float = param(0.1, "initial weights uniform in [-s, s]", lo=0.0)
+    t_start: float = param(0.05, "initial Boltzmann temperature", lo=0.0,
+                           label="t_start (initial temperature)")  # fmt: skip
+    t_end: float = param(0.01, "final Boltzmann temperature", lo=0.0,
+                         label="t_end (final temperature)")  # fmt: skip
+    t_trials: int = param(20000, "trials over which the temperature falls", lo=0)
 
-    rule: str = "modified"
-    method: str = "online"
-    eta: float = 2.0
-    lam: float = 0.25
-    gamma: float = 0.99
-    hidden: int = 3
-    architecture: str = "separate"
-    init_scale: float = 0.1
-    t_start: float = 0.05
-    t_end: float = 0.01
-    t_trials: int = 20000
-    corrected: bool = False
-    gradient: str = "before"
+
+@dataclass(frozen=True)
+class MLPParams(NetParams):
+    """Everything that defines a chapter-4 run besides the world, trials and seed: the
+    shared :class:`NetParams` and the Q-learner's rule, method, architecture and update
+    readings.  Defaults are the thesis's best controller (on-line Modified Q)."""
+
+    rule: str = param("modified", "update rule", choices=RULES)
+    method: str = param("online", "on-line updating or backward replay (section 3.3)",
+                        choices=METHODS)  # fmt: skip
+    architecture: str = param("separate", "one network per action, or one network",
+                              choices=ARCHITECTURES)  # fmt: skip
+    corrected: bool = param(False, "corrected outputs (fig. 3.2 step 5b): read Q afresh "
+                            "after each update")  # fmt: skip
+    gradient: str = param("before", "the uncorrected update's gradient, taken before or "
+                          "after the update", choices=GRADIENT_TIMINGS,
+                          plural="gradient timings")  # fmt: skip
 
     def __post_init__(self) -> None:
-        check_choice("rule", self.rule, RULES)
-        check_choice("method", self.method, METHODS)
+        check_fields(self)
         if self.method == "replay" and self.rule not in REPLAY_RULES:
             raise ConfigError(
                 f"rule {self.rule!r} has no backward replay; method 'replay' takes the rules: "
                 + ", ".join(REPLAY_RULES)
             )
-        check_range("eta (the learning rate)", self.eta, 0.0, None, lo_open=True)
-        check_range("lam (lambda)", self.lam, 0.0, 1.0)
-        check_range("gamma", self.gamma, 0.0, 1.0)
-        check_int("hidden", self.hidden, 1, 1000)
-        check_choice("architecture", self.architecture, ARCHITECTURES)
-        check_range("init_scale", self.init_scale, 0.0, None)
-        check_range("t_start (initial temperature)", self.t_start, 0.0, None)
-        check_range("t_end (final temperature)", self.t_end, 0.0, None)
-        check_int("t_trials", self.t_trials, 0)
-        if not isinstance(self.corrected, (bool, np.bool_)):
-            raise ConfigError(f"corrected must be true or false, got {self.corrected!r}")
-        object.__setattr__(self, "corrected", bool(self.corrected))
         if self.corrected and self.method != "online":
             raise ConfigError("corrected applies to method 'online' only (replay reads afresh)")
-        check_choice("gradient", self.gradient, GRADIENT_TIMINGS, "gradient timings")
         if self.gradient == "after" and (self.corrected or self.method != "online"):
             raise ConfigError(
                 "gradient 'after' applies to the uncorrected on-line method only (corrected "

@@ -1,0 +1,90 @@
+"""Parameter records (sarsalab.params, issue 25): each default, range and help text lives in
+its record's field; the checks and the command line's options are made from it."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pytest
+
+from sarsalab.cli import build_parser, main
+from sarsalab.cli.train_robot import NET_OPTIONS, Q_OPTIONS
+from sarsalab.learners.actor_critic import ACParams
+from sarsalab.learners.connectionist import MLPParams, NetParams
+from sarsalab.params import check_fields, default_of, param, spec_of, specs
+from sarsalab.validation import ConfigError
+
+
+@dataclass(frozen=True)
+class _Toy:
+    rate: float = param(0.5, "a rate", lo=0.0, hi=1.0, lo_open=True, label="rate (the step)")
+    count: int = param(3, "a count", lo=1, hi=9)
+    flag: bool = param(False, "a flag")
+    kind: str = param("a", "a kind", choices=("a", "b"), plural="kinds")
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+def test_each_field_is_checked_by_its_own_spec_naming_it():
+    assert _Toy().rate == 0.5 and _Toy(flag=np.bool_(True)).flag is True
+    with pytest.raises(ConfigError, match=r"rate \(the step\) = 0.0 is out of range: allowed \(0"):
+        _Toy(rate=0.0)  # the open end
+    assert _Toy(rate=1.0).rate == 1.0  # the closed end
+    with pytest.raises(ConfigError, match=r"count = 10 is out of range: allowed \[1, 9\]"):
+        _Toy(count=10)
+    with pytest.raises(ConfigError, match="count must be an integer"):
+        _Toy(count=2.5)
+    with pytest.raises(ConfigError, match="flag must be true or false"):
+        _Toy(flag="yes")
+    with pytest.raises(ConfigError, match="valid kinds are: a, b"):
+        _Toy(kind="c")
+    assert spec_of(_Toy, "rate").allowed() == "in (0, 1]"
+    assert spec_of(_Toy, "kind").allowed() == "one of: a, b"
+    with pytest.raises(ValueError, match="not one of"):
+        param("z", "bad", choices=("a",))
+
+
+def test_the_robot_learners_share_one_home_for_their_network_parameters():
+    """eta, lambda, gamma, hidden, the initial weights and the temperature schedule are
+    NetParams' fields, inherited (the same field objects), not written again."""
+    base = {f.name: f for f in fields(NetParams)}
+    for record in (MLPParams, ACParams):
+        own = {f.name: f for f in fields(record)}
+        for name, f in base.items():
+            assert own[name] is f, (record.__name__, name)
+    assert set(specs(MLPParams)) == {f.name for f in fields(MLPParams)}
+    assert set(specs(ACParams)) == {f.name for f in fields(ACParams)}
+
+
+def _help_of(parser, dest):
+    return next(a for a in parser._actions if a.dest == dest)
+
+
+def test_train_robot_options_read_their_defaults_from_the_records():
+    robot = build_parser()._subparsers._group_actions[0].choices["train"]
+    robot = robot._subparsers._group_actions[0].choices["robot"]
+    for name in (*NET_OPTIONS, *Q_OPTIONS):
+        if name == "gradient":
+            continue  # a reading: its option comes from chapter 4's READINGS
+        action = _help_of(robot, name)
+        assert action.default is None  # the record decides what was not given
+        record = NetParams if name in NET_OPTIONS else MLPParams
+        if spec_of(record, name).kind != "bool":
+            d = default_of(record, name)
+            assert f"(default {d:g})" in action.help if isinstance(d, float) else (
+                f"(default {d})" in action.help)  # fmt: skip
+
+
+@pytest.mark.parametrize("learner", ["q", "ahc"])
+def test_train_robot_without_options_trains_the_records_defaults(learner, capsys):
+    argv = ["train", "robot", "--trials", "3", "--json"]
+    assert main(argv + ([] if learner == "q" else ["--learner", learner])) == 0
+    got = json.loads(capsys.readouterr().out)["params"]
+    want = MLPParams() if learner == "q" else ACParams(learner=learner)
+    assert got == {"learner": learner, **want.to_dict()}
+    assert main([*argv, "--lambda", "0.5", "--hidden", "4"]) == 0
+    got = json.loads(capsys.readouterr().out)["params"]
+    assert (got["lam"], got["hidden"]) == (0.5, 4)
