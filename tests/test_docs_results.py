@@ -33,14 +33,19 @@ def _script():
 
 
 def _get(obj, path: str):
-    """``a.b.0.c`` into nested dicts and lists; ``[k=v]`` picks the list item whose k is v."""
-    for part in path.split("."):
+    """``a.b.0.c`` into nested dicts and lists; ``[k=v]`` picks the list item whose k is v;
+    a dict key with a dot in it (``table4.2``) is matched whole."""
+    parts = path.split(".")
+    while parts:
+        part = parts.pop(0)
         m = re.fullmatch(r"\[(\w+)=([^\]]+)\]", part)
         if m:
             obj = next(x for x in obj if str(x[m[1]]) == m[2])
         elif isinstance(obj, list):
             obj = obj[int(part)]
         else:
+            while part not in obj and parts:
+                part += "." + parts.pop(0)
             obj = obj[part]
     return obj
 
@@ -74,8 +79,34 @@ def test_a_changed_summary_is_caught():
     assert format_screen(res) not in _page("docs/readings.md")
 
 
+def test_the_final_table_is_the_summarys():
+    """The complete candidates' rows of the one-robot final, as format_final prints them."""
+    from sarsalab.report.readings import format_final
+
+    res = _load("readings-final-1.json")
+    done = {**res, "candidates": [c for c in res["candidates"] if not c["missing"]]}
+    lines = format_final(done).splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("candidate "))
+    block = "\n".join(lines[i : i + 1 + len(done["candidates"])])
+    assert len(done["candidates"]) == len(res["provenance"]["complete"]) == 6
+    assert block in _page("docs/readings.md")
+
+
 # --------------------------------------------------------------------------------------------
 # numbers in prose: (page, text with {path:format} fields, summary file)
+
+
+def _ours(candidate: int, table: str, term: int) -> str:
+    return f"{{candidates.{candidate}.tables.table{table}.terms.{term}.ours:.0f}}"
+
+
+def _b(table: str, term: int) -> str:  # the final's rays r = 0.5, branch (candidate 4)
+    return _ours(4, table, term)
+
+
+def _u(table: str, term: int) -> str:  # the final's rays r = 0.5, unclamped (candidate 5)
+    return _ours(5, table, term)
+
 
 CLAIMS = [
     ("docs/gym_classic.md", "median steps to solved moved from\n122,929 to "
@@ -95,6 +126,18 @@ CLAIMS = [
      "({readings.7.score:.2f})", "readings-screen.json"),
     ("docs/readings.md", "({provenance.runs} runs, {provenance.core_seconds:,.0f} core-seconds",
      "readings-screen.json"),
+    ("docs/readings.md", "ran six of the nine candidates before the session's end: "
+     "{provenance.runs:,} runs, {provenance.core_seconds:,.0f} core-seconds",
+     "readings-final-1.json"),
+    ("docs/readings.md", f"With `rays` r = 0.5 table 4.2 is {_u('4.2', 0)} / {_u('4.2', 1)} /"
+     f"\n  {_u('4.2', 2)} successful robots", "readings-final-1.json"),
+    ("docs/readings.md", f"table 4.4 (on-line, damaged) {_b('4.4', 0)} / {_b('4.4', 1)} / "
+     f"{_b('4.4', 2)} with `branch` and {_u('4.4', 0)} / {_u('4.4', 1)} / {_u('4.4', 2)} with"
+     "\n  `unclamped`", "readings-final-1.json"),
+    ("docs/readings.md", f"table 4.5's corrected damaged robots {_b('4.5', 1)}\n  and "
+     f"{_u('4.5', 1)} against 16", "readings-final-1.json"),
+    ("docs/readings.md", f"{_u('4.7', 0)} /\n  {_u('4.7', 3)} / {_u('4.7', 6)} goals with "
+     "r = 0.5", "readings-final-1.json"),
 ]  # fmt: skip
 
 
@@ -119,6 +162,12 @@ def test_claims_pick_what_they_name():
     gym = _load("gym-classic.json")
     assert (gym["rows"][7]["env"], gym["rows"][7]["learner"]) == ("Acrobot-v1", "watkins-tiles")
     assert [gym["rows"][k]["env"] for k in (3, 4)] == ["MountainCar-v0"] * 2
+    final = _load("readings-final-1.json")
+    assert [final["candidates"][k]["candidate"] for k in (4, 5)] == [
+        "rays r=0.5, branch", "rays r=0.5, unclamped"]  # fmt: skip
+    terms = final["candidates"][5]["tables"]
+    assert [terms["table4.5"]["terms"][1]["what"], terms["table4.7"]["terms"][3]["what"]] == [
+        "damaged successful", "100 steps, T 0.01: goal"]  # fmt: skip
     screen = _load("readings-screen.json")
     names = [r["reading"] for r in screen["readings"]]
     assert names[4] == "rays r=0.5" and names[3] == "rays r=0.75"
