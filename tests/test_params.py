@@ -3,13 +3,12 @@ its record's field; the checks and the command line's options are made from it."
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, fields
 
 import numpy as np
 import pytest
 
-from sarsalab.cli import build_parser, main
+from sarsalab.cli import build_parser
 from sarsalab.cli.train_robot import NET_OPTIONS, Q_OPTIONS
 from sarsalab.learners.actor_critic import ACParams
 from sarsalab.learners.connectionist import MLPParams, NetParams
@@ -78,13 +77,54 @@ def test_train_robot_options_read_their_defaults_from_the_records():
                 f"(default {d})" in action.help)  # fmt: skip
 
 
+class _Trained(Exception):
+    """Raised by the stand-in trainers with the record they were given (no kernel runs)."""
+
+
 @pytest.mark.parametrize("learner", ["q", "ahc"])
-def test_train_robot_without_options_trains_the_records_defaults(learner, capsys):
-    argv = ["train", "robot", "--trials", "3", "--json"]
-    assert main(argv + ([] if learner == "q" else ["--learner", learner])) == 0
-    got = json.loads(capsys.readouterr().out)["params"]
+def test_train_robot_without_options_trains_the_records_defaults(learner, monkeypatch):
+    """What `train robot` hands the trainer: the record's defaults for every option not
+    given, the given ones as given (the trainers are stand-ins: nothing is compiled)."""
+    from sarsalab.learners import actor_critic, connectionist
+
+    def trainer(world, params, **kw):
+        raise _Trained(params)
+
+    monkeypatch.setattr(connectionist, "train_robot", trainer)
+    monkeypatch.setattr(actor_critic, "train_ac", trainer)
+
+    def handed(*extra):
+        argv = ["train", "robot", "--trials", "3", "--json", *extra]
+        args = build_parser().parse_args(argv + ([] if learner == "q" else ["--learner", learner]))
+        with pytest.raises(_Trained) as got:
+            args.fn(args)
+        return got.value.args[0]
+
     want = MLPParams() if learner == "q" else ACParams(learner=learner)
-    assert got == {"learner": learner, **want.to_dict()}
-    assert main([*argv, "--lambda", "0.5", "--hidden", "4"]) == 0
-    got = json.loads(capsys.readouterr().out)["params"]
-    assert (got["lam"], got["hidden"]) == (0.5, 4)
+    assert handed() == want
+    got = handed("--lambda", "0.5", "--hidden", "4", "--gamma", "0.9")
+    assert (got.lam, got.hidden, got.gamma, got.eta) == (0.5, 4, 0.9, want.eta)
+
+
+def test_a_default_changed_in_the_record_is_the_commands(monkeypatch):
+    """Change the robot's lambda in its record and `train robot` trains with the new one:
+    the command line writes no default of its own."""
+    import dataclasses
+
+    import sarsalab.cli.train_robot as tr
+    from sarsalab.learners import connectionist
+
+    @dataclasses.dataclass(frozen=True)
+    class Other(MLPParams):
+        lam: float = param(0.6, "lambda", lo=0.0, hi=1.0)
+
+    monkeypatch.setattr(tr, "MLPParams", Other)
+
+    def trainer(world, params, **kw):
+        raise _Trained(params)
+
+    monkeypatch.setattr(connectionist, "train_robot", trainer)
+    args = build_parser().parse_args(["train", "robot", "--trials", "3", "--json"])
+    with pytest.raises(_Trained) as got:
+        args.fn(args)
+    assert got.value.args[0].lam == 0.6
