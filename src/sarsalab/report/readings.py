@@ -363,11 +363,9 @@ def score_screen(store: ResultStore, *, runs: int, trials: int, base_seed: int =
             "base": SCREEN_BASE, "lambdas": list(SCREEN_LAMBDAS), "readings": rows}  # fmt: skip
 
 
-def screen_from_file(path: str, *, trials: int, base_seed: int = 0) -> dict:
-    """A screen's scores as :func:`score_screen` returned them and ``readings screen``
-    wrote them (for example the committed ``docs/results/readings-screen.json``), checked
-    to be a screen of the same readings, trials and base seed, so that the final's
-    candidates can be drawn without the screen's store."""
+def _scored_file(option: str, path: str, which: str, **want) -> dict:
+    """An earlier score's JSON (``readings screen|final`` wrote it), refused naming
+    ``option`` unless it is a ``which`` score with the fields ``want`` as given."""
     import json
 
     from sarsalab.validation import ConfigError
@@ -376,13 +374,25 @@ def screen_from_file(path: str, *, trials: int, base_seed: int = 0) -> dict:
         with open(path, encoding="utf-8") as f:
             res = json.load(f)
     except (OSError, json.JSONDecodeError) as e:
-        raise ConfigError(f"--screen {path}: cannot read a screen's JSON ({e})") from None
-    if not isinstance(res, dict) or res.get("which") != "screen":
-        raise ConfigError(f"--screen {path}: not a screen's result (field 'which' is not 'screen')")
-    for field, want in (("trials", trials), ("base_seed", base_seed)):
-        if res.get(field) != want:
-            raise ConfigError(f"--screen {path}: field '{field}' is {res.get(field)!r}, "
-                              f"this final uses {want!r}")  # fmt: skip
+        raise ConfigError(f"{option} {path}: cannot read a {which}'s JSON ({e})") from None
+    if not isinstance(res, dict) or res.get("which") != which:
+        raise ConfigError(f"{option} {path}: not a {which}'s result (field 'which' is not "
+                          f"{which!r})")  # fmt: skip
+    for field, value in want.items():
+        if res.get(field) != value:
+            raise ConfigError(f"{option} {path}: field '{field}' is {res.get(field)!r}, "
+                              f"this final uses {value!r}")  # fmt: skip
+    return res
+
+
+def screen_from_file(path: str, *, trials: int, base_seed: int = 0) -> dict:
+    """A screen's scores as :func:`score_screen` returned them and ``readings screen``
+    wrote them (for example the committed ``docs/results/readings-screen.json``), checked
+    to be a screen of the same readings, trials and base seed, so that the final's
+    candidates can be drawn without the screen's store."""
+    from sarsalab.validation import ConfigError
+
+    res = _scored_file("--screen", path, "screen", trials=trials, base_seed=base_seed)
     rows = res.get("readings")
     got = {r.get("reading"): r.get("changes") for r in rows} if isinstance(rows, list) else {}
     if got != SCREEN_READINGS:
@@ -540,21 +550,9 @@ def final_from_file(path: str, candidates: dict[str, dict], *, runs: int, trials
     and base seed, each row's readings those of today's candidate of that name and its
     tables every table of :data:`FINAL_TABLES`.  Rows of names that are not candidates, or
     with runs missing, are left out."""
-    import json
-
     from sarsalab.validation import ConfigError
 
-    try:
-        with open(path, encoding="utf-8") as f:
-            res = json.load(f)
-    except (OSError, json.JSONDecodeError) as e:
-        raise ConfigError(f"--from {path}: cannot read a final's JSON ({e})") from None
-    if not isinstance(res, dict) or res.get("which") != "final":
-        raise ConfigError(f"--from {path}: not a final's result (field 'which' is not 'final')")
-    for field, want in (("runs", runs), ("trials", trials), ("base_seed", base_seed)):
-        if res.get(field) != want:
-            raise ConfigError(f"--from {path}: field '{field}' is {res.get(field)!r}, "
-                              f"this final uses {want!r}")  # fmt: skip
+    res = _scored_file("--from", path, "final", runs=runs, trials=trials, base_seed=base_seed)
     out = {}
     for r in res.get("candidates") or []:
         name = r.get("candidate")
