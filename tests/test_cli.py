@@ -84,8 +84,8 @@ def test_abbreviated_options_are_refused(args, abbreviated, tmp_path, capsys, mo
         (["train", "gym", "CartPole-v1", "--trials", "5"],
          "--trials applies to `sarsalab train [racetrack]` and `sarsalab train robot`, not to "
          "`sarsalab train gym ENV_ID`"),
-        (["train", "--gamma", "0.9"],
-         "--gamma applies to `sarsalab train robot` and `sarsalab train gym ENV_ID`, not to "
+        (["train", "--hidden", "4"],
+         "--hidden applies to `sarsalab train robot` and `sarsalab train gym ENV_ID`, not to "
          "`sarsalab train [racetrack]`"),
         (["train", "racetrack", "--world=big"], "--world applies to `sarsalab train robot`, not"),
         (["train", "robot", "--policy", "greedy"],

@@ -12,6 +12,7 @@ from sarsalab.cli import build_parser
 from sarsalab.cli.train_robot import NET_OPTIONS, Q_OPTIONS
 from sarsalab.learners.actor_critic import ACParams
 from sarsalab.learners.connectionist import MLPParams, NetParams
+from sarsalab.learners.tabular import TableParams
 from sarsalab.params import check_fields, default_of, param, spec_of, specs
 from sarsalab.validation import ConfigError
 
@@ -128,3 +129,85 @@ def test_a_default_changed_in_the_record_is_the_commands(monkeypatch):
     with pytest.raises(_Trained) as got:
         args.fn(args)
     assert got.value.args[0].lam == 0.6
+
+
+def _world_parser(world):
+    train = build_parser()._subparsers._group_actions[0].choices["train"]
+    return train._subparsers._group_actions[0].choices[world]
+
+
+def _shown(default) -> str:
+    return f"(default {default:g})" if isinstance(default, float) else f"(default {default})"
+
+
+@pytest.mark.parametrize(
+    ("world", "records"),
+    [("robot", (NetParams, MLPParams)), ("racetrack", (TableParams,))],
+)
+def test_every_option_named_after_a_record_field_reads_its_default_from_the_record(world, records):
+    """No default written twice: an option whose destination is a field of the world's
+    learner records defaults to None (the record decides) and its help shows the record's
+    default (the robot's `gradient` is a reading of chapter 4's READINGS, checked there)."""
+    parser = _world_parser(world)
+    seen = 0
+    for action in parser._actions:
+        record = next((r for r in records if action.dest in specs(r)), None)
+        if record is None or action.dest == "gradient":
+            continue
+        seen += 1
+        assert action.default is None, action.dest
+        if spec_of(record, action.dest).kind != "bool":
+            assert _shown(default_of(record, action.dest)) in action.help, action.dest
+    assert seen >= 7
+
+
+def test_every_table_parameter_is_an_option_of_train_racetrack():
+    """Adding a field to TableParams adds its option: the race track's options are the
+    record's fields (all but buffer_capacity, which is not a param)."""
+    from sarsalab.cli.train_racetrack import OPTIONS
+
+    assert OPTIONS == tuple(specs(TableParams))
+    assert set(OPTIONS) == {f.name for f in fields(TableParams)} - {"buffer_capacity"}
+    dests = {a.dest for a in _world_parser("racetrack")._actions}
+    assert set(OPTIONS) <= dests
+
+
+def test_table_params_checks_name_the_field_and_range():
+    with pytest.raises(ConfigError, match=r"alpha0 \(eta, the initial learning rate\) = 0.0 is "
+                       r"out of range: allowed \(0, inf\)"):  # fmt: skip
+        TableParams(alpha0=0.0)
+    with pytest.raises(ConfigError, match=r"threshold \(eligibility buffer\) = 1.0 is out of"):
+        TableParams(threshold=1.0)
+    with pytest.raises(ConfigError, match="valid policies are: boltzmann"):
+        TableParams(policy="softmax")
+    with pytest.raises(ConfigError, match="must not exceed"):
+        TableParams(t_min=80.0)
+    assert TableParams(rule="one-step", lam=0.5).lam == 0.0
+
+
+def test_train_racetrack_hands_the_record_its_given_options_only(monkeypatch):
+    """`train [racetrack]` passes the tabular trainer what was given and nothing else, and
+    without --trials / --track uses the trainer's own defaults, read from its signature (a
+    stand-in trainer whose signature says 7 trials on the large track: nothing compiled)."""
+    import inspect
+
+    import sarsalab.cli.train_racetrack as tr
+
+    def trainer(track="large", rule="modified", *, n_trials=7, seed=0, **params):
+        raise _Trained(track, n_trials, params)
+
+    monkeypatch.setattr(tr, "train", trainer)
+
+    def handed(*extra):
+        args = build_parser().parse_args(["train", "--json", *extra])
+        with pytest.raises(_Trained) as got:
+            args.fn(args)
+        return got.value.args
+
+    track, n_trials, params = handed()
+    assert (track.name, n_trials, params) == ("large", 7, {})
+    _, n_trials, params = handed("--eta", "0.3", "--lambda", "0.4", "--t-max", "10",
+                                 "--corrected", "--trials", "5")  # fmt: skip
+    assert n_trials == 5
+    assert params == {"alpha0": 0.3, "lam": 0.4, "t_max": 10.0, "corrected": True}
+    assert inspect.signature(tr.train).parameters["n_trials"].default == 7

@@ -166,6 +166,18 @@ def add_record_options(p, record, names: tuple[str, ...], *, note: str = "") -> 
                        help=f"{note}{spec.help}, {spec.allowed()} (default {shown})")  # fmt: skip
 
 
+def default_arg(fn, name: str):
+    """The default of the keyword ``name`` of the library function ``fn`` (a driver's own
+    settings, such as a training run's trial count, live in its signature): the command
+    line shows and uses that value instead of writing it again."""
+    import inspect
+
+    default = inspect.signature(fn).parameters[name].default
+    if default is inspect.Parameter.empty:
+        raise KeyError(f"{fn.__name__}'s {name} has no default")
+    return default
+
+
 def record_values(args, names: tuple[str, ...]) -> dict:
     """The record fields among ``names`` that were given on the command line."""
     return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}

@@ -5,29 +5,30 @@ from __future__ import annotations
 
 import time
 
-from sarsalab.cli.common import emit
+from sarsalab.cli.common import add_record_options, default_arg, emit, record_values
+from sarsalab.learners.tabular import TableParams, train
+from sarsalab.params import specs
+
+#: every :class:`TableParams` field with a :func:`~sarsalab.params.param` is an option of
+#: ``train [racetrack]``: a new field is a new option
+OPTIONS = tuple(specs(TableParams))
 
 
 def cmd_train_racetrack(args) -> int:
     import numpy as np
 
     from sarsalab.envs.racetrack import load_track
-    from sarsalab.learners.tabular import evaluate_greedy, train
+    from sarsalab.learners.tabular import evaluate_greedy
     from sarsalab.solvers import optimal_expected_steps
 
-    track = load_track(args.track or "small")
+    track = load_track(args.track or default_arg(train, "track"))
+    trials = default_arg(train, "n_trials") if args.trials is None else args.trials
     t0 = time.perf_counter()
-    res = train(
-        track, args.rule, n_trials=200 if args.trials is None else args.trials, seed=args.seed,
-        lam=0.75 if args.lam is None else args.lam,
-        alpha0=0.5 if args.eta is None else args.eta, tau=args.tau or 300.0,
-        threshold=0.1 if args.threshold is None else args.threshold,
-        policy=args.policy or "boltzmann", corrected=args.corrected,
-    )  # fmt: skip
+    res = train(track, n_trials=trials, seed=args.seed, **record_values(args, OPTIONS))
     ev = evaluate_greedy(track, res.q, n_trials=100, seed=args.seed)
     out = {
         "track": track.name,
-        "rule": args.rule,
+        "rule": res.params["rule"],
         "params": res.params,
         "trials": res.trials_done,
         "status": res.status,
@@ -48,8 +49,6 @@ def cmd_train_racetrack(args) -> int:
 
 def add_parser(worlds):
     """The ``train racetrack`` parser (``train`` without a world word)."""
-    from sarsalab.rules import ALL_METHODS
-
     p = worlds.add_parser(
         "racetrack",
         help="a lookup table on a race track (the default: `sarsalab train --track small ...`)",
@@ -57,20 +56,9 @@ def add_parser(worlds):
         "(chapter 2; the world when none is named), and with --save FILE saves it for "
         "`evaluate` and `show --html`.",
     )
-    p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
-    p.add_argument(
-        "--lam", "--lambda", dest="lam", type=float, default=None,
-        help="lambda in [0, 1] (default 0.75)",
-    )  # fmt: skip
-    p.add_argument(
-        "--eta", "--alpha0", dest="eta", type=float, default=None,
-        help="learning rate > 0: alpha0 of eq. A.3 (default 0.5)",
-    )  # fmt: skip
-    p.add_argument("--trials", type=int, default=None, help="training trials (default 200)")
-    p.add_argument(
-        "--corrected", action="store_true",
-        help="corrected outputs (fig. 3.2 step 5b): read Q afresh after each update",
-    )  # fmt: skip
+    add_record_options(p, TableParams, OPTIONS)
+    p.add_argument("--trials", type=int, default=None,
+                   help=f"training trials (default {default_arg(train, 'n_trials')})")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument(
         "--save",
@@ -78,12 +66,7 @@ def add_parser(worlds):
         "--html`); without it nothing is written",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--track", default=None, help="small (default), large or a track file")
-    p.add_argument("--tau", type=float, default=None, help="tau of eq. A.3 (default 300)")
-    p.add_argument(
-        "--threshold", type=float, default=None,
-        help="eligibility-buffer threshold in [0, 1) (default 0.1)",
-    )  # fmt: skip
-    p.add_argument("--policy", default=None, help="boltzmann (default), greedy or uniform")
+    track = default_arg(train, "track")
+    p.add_argument("--track", default=None, help=f"small, large or a track file (default {track})")
     p.set_defaults(fn=cmd_train_racetrack)
     return p

@@ -7,13 +7,15 @@ import time
 
 from sarsalab.cli.common import add_readings, add_record_options, emit, record_values
 from sarsalab.cli.saved import describe_learner
-from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS
+from sarsalab.envs.robot import RobotWorld
+from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS, THESIS_TRIALS
 from sarsalab.learners.connectionist import MLPParams, NetParams
+from sarsalab.params import default_of
 
 #: the options of the networks every robot learner shares, and of chapter 4's Q-learner
 #: alone (``--gradient`` is a reading: its option comes with the others, add_readings)
 NET_OPTIONS = ("eta", "lam", "gamma", "hidden")
-Q_OPTIONS = ("method", "architecture", "corrected", "gradient")
+Q_OPTIONS = ("rule", "method", "architecture", "corrected", "gradient")
 
 
 def _ac():
@@ -24,7 +26,6 @@ def _ac():
 
 
 def cmd_train_robot(args) -> int:
-    from sarsalab.envs.robot import RobotWorld
     from sarsalab.experiments.chapter4 import compact_result
     from sarsalab.experiments.progress import Progress
     from sarsalab.learners.connectionist import train_robot
@@ -41,7 +42,7 @@ def cmd_train_robot(args) -> int:
             if k not in LEARNER_READINGS
         },
         damaged=bool(args.damaged_sensor),
-        max_steps=200 if args.max_steps is None else args.max_steps,
+        **({} if args.max_steps is None else {"max_steps": args.max_steps}),
         jump=bool(args.jump),
         task=task,
     )
@@ -53,10 +54,9 @@ def cmd_train_robot(args) -> int:
                 f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
                 f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
             )
-        params = MLPParams(rule=args.rule, **record_values(args, Q_OPTIONS), **common)
+        params = MLPParams(**record_values(args, Q_OPTIONS), **common)
     else:
-        only_q = (("--method", args.method), ("--architecture", args.architecture),
-                  ("--corrected", args.corrected), ("--gradient", args.gradient))  # fmt: skip
+        only_q = [("--" + n.replace("_", "-"), getattr(args, n)) for n in Q_OPTIONS]
         for opt, val in only_q:
             if val not in (None, False):
                 raise ConfigError(f"{opt} applies to --learner q, not to {learner!r}")
@@ -68,7 +68,7 @@ def cmd_train_robot(args) -> int:
         train_robot = _ac().train_ac
     from sarsalab.validation import check_int
 
-    n_trials = check_int("trials", 30_000 if args.trials is None else args.trials, 1)
+    n_trials = check_int("trials", THESIS_TRIALS if args.trials is None else args.trials, 1)
     t0 = time.perf_counter()
     with Progress(n_trials, desc="train robot", enabled=not args.json) as bar:
         res = train_robot(world, params, n_trials=n_trials, seed=args.seed, progress=bar.update)
@@ -128,8 +128,6 @@ def format_robot_training(o: dict) -> str:
 
 def add_parser(worlds):
     """The ``train robot`` parser."""
-    from sarsalab.rules import ALL_METHODS
-
     p = worlds.add_parser(
         "robot",
         help="a robot controller (chapter 4's Q-learner or a chapter-5 learner)",
@@ -137,9 +135,11 @@ def add_parser(worlds):
         "or, with --learner, a chapter-5 learner), and with --save FILE saves it for "
         "`evaluate` and `show`.",
     )
-    p.add_argument("--rule", default="modified", help=f"one of: {', '.join(ALL_METHODS)}")
+    add_record_options(p, MLPParams, ("rule",), note="q: ")
     add_record_options(p, NetParams, ("lam", "eta"))
-    p.add_argument("--trials", type=int, default=None, help="training trials (default 30000)")
+    p.add_argument(
+        "--trials", type=int, default=None, help=f"training trials (default {THESIS_TRIALS})"
+    )
     add_record_options(p, MLPParams, ("corrected",), note="q: ")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument(
@@ -168,7 +168,10 @@ def add_parser(worlds):
     add_record_options(p, NetParams, ("hidden",))
     add_record_options(p, MLPParams, ("architecture",), note="q: ")
     p.add_argument(
-        "--max-steps", type=int, default=None, help="steps before a time-out (default 200)"
+        "--max-steps",
+        type=int,
+        default=None,
+        help=f"steps before a time-out (default {default_of(RobotWorld, 'max_steps')})",
     )
     p.add_argument(
         "--world", dest="world_kind", default=None,

@@ -46,10 +46,11 @@ from sarsalab.envs.racetrack import (
     reset_kernel,
     step_kernel,
 )
+from sarsalab.params import check_fields, param
 from sarsalab.policy import GREEDY, POLICIES, TABULAR_POLICIES, next_temperature, select
 from sarsalab.rules import RULES, row_errors, rule_id
 from sarsalab.solvers import q_from_v
-from sarsalab.validation import ConfigError, check_choice, check_int, check_range
+from sarsalab.validation import ConfigError, check_int
 
 OK, DIVERGED = 0, 1
 #: the race track's 9 accelerations, as a compile-time constant so that every loop over the
@@ -62,37 +63,41 @@ _BLOWUP = 1e15
 class TableParams:
     """Everything that defines a tabular run besides the track, trial count and seed.
 
-    Defaults are the thesis's (appendix A.1, section 2.3.1).
+    Defaults are the thesis's (appendix A.1, section 2.3.1); each field's default, help,
+    range and message label are its :func:`sarsalab.params.param`, which ``sarsalab train
+    [racetrack]`` reads for its options.  The temperature falls from ``t_max`` by the
+    factor ``beta`` at each action selection, never below ``t_min`` (eq. A.2).
     """
 
-    rule: str = "modified"
-    lam: float = 0.75
-    gamma: float = 1.0
-    alpha0: float = 0.5
-    tau: float = 300.0
-    t_max: float = 75.0
-    t_min: float = 0.5
-    beta: float = 0.992
-    threshold: float = 0.1
-    policy: str = "boltzmann"
-    corrected: bool = False
-    max_steps: int = 100_000_000
+    rule: str = param("modified", "update rule, or RTDP with the full model",
+                      choices=(*RULES, "rtdp"))  # fmt: skip
+    lam: float = param(0.75, "lambda", lo=0.0, hi=1.0, label="lam (lambda)",
+                       aliases=("--lambda",))  # fmt: skip
+    gamma: float = param(1.0, "discount", lo=0.0, hi=1.0)
+    alpha0: float = param(0.5, "learning rate: alpha0 of eq. A.3", lo=0.0, lo_open=True,
+                          label="alpha0 (eta, the initial learning rate)",
+                          aliases=("--eta",))  # fmt: skip
+    tau: float = param(300.0, "tau of eq. A.3 (the learning rate halves after tau visits)",
+                       lo=0.0, lo_open=True)  # fmt: skip
+    t_max: float = param(75.0, "initial Boltzmann temperature T_max (eq. A.2)", lo=0.0,
+                         lo_open=True, label="t_max (T_max)")  # fmt: skip
+    t_min: float = param(0.5, "final Boltzmann temperature T_min (eq. A.2)", lo=0.0,
+                         lo_open=True, label="t_min (T_min)")  # fmt: skip
+    beta: float = param(0.992, "temperature factor per action selection (eq. A.2)", lo=0.0,
+                        hi=1.0)  # fmt: skip
+    threshold: float = param(0.1, "eligibility-buffer threshold", lo=0.0, hi=1.0,
+                             hi_open=True, label="threshold (eligibility buffer)")  # fmt: skip
+    policy: str = param("boltzmann", "action selection", choices=TABULAR_POLICIES,
+                        plural="policies")  # fmt: skip
+    corrected: bool = param(False, "corrected outputs (fig. 3.2 step 5b): read Q afresh "
+                            "after each update")  # fmt: skip
+    max_steps: int = param(100_000_000, "the most steps of one trial (a guard)", lo=1)
     buffer_capacity: int | None = None
 
     def __post_init__(self) -> None:
-        check_choice("rule", self.rule, (*RULES, "rtdp"))
-        check_range("lam (lambda)", self.lam, 0.0, 1.0)
-        check_range("gamma", self.gamma, 0.0, 1.0)
-        check_range("alpha0 (eta, the initial learning rate)", self.alpha0, 0.0, None, lo_open=True)
-        check_range("tau", self.tau, 0.0, None, lo_open=True)
-        check_range("t_max (T_max)", self.t_max, 0.0, None, lo_open=True)
-        check_range("t_min (T_min)", self.t_min, 0.0, None, lo_open=True)
+        check_fields(self)
         if self.t_min > self.t_max:
             raise ConfigError(f"t_min = {self.t_min} must not exceed t_max = {self.t_max}")
-        check_range("beta", self.beta, 0.0, 1.0)
-        check_range("threshold (eligibility buffer)", self.threshold, 0.0, 1.0, hi_open=True)
-        check_choice("policy", self.policy, TABULAR_POLICIES, "policies")
-        check_int("max_steps", self.max_steps, 1)
         if self.buffer_capacity is not None:
             check_int("buffer_capacity", self.buffer_capacity, 1, 1 << 30)
         if self.rule == "one-step" and self.lam != 0.0:
