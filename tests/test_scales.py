@@ -11,7 +11,7 @@ import pytest
 
 from sarsalab.cli import build_parser
 from sarsalab.experiments import chapter2, chapter4, scales
-from sarsalab.experiments.store import DEFAULT_STORE
+from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.validation import ConfigError
 
 TOY = {"paper": {"runs": 10, "trials": 1000}, "quick": {"runs": 2, "trials": 100}}
@@ -89,3 +89,30 @@ def test_the_command_parses_back_to_the_same_set(eid, module, length, opts, read
     assert (args.seed or 0) == opts["seed"]
     if readings:
         assert args.crash == opts["crash"] and args.crash_radius == opts["crash_radius"]
+
+
+def test_a_set_the_store_lacks_runs_of_is_refused_naming_its_run_command(tmp_path):
+    """One message for every report (scales.missing_runs): how many runs are missing, the
+    set in the experiment's words with its base seed, the `sarsalab run` command."""
+    cells = {"a": {1: [{"x": 1, "seed": 0}, {"x": 1, "seed": 1}]}, "b": {2: [{"x": 2, "seed": 0}]}}
+    opts = {"runs": 2, "trials": 100, "seed": 3}
+    with ResultStore(tmp_path / "s.db") as store:
+        store.put(config_key(cells["a"][1][0]), cells["a"][1][0], {"y": 1})
+        with pytest.raises(MissingRuns) as err:
+            scales.stored_cells(store, cells, "toy", TOY, "trials", opts, words="2 seeds")
+        assert str(err.value) == (
+            f"the store {store.path} lacks 2 run(s) of toy at this scale (2 seeds, base seed "
+            f"3); run `sarsalab run toy --scale quick --seed 3 --store {store.path}` first"
+        )
+        for per in cells.values():
+            for cfgs in per.values():
+                for c in cfgs:
+                    store.put(config_key(c), c, {"y": c["x"]})
+        got = scales.stored_cells(store, cells, "toy", TOY, "trials", opts, words="2 seeds")
+    assert [[r.result["y"] for r in rows] for per in got.values() for rows in per.values()] == [
+        [1, 1],
+        [2],
+    ]
+    of = scales.missing_runs("toy", TOY, "trials", opts, store=DEFAULT_STORE, missing=1,
+                             total=5, words="w")  # fmt: skip
+    assert "lacks 1 of the 5 run(s) of toy" in str(of) and "--store" not in str(of)

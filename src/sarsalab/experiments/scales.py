@@ -9,7 +9,9 @@ runs (its MissingRuns message), and the HTML report gives it as the provenance o
 shows: the named scale needing the fewest overrides (on a tie, the nearest in size), then
 the overrides, each reading that differs from today's default, the seed and the store.
 The command always names ``--scale``: it is a ``run`` command, and for ``report`` the bare
-form means "the store's one set", not the paper's.
+form means "the store's one set", not the paper's.  :func:`missing_runs` is that message,
+the same for every report; :func:`stored_cells` reads a two-level table of a set's runs
+(the classic-control and modern experiments) or raises it.
 """
 
 from __future__ import annotations
@@ -18,10 +20,17 @@ import math
 import shlex
 from pathlib import Path
 
-from sarsalab.experiments.store import DEFAULT_STORE
+from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns
 from sarsalab.validation import ConfigError, check_int
 
-__all__ = ["resolve", "run_command", "scale_options", "store_option"]
+__all__ = [
+    "missing_runs",
+    "resolve",
+    "run_command",
+    "scale_options",
+    "store_option",
+    "stored_cells",
+]
 
 
 def resolve(
@@ -90,3 +99,33 @@ def run_command(
     set ``opts`` (:func:`scale_options`) in ``store``."""
     options = scale_options(scales, length, opts, readings=readings, legacy=legacy)
     return f"sarsalab run {eid} {options}{store_option(store)}"
+
+
+def missing_runs(
+    eid: str, scales: dict, length: str, opts: dict, *, store: str | Path, missing: int,
+    words: str, total: int | None = None, readings: dict | None = None,
+) -> MissingRuns:  # fmt: skip
+    """The MissingRuns a report raises when ``store`` lacks ``missing`` (of ``total``, if
+    given) runs of the set ``opts`` of ``eid``: it says the set's scale in the words of
+    its experiment (``words``; the base seed is added) and names the ``sarsalab run``
+    command that stores exactly that set (:func:`run_command`, ``readings`` as there)."""
+    cmd = run_command(eid, scales, length, opts, store=store, readings=readings)
+    runs = f"{missing} run(s)" if total is None else f"{missing} of the {total} run(s)"
+    return MissingRuns(
+        f"the store {store} lacks {runs} of {eid} at this scale ({words}, base seed "
+        f"{opts['seed']}); run `{cmd}` first"
+    )
+
+
+def stored_cells(
+    store, cells: dict, eid: str, scales: dict, length: str, opts: dict, *, words: str
+) -> dict:
+    """The stored runs of the set ``opts`` of ``eid`` whose configurations are the
+    two-level table ``cells`` (``cells[a][b]`` one configuration per seed), as
+    ``ResultStore.get_cells`` gives them, or the :func:`missing_runs` of the set if the
+    store lacks any."""
+    out, missing = store.get_cells(cells)
+    if missing:
+        raise missing_runs(eid, scales, length, opts, store=store.path, missing=missing,
+                           words=words)  # fmt: skip
+    return out

@@ -21,7 +21,7 @@ from sarsalab.experiments.chapter2 import (
     Experiment,
     experiment_configs,
 )
-from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
+from sarsalab.experiments.store import MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report.plots import Curve, learning_curves, track_trajectory
 from sarsalab.solvers import optimal_expected_steps
@@ -35,7 +35,6 @@ __all__ = [
     "drawn_path",
     "floor",
     "format_table",
-    "run_command",
     "summary",
     "trajectory_figure",
     "write_report",
@@ -107,21 +106,11 @@ def collect(
             )
         )
     if missing:
-        cmd = run_command(exp.id, store=store.path, runs=runs, epochs=epochs, base_seed=base_seed)
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} run(s) of {exp.id} at this scale ({runs} "
-            f"runs per curve, {epochs} epochs, base seed {base_seed}); run `{cmd}` first"
-        )
+        opts = {"runs": runs, "epochs": epochs, "seed": base_seed}
+        raise scales.missing_runs(exp.id, SCALES, "epochs", opts, store=store.path,
+                                  missing=missing, words=f"{runs} runs per curve, {epochs} "
+                                  "epochs")  # fmt: skip
     return out
-
-
-def run_command(
-    eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, epochs: int, base_seed: int = 0
-) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.scales.run_command`)."""
-    opts = {"runs": runs, "epochs": epochs, "seed": base_seed}
-    return scales.run_command(eid, SCALES, "epochs", opts, store=store)
 
 
 def summary(exp: Experiment, data: list[CurveData]) -> dict:

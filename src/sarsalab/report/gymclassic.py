@@ -30,7 +30,6 @@ from sarsalab import criteria
 from sarsalab.experiments import gymclassic as G
 from sarsalab.experiments import scales
 from sarsalab.experiments.store import (
-    DEFAULT_STORE,
     MissingRuns,
     ResultStore,
     StoredRun,
@@ -44,7 +43,6 @@ __all__ = [
     "collect",
     "figure",
     "format_table",
-    "run_command",
     "summary",
     "write_report",
 ]
@@ -62,28 +60,15 @@ class GymData:
     cells: dict
 
 
-def run_command(
-    eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
-) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.scales.run_command`)."""
-    opts = {"runs": runs, "trials": trials, "seed": base_seed}
-    return scales.run_command(eid, G.SCALES, "trials", opts, store=store)
-
-
 def collect(
     exp: G.Experiment, store: ResultStore, *, runs: int, trials: int, base_seed: int = 0
 ) -> GymData:
     """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
-    if any is absent)."""
+    if any is absent: :func:`sarsalab.experiments.scales.stored_cells`)."""
     cells = G.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    out, missing = store.get_cells(cells)
-    if missing:
-        cmd = run_command(exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed)
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} run(s) of {exp.id} at this scale ({runs} "
-            f"seeds, at most {trials:,} steps a run, base seed {base_seed}); run `{cmd}` first"
-        )
+    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+    words = f"{runs} seeds, at most {trials:,} steps a run"
+    out = scales.stored_cells(store, cells, exp.id, G.SCALES, "trials", opts, words=words)
     return GymData(exp, runs, trials, base_seed, out)
 
 

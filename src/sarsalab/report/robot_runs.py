@@ -245,15 +245,13 @@ def read_runs(
         )
     if missing:
         extra = readings or {}
-        cmd = run_command(
-            eid, store=store.path, runs=runs, trials=trials, base_seed=base_seed,
-            **{**extra, "crash": crash},
-        )  # fmt: skip
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} of the {total} run(s) of {eid} at "
-            f"this scale ({runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
-            f"{readings_text(crash, extra)}, base seed {base_seed}); run `{cmd}` first"
-        )
+        opts = {"runs": runs, "trials": trials, **READINGS, **extra, "crash": crash,
+                "seed": base_seed}  # fmt: skip
+        words = (f"{runs} robot(s) per cell, {trials} trials for a 30,000-trial run, "
+                 f"{readings_text(crash, extra)}")  # fmt: skip
+        raise scales.missing_runs(eid, SCALES, "trials", opts, store=store.path,
+                                  missing=missing, total=total, words=words,
+                                  readings=READINGS)  # fmt: skip
     return out
 
 

@@ -28,7 +28,7 @@ from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 from sarsalab import criteria
 from sarsalab.experiments import sb3 as M
 from sarsalab.experiments import scales
-from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore
+from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
 
 __all__ = [
@@ -38,7 +38,6 @@ __all__ = [
     "collect",
     "figure",
     "format_table",
-    "run_command",
     "summary",
     "write_report",
 ]
@@ -65,28 +64,15 @@ class ModernData:
     cells: dict
 
 
-def run_command(
-    eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
-) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.scales.run_command`)."""
-    opts = {"runs": runs, "trials": trials, "seed": base_seed}
-    return scales.run_command(eid, M.SCALES, "trials", opts, store=store)
-
-
 def collect(
     exp: M.Experiment, store: ResultStore, *, runs: int, trials: int, base_seed: int = 0
 ) -> ModernData:
     """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
-    if any is absent)."""
+    if any is absent: :func:`sarsalab.experiments.scales.stored_cells`)."""
     cells = M.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    out, missing = store.get_cells(cells)
-    if missing:
-        cmd = run_command(exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed)
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} run(s) of {exp.id} at this scale ({runs} "
-            f"seeds, trials {trials:,}, base seed {base_seed}); run `{cmd}` first"
-        )
+    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+    words = f"{runs} seeds, {trials:,} trials for a 30,000-trial run"
+    out = scales.stored_cells(store, cells, exp.id, M.SCALES, "trials", opts, words=words)
     return ModernData(exp, runs, trials, base_seed, out)
 
 

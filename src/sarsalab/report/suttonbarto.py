@@ -26,7 +26,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from sarsalab.experiments import scales
-from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
+from sarsalab.experiments.store import MissingRuns, ResultStore, config_key
 from sarsalab.experiments.suttonbarto import (
     HIGH,
     LOW,
@@ -51,7 +51,6 @@ __all__ = [
     "cost_to_go_figure",
     "format_table",
     "mean_se",
-    "run_command",
     "summary",
     "sweep_figure",
     "write_report",
@@ -104,15 +103,6 @@ class SBData:
     points: list[Point]
 
 
-def run_command(
-    eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
-) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.scales.run_command`)."""
-    opts = {"runs": runs, "trials": trials, "seed": base_seed}
-    return scales.run_command(eid, SCALES, "trials", opts, store=store)
-
-
 def collect(
     exp: Experiment, store: ResultStore, *, runs: int, trials: int, base_seed: int = 0
 ) -> SBData:
@@ -146,12 +136,10 @@ def collect(
                 p.grid_episodes = np.asarray(ok[0].result["snapshot_episodes"])
             points.append(p)
     if missing:
-        cmd = run_command(exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed)
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} run(s) of {exp.id} at this scale ({runs} "
-            f"runs per point, at most {trials} episodes, base seed {base_seed}); run `{cmd}` "
-            "first"
-        )
+        opts = {"runs": runs, "trials": trials, "seed": base_seed}
+        raise scales.missing_runs(exp.id, SCALES, "trials", opts, store=store.path,
+                                  missing=missing, words=f"{runs} runs per point, at most "
+                                  f"{trials} episodes")  # fmt: skip
     return SBData(exp, runs, trials, base_seed, episodes, points)
 
 
