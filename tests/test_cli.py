@@ -165,7 +165,7 @@ def test_chapter_table_holds_each_chapter_once_with_its_modules():
         for name in ("get_experiment", "resolve_scale", "experiment_configs", "run_config",
                      "cost"):  # fmt: skip
             assert callable(getattr(c.experiments, name)), (group, name)
-        for name in ("collect", "summary", "write_report", "format_table"):
+        for name in ("collect", "summary", "write_report", "format_table", "html_tables"):
             assert callable(getattr(c.report, name)), (group, name)
         run = c.experiments.run_config
         assert run.__module__ == c.experiments.__name__

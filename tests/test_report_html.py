@@ -17,6 +17,7 @@ import browser
 from sarsalab.chapters import CHAPTERS
 from sarsalab.cli import main
 from sarsalab.report import html as report_html
+from sarsalab.report.tables import Table
 
 FAST = ["--workers", "1", "--no-progress"]
 TINY = ["--scale", "quick", "--runs", "2", "--epochs", "1"]
@@ -246,7 +247,8 @@ def test_the_difference_is_coloured_by_the_interval():
                               options="--scale paper --runs 3", made_by="sarsalab run x",
                               report_command="sarsalab report x",
                               cost={"runs": 324, "wall_time": 7200.0, "first": None,
-                                    "last": None})  # fmt: skip
+                                    "last": None},
+                              tables=CHAPTERS["chapter4"].report.html_tables(GRID))  # fmt: skip
     meta = report_html.page_meta("r.db", "sarsalab report all --html")
     text = report_html.build_page([entry], meta, ".")
     assert '<td class="out">-3.9 (outside)</td>' in text
@@ -264,10 +266,12 @@ def test_evaluation_counts_are_compared_with_their_interval():
     assert rows["100 steps, T 0: payoff"]["delta"] == pytest.approx(0.972 - 0.996)
     text = report_html.build_page(
         [report_html.Entry("table4.6", "chapter4", "t", summary=EVAL, made_by="m",
-                           report_command="r")],
+                           report_command="r",
+                           tables=CHAPTERS["chapter4"].report.html_tables(EVAL))],
         report_html.page_meta("r.db", "c"), ".",
     )  # fmt: skip
     assert "<td>928.3 ± 42.2</td>" in text and "<td>991</td>" in text
+    assert "1,000 new training rooms, controller &#x27;normal&#x27;" in text  # our table
 
 
 BOOK = {"figure": "Figure 12.10: early performance", "y_axis": [180.0, 300.0]}
@@ -301,28 +305,63 @@ GYM_SEARCH = {"experiment": "gym-classic-search", "kind": "search", "protocol": 
               "cells": [{"settings": [{**_GYM_ROW, "picked": True}]}]}  # fmt: skip
 
 
+_MODERN_ROW = {"env": "robot", "learner": "dqn", "setting": "tuned", "candidate": "b",
+               "reached": 4, "runs": 5, "median_steps_to_success": 412_000,
+               "median_wall_to_success": 95.5, "final_goal_mean": 899.5,
+               "final_crash_mean": 80.5, "final_timeout_mean": 20.0, "final_payoff_mean": 0.9,
+               "steps_per_second": 4321.0, "run_wall_total": 600.0}  # fmt: skip
+#: a modern summary has a protocol as gym-classic's has, and a floor as chapter 2's has
+MODERN = {"experiment": "modern", "kind": "evaluation", "protocol": "p", "floor": 13.32,
+          "runs": 5, "budgets": {"robot": 1_500_000, "racetrack": 750_000}, "window": 5000,
+          "rows": [_MODERN_ROW]}  # fmt: skip
+
+
 @pytest.mark.parametrize(
-    "summ, expect",
+    "group, summ, expect",
     [
-        (SB_CURVES, ["Book:", "777.0 ± 9.0", "321.5 ± 4.2", "episode 10", "222.0 ± 1.5"]),
-        (SB_SWEEP, ["221.9 ± 1.2", "3 diverged", "221.9 at 0.4"]),
-        (SB_GRID, ["<td>104</td>", "<td>90.1</td>", "1024, 1188"]),
-        (GYM, ["Protocol:", "<td>122,929</td>", "-94.0 ± 1.5", "<td>10/10</td>"]),
-        (GYM_SEARCH, ['<td class="in">pick</td>', "<td>122,929</td>"]),
+        ("suttonbarto", SB_CURVES,
+         ["Book:", "777.0 ± 9.0", "321.5 ± 4.2", "episode 10", "222.0 ± 1.5"]),
+        ("suttonbarto", SB_SWEEP, ["221.9 ± 1.2", "3 diverged", "221.9 at 0.4"]),
+        ("suttonbarto", SB_GRID, ["<td>104</td>", "<td>90.1</td>", "1024, 1188"]),
+        ("gymclassic", GYM, ["Protocol:", "<td>122,929</td>", "-94.0 ± 1.5", "<td>10/10</td>"]),
+        ("gymclassic", GYM_SEARCH, ['<td class="in">pick</td>', "<td>122,929</td>"]),
+        ("sb3", MODERN, ["Steps and wall time to the thesis&#x27;s criterion, 5 seeds",
+                         "<td>tuned (b)</td>", "<td>412,000</td>", "<td>95.5</td>",
+                         "899.5 / 80.5 / 20.0 (0.900)", "budgets 1,500,000 robot"]),
     ],
-    ids=["sb-curves", "sb-sweep", "sb-cost-to-go", "gym", "gym-search"],
-)
-def test_the_book_and_gym_classic_show_our_tables(summ, expect):
-    """Beyond the thesis there is no thesis number to compare: our tables alone."""
+    ids=["sb-curves", "sb-sweep", "sb-cost-to-go", "gym", "gym-search", "modern"],
+)  # fmt: skip
+def test_beyond_the_thesis_the_page_shows_our_tables(group, summ, expect):
+    """Beyond the thesis there is no thesis number to compare: our tables alone, made by
+    the report module of the summary's family."""
     assert report_html.comparisons(summ) == []
-    assert report_html.tables(summ)
+    tables = CHAPTERS[group].report.html_tables(summ)
+    assert tables and all(isinstance(t, Table) for t in tables)
     text = report_html.build_page(
-        [report_html.Entry(summ["experiment"], "suttonbarto", "t", summary=summ, made_by="m",
-                           report_command="r")],
+        [report_html.Entry(summ["experiment"], group, "t", summary=summ, made_by="m",
+                           report_command="r", tables=tables)],
         report_html.page_meta("r.db", "c"), ".",
     )  # fmt: skip
     for s in expect:
         assert s in text
+
+
+def test_the_page_shows_the_tables_it_is_given_not_ones_guessed_from_the_summary():
+    """The page reads a summary's tables from its entry (its family made them): a modern
+    summary, which has gym-classic's protocol and chapter 2's floor, shows the modern
+    table and no other; given other tables, it shows those."""
+
+    def build(tables):
+        entry = report_html.Entry("modern", "sb3", "t", summary=MODERN, made_by="m",
+                                  report_command="r", tables=tables)  # fmt: skip
+        return report_html.build_page([entry], report_html.page_meta("r.db", "c"), ".")
+
+    text = build(CHAPTERS["sb3"].report.html_tables(MODERN))
+    assert "to the thesis&#x27;s criterion" in text
+    assert "final greedy return" not in text and "Mean steps per trial" not in text
+    text = build([Table("A stand-in table", ["a"], [["1"]])])
+    assert "<h4>A stand-in table</h4>" in text and "to the thesis&#x27;s criterion" not in text
+    assert "<h4>" not in build([]).replace("<h4>The thesis beside ours</h4>", "")
 
 
 # --------------------------------------------------------------------------------------------

@@ -41,7 +41,7 @@ def test_the_chapter_is_in_the_table_with_its_modules_and_scales():
     assert all(resolve(i) == (c, (i,)) for i in c.ids)
     for name in ("get_experiment", "resolve_scale", "experiment_configs", "run_config", "cost"):
         assert callable(getattr(sb, name))
-    for name in ("collect", "summary", "write_report", "format_table"):
+    for name in ("collect", "summary", "write_report", "format_table", "html_tables"):
         assert callable(getattr(rep, name))
     assert sb.run_config.__module__ == sb.__name__
     assert pickle.loads(pickle.dumps(sb.run_config)) is sb.run_config

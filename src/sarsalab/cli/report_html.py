@@ -144,6 +144,7 @@ def report_html(args) -> int:
                 entry.files = rep.write_report(exp, data, out / i)
                 entry.summary = rep.summary(exp, data)
                 entry.text = rep.format_table(entry.summary)
+                entry.tables = rep.html_tables(entry.summary)
                 entry.options = set_options(chapter, chosen)
                 entry.made_by = f"sarsalab run {i} {entry.options}{store_opt}"
                 entry.report_command = f"sarsalab report {i} {entry.options}{store_opt}{out_opt}"

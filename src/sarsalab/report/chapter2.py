@@ -24,6 +24,7 @@ from sarsalab.experiments.chapter2 import (
 from sarsalab.experiments.store import MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report.plots import Curve, learning_curves, track_trajectory
+from sarsalab.report.tables import Table, num, pm
 from sarsalab.solvers import optimal_expected_steps
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "drawn_path",
     "floor",
     "format_table",
+    "html_tables",
     "summary",
     "trajectory_figure",
     "write_report",
@@ -316,3 +318,34 @@ def format_table(summ: dict) -> str:
             f"ranking on the {t} track (fewest mean steps over all epochs first): " + " < ".join(r)
         )
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's tables: every curve's trial 1, the
+    epochs of the text table and its greedy trial, with the floors and the ranking."""
+    epochs = list(summ["curves"][0]["epochs"]) if summ["curves"] else []
+    rows = []
+    for c in summ["curves"]:
+        rows.append([
+            c["label"], c["track"], num(c["lambda"], "g"), str(c["runs"]),
+            f"{c['first_trial_mean']:,.0f} ± {c['first_trial_sd']:,.0f}",
+            *(pm(c["epochs"][e], ",.1f") for e in epochs),
+            num(c["greedy_median_steps"], ".1f"), str(c["diverged"]),
+            str(c["truncated_trials"]),
+        ])  # fmt: skip
+    floors = "; ".join(f"{t} track {v:.3f}" for t, v in summ["floor"].items())
+    ranking = summ["ranking_by_mean_steps_over_all_epochs"]
+    ranks = "; ".join(f"{t}: " + " < ".join(r) for t, r in ranking.items())
+    return [Table(
+        "Mean steps per trial, mean ± sd over the runs",
+        ["curve", "track", "λ", "runs", "trial 1", *(f"epoch {e}" for e in epochs),
+         "greedy", "diverged", "capped trials"],
+        rows,
+        f"An epoch is 20 trials; greedy = median over runs of the median length of 100 greedy "
+        f"trials after training. Optimal expected steps from the start line: {floors}. "
+        f"Ranking by mean steps over all epochs (fewest first): {ranks}.",
+    )]  # fmt: skip

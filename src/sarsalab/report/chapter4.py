@@ -47,6 +47,7 @@ from sarsalab.report.robot_runs import (
     format_value,
     grid_csv,
     grid_groups,
+    grid_tables,
     mean_sd,
     nan_none,
     other_readings,
@@ -57,6 +58,7 @@ from sarsalab.report.robot_runs import (
     summary_head,
     training_curves,
 )
+from sarsalab.report.tables import Table, num, pm
 
 __all__ = [
     "AFTER_LEVEL",
@@ -65,6 +67,7 @@ __all__ = [
     "MissingRuns",
     "collect",
     "format_table",
+    "html_tables",
     "payoff_after_updates",
     "summary",
     "write_report",
@@ -728,3 +731,60 @@ def format_table(summ: dict) -> str:
     if summ.get("policy_by_angle"):
         lines += _format_policy(summ["policy_by_angle"])
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def _html_curves(summ: dict) -> list[Table]:
+    rows = [[r["label"], num(r["eta"], "g"), num(r["lambda"], "g"), num(r["gamma"], "g"),
+             pm(r["mean_payoff"], ".3f"), pm(r["mean_steps"], ".1f"),
+             pm(r["updates_millions"], ".2f"), f"{r['successful']}/{r['runs']}",
+             str(r["diverged"])] for r in summ["runs"]]  # fmt: skip
+    return [Table(
+        "Over the last training trials, mean ± sd over seeds",
+        ["run", "η", "λ", "γ", "mean payoff", "mean steps", "updates (M)", "successful",
+         "diverged"],
+        rows,
+        f"Window: the last {summ['scale']['window']:,} training trials.",
+    )]  # fmt: skip
+
+
+def _html_evaluation(summ: dict) -> list[Table]:
+    catcher = summ["catcher"]
+    rows = []
+    for r in summ["rows"]:
+        key = [num(r["target_speed"], "g")] if catcher else [str(r["max_steps"]), num(r["T"], "g")]
+        rows.append([*key, *(pm(r[n], ".3f" if n == "payoff" else ".1f")
+                             for n in ("payoff", "goal", "crash", "timeout", "mean_steps",
+                                       "goal_steps"))])  # fmt: skip
+    first = ["target speed"] if catcher else ["max steps", "T"]
+    return [Table(
+        f"{summ['n_rooms']:,} new {summ['world']} rooms, controller '{summ['controller']}'",
+        [*first, "payoff", "caught" if catcher else "goal", "crash", "timeout", "steps",
+         "steps to goal"],
+        rows,
+        "Mean ± sd over the controllers (one per seed); T = 0 is greedy.",
+    )]  # fmt: skip
+
+
+def _html_pictures(summ: dict) -> list[Table]:
+    rows = [[p["picture"], p["room"] or "–", (p["title"], "text"), p["controller"],
+             "yes" if p["before_training"] else "no", str(p["paths"]),
+             (", ".join(map(str, p["path_steps"])), "text"), (", ".join(p["outcomes"]), "text")]
+            for p in summ["pictures"]]  # fmt: skip
+    return [Table("The trajectories drawn", ["picture", "room", "what", "controller",
+                                              "before training", "paths", "steps",
+                                              "outcomes"], rows)]  # fmt: skip
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's tables, by its kind (grid, curves,
+    evaluation, pictures)."""
+    return {
+        "grid": grid_tables,
+        "curves": _html_curves,
+        "evaluation": _html_evaluation,
+        "pictures": _html_pictures,
+    }[summ["kind"]](summ)

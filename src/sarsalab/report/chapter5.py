@@ -47,12 +47,14 @@ from sarsalab.report.robot_runs import (
     format_success,
     grid_csv,
     grid_groups,
+    grid_tables,
     other_readings,
     read_runs,
     scale_note,
     summary_head,
     training_curves,
 )
+from sarsalab.report.tables import Table
 
 __all__ = [
     "GROUPED_PARTITION_NOTE",
@@ -61,6 +63,7 @@ __all__ = [
     "MissingRuns",
     "collect",
     "format_table",
+    "html_tables",
     "summary",
     "write_report",
 ]
@@ -485,3 +488,13 @@ def format_table(summ: dict) -> str:
                 f"{c['cells_at_least_as_good']}/{c['cells_compared']})"
             )
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's tables: chapter 4's grid tables with
+    each group's best cell's payoff."""
+    return grid_tables(summ, best_payoff=True)

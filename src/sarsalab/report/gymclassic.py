@@ -35,6 +35,7 @@ from sarsalab.experiments.store import (
     StoredRun,
 )
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.tables import Table, num
 
 __all__ = [
     "GymData",
@@ -43,6 +44,7 @@ __all__ = [
     "collect",
     "figure",
     "format_table",
+    "html_tables",
     "summary",
     "write_report",
 ]
@@ -338,3 +340,31 @@ def format_table(summ: dict) -> str:
     )
     lines.append("learners: " + "; ".join(f"{k} = {v}" for k, v in summ["learners"].items()))
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def _html_row(r: dict, picked: bool | None = None) -> list:
+    row = [r["env"], r["learner"], num(r["alpha"], ".4g"), num(r["lambda"], "g"),
+           f"{r['solved']}/{r['runs']}", num(r["median_steps_to_solved"], ",.0f"),
+           f"{num(r['final_return_mean'], '.1f')} ± {num(r['final_return_se'], '.1f')}",
+           str(r["diverged"]), num(r["wall_total"], ",.0f")]  # fmt: skip
+    if picked is not None:
+        row.append(("pick", "in") if picked else "")
+    return row
+
+
+_HTML_HEAD = ["env", "learner", "α", "λ", "solved", "median steps to solved",
+              "final greedy return ± se", "diverged", "wall s"]  # fmt: skip
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's table: the settings search with its
+    picks, or the steps to solved and the final greedy return per (env, learner)."""
+    if summ["kind"] == "search":
+        rows = [_html_row(s, s["picked"]) for c in summ["cells"] for s in c["settings"]]
+        return [Table("The settings search", [*_HTML_HEAD, "picked"], rows)]
+    return [Table(f"Steps to solved and final greedy return, {summ['runs']} seeds",
+                  _HTML_HEAD, [_html_row(r) for r in summ["rows"]])]  # fmt: skip

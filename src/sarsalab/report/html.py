@@ -13,16 +13,18 @@ page:
   beside ours (:func:`comparisons`: ours, our spread, our 95 % prediction interval for one
   run where the store has several seeds, the thesis's number, the difference ours - thesis,
   coloured by whether the thesis's number lies inside that interval), our numbers as HTML
-  tables (:func:`tables`, by the summary's shape), the figures, the text ``sarsalab report``
-  prints, and the provenance: the ``sarsalab run`` command that makes exactly this set of
-  runs, the ``report`` command, the number of runs, their summed wall time and when they
-  were stored;
+  tables (the entry's ``tables``, which its family's report module makes:
+  ``html_tables``, :mod:`sarsalab.report.tables`), the figures, the text ``sarsalab
+  report`` prints, and the provenance: the ``sarsalab run`` command that makes exactly this
+  set of runs, the ``report`` command, the number of runs, their summed wall time and when
+  they were stored;
 - per missing experiment: the command that would make it;
 - page-wide: the store, the versions of the program that wrote the page, the machine, when
   it was written.
 
-It reads only what it is given (nothing here opens the store), and imports only downwards:
-``io`` and the standard library.
+It reads only what it is given (nothing here opens the store; each summary's tables come
+from the caller, who has them from its family's report module), and imports only
+downwards: ``io``, ``report.tables`` and the standard library.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from sarsalab.io import atomic_write_text
+from sarsalab.report.tables import Table, num
 
 __all__ = [
     "CHAPTER_TITLES",
@@ -50,7 +53,6 @@ __all__ = [
     "comparisons",
     "page_meta",
     "page_summary",
-    "tables",
     "write_page",
 ]
 
@@ -91,6 +93,9 @@ class Entry:
     missing: str | None = None
     #: ``{"command", "what"}``: the `sarsalab run` commands that would make it
     todo: list[dict] = field(default_factory=list)
+    #: our numbers as tables: the ``html_tables(summary)`` of the report module of its
+    #: experiment's family (:mod:`sarsalab.report.tables`)
+    tables: list[Table] = field(default_factory=list)
 
     @property
     def reported(self) -> bool:
@@ -195,294 +200,6 @@ def comparisons(summ: dict) -> list[dict]:
                 out.append(_row(f"{where}: {label}{unit}", m, th[n], fmt, sd=sd, iv=ivs.get(n),
                                 k=k))  # fmt: skip
     return out
-
-
-# --------------------------------------------------------------------------------------------
-# our numbers as tables
-
-
-@dataclass
-class Table:
-    """An HTML table: ``head`` the column names, ``rows`` of cells (a string, or
-    ``(text, css class)``), ``note`` a line under it."""
-
-    caption: str
-    head: list[str]
-    rows: list[list]
-    note: str = ""
-
-
-def _f(v, fmt: str = ".3g") -> str:
-    """``v`` with ``fmt``, or an en dash for None (and NaN)."""
-    if v is None or (isinstance(v, float) and v != v):
-        return "–"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    return format(v, fmt)
-
-
-def _pm(ms, fmt: str, spread: str = "sd") -> str:
-    """``mean ± sd`` of a ``{"mean", "sd"}`` (or ``se``) dict; the mean alone without one."""
-    if not isinstance(ms, dict):
-        return _f(ms, fmt)
-    m, s = ms.get("mean"), ms.get(spread)
-    if m is None:
-        return "–"
-    return _f(m, fmt) if s is None else f"{_f(m, fmt)} ± {_f(s, fmt)}"
-
-
-def _chapter2(summ: dict) -> list[Table]:
-    epochs = list(summ["curves"][0]["epochs"]) if summ["curves"] else []
-    rows = []
-    for c in summ["curves"]:
-        rows.append([
-            c["label"], c["track"], _f(c["lambda"], "g"), str(c["runs"]),
-            f"{c['first_trial_mean']:,.0f} ± {c['first_trial_sd']:,.0f}",
-            *(_pm(c["epochs"][e], ",.1f") for e in epochs),
-            _f(c["greedy_median_steps"], ".1f"), str(c["diverged"]),
-            str(c["truncated_trials"]),
-        ])  # fmt: skip
-    floors = "; ".join(f"{t} track {v:.3f}" for t, v in summ["floor"].items())
-    ranking = summ["ranking_by_mean_steps_over_all_epochs"]
-    ranks = "; ".join(f"{t}: " + " < ".join(r) for t, r in ranking.items())
-    return [Table(
-        "Mean steps per trial, mean ± sd over the runs",
-        ["curve", "track", "λ", "runs", "trial 1", *(f"epoch {e}" for e in epochs),
-         "greedy", "diverged", "capped trials"],
-        rows,
-        f"An epoch is 20 trials; greedy = median over runs of the median length of 100 greedy "
-        f"trials after training. Optimal expected steps from the start line: {floors}. "
-        f"Ranking by mean steps over all epochs (fewest first): {ranks}.",
-    )]  # fmt: skip
-
-
-def _grid(summ: dict) -> list[Table]:
-    k = summ["scale"]["robots_per_cell"]
-    rows = []
-    ch5 = "best_payoff" in (summ["groups"][0] if summ["groups"] else {})
-    for g in summ["groups"]:
-        iv = g.get("successful_interval") or {}
-        pi = iv.get("pi95")
-        count = _pm(g["successful"], ".1f") if k > 1 else _f(g["successful"]["mean"], ".0f")
-        rows.append([
-            g["group"], count,
-            f"[{pi[0]:.1f}, {pi[1]:.1f}]" if pi else "–",
-            " ".join(str(c) for c in g["successful_per_seed"]),
-            _f(g["updates_millions"], ".2f"), _f(g["trial_length"], ".1f"), str(g["diverged"]),
-            *([_f(g.get("best_payoff"), ".3f")] if ch5 else []),
-        ])  # fmt: skip
-    out = [Table(
-        f"Successful robots of 36 (η, λ) cells, {k} robot(s) per cell",
-        ["group", "successful", "95 % interval, one run", "per seed", "updates (M)",
-         "trial length", "diverged", *(["best cell payoff"] if ch5 else [])],
-        rows,
-        f"Successful: mean payoff over 0.98 over the last {summ['scale']['window']:,} training "
-        "trials; updates and trial length are means over the successful robots.",
-    )]  # fmt: skip
-    cells = {}
-    for g in summ["groups"]:
-        for c in g["cells"]:
-            cells.setdefault(g["group"], {})[(c["eta"], c["lambda"])] = c["mean_payoff"]
-    etas = sorted({e for v in cells.values() for e, _ in v})
-    lams = sorted({lam for v in cells.values() for _, lam in v})
-    if etas and lams:
-        rows = [[g, _f(eta, "g"), *(_f(v.get((eta, lam)), ".3f") for lam in lams)]
-                for g, v in cells.items() for eta in etas]  # fmt: skip
-        out.append(
-            Table(
-                "Mean payoff over the success window, per (η, λ) cell (mean over seeds)",
-                ["group", "η \\ λ", *(_f(x, "g") for x in lams)],
-                rows,
-            )
-        )
-    return out
-
-
-def _robot_curves(summ: dict) -> list[Table]:
-    rows = [[r["label"], _f(r["eta"], "g"), _f(r["lambda"], "g"), _f(r["gamma"], "g"),
-             _pm(r["mean_payoff"], ".3f"), _pm(r["mean_steps"], ".1f"),
-             _pm(r["updates_millions"], ".2f"), f"{r['successful']}/{r['runs']}",
-             str(r["diverged"])] for r in summ["runs"]]  # fmt: skip
-    return [Table(
-        "Over the last training trials, mean ± sd over seeds",
-        ["run", "η", "λ", "γ", "mean payoff", "mean steps", "updates (M)", "successful",
-         "diverged"],
-        rows,
-        f"Window: the last {summ['scale']['window']:,} training trials.",
-    )]  # fmt: skip
-
-
-def _evaluation(summ: dict) -> list[Table]:
-    catcher = summ["catcher"]
-    rows = []
-    for r in summ["rows"]:
-        key = [_f(r["target_speed"], "g")] if catcher else [str(r["max_steps"]), _f(r["T"], "g")]
-        rows.append([*key, *(_pm(r[n], ".3f" if n == "payoff" else ".1f")
-                             for n in ("payoff", "goal", "crash", "timeout", "mean_steps",
-                                       "goal_steps"))])  # fmt: skip
-    first = ["target speed"] if catcher else ["max steps", "T"]
-    return [Table(
-        f"{summ['n_rooms']:,} new {summ['world']} rooms, controller '{summ['controller']}'",
-        [*first, "payoff", "caught" if catcher else "goal", "crash", "timeout", "steps",
-         "steps to goal"],
-        rows,
-        "Mean ± sd over the controllers (one per seed); T = 0 is greedy.",
-    )]  # fmt: skip
-
-
-def _pictures(summ: dict) -> list[Table]:
-    rows = [[p["picture"], p["room"] or "–", (p["title"], "text"), p["controller"],
-             "yes" if p["before_training"] else "no", str(p["paths"]),
-             (", ".join(map(str, p["path_steps"])), "text"), (", ".join(p["outcomes"]), "text")]
-            for p in summ["pictures"]]  # fmt: skip
-    return [Table("The trajectories drawn", ["picture", "room", "what", "controller",
-                                              "before training", "paths", "steps",
-                                              "outcomes"], rows)]  # fmt: skip
-
-
-def _sb_curves(summ: dict) -> list[Table]:
-    eps = list(summ["curves"][0]["episodes"]) if summ["curves"] else []
-    eps.sort(key=int)
-    rows = [[c["label"], _f(c["alpha"], ".4g"), f"{c['ok']}/{c['runs']}",
-             *(_pm(c["episodes"][e], ".1f", "se") for e in eps),
-             f"{_f(c['mean_over_all_episodes'], '.1f')} ± "
-             f"{_f(c['mean_over_all_episodes_se'], '.1f')}"] for c in summ["curves"]]  # fmt: skip
-    return [Table(f"Steps per episode, mean ± se over {summ['runs']} runs",
-                  ["curve", "α", "runs ok", *(f"episode {e}" for e in eps), "all episodes"],
-                  rows)]  # fmt: skip
-
-
-def _sb_sweep(summ: dict) -> list[Table]:
-    alphas = sorted({p["alpha_x_tilings"] for c in summ["curves"] for p in c["points"]})
-    rows = []
-    for c in summ["curves"]:
-        pts = {p["alpha_x_tilings"]: p for p in c["points"]}
-        cells = []
-        for a in alphas:
-            p = pts.get(a)
-            if p is None:
-                cells.append("")
-            elif p["mean"] is None:
-                cells.append((f"{p['diverged']} diverged", "muted"))
-            else:
-                text = f"{p['mean']:.1f} ± {_f(p['se'], '.1f')}"
-                if p["diverged"]:
-                    text += f" ({p['diverged']} div.)"
-                cells.append(text if p["plotted"] else (text, "muted"))
-        best = c.get("best")
-        rows.append(
-            [
-                c["label"],
-                *cells,
-                f"{best['mean']:.1f} at {best['alpha_x_tilings']:g}" if best else "–",
-            ]
-        )
-    best = summ.get("best")
-    return [Table(
-        f"{summ['measure']}, mean ± se over {summ['runs']} runs, against α × 8 tilings",
-        ["curve", *(_f(a, "g") for a in alphas), "best"],
-        rows,
-        "Greyed: not drawn (a diverged run at this α or a smaller one)."
-        + (f" Best overall: {best['label']}, {best['mean']:.1f} at α × 8 = "
-           f"{best['alpha_x_tilings']:g}." if best else ""),
-    )]  # fmt: skip
-
-
-def _sb_grid(summ: dict) -> list[Table]:
-    rows = [[str(s["episode"]), str(s["steps_in_episode"]), _f(s["min"], ".1f"),
-             _f(s["mean"], ".1f"), _f(s["max"], ".1f"), _f(s["at_start"], ".1f")]
-            for s in summ["snapshots"]]  # fmt: skip
-    return [
-        Table(
-            "The cost-to-go -max_a q(s, a) after each episode shown",
-            ["after episode", "steps in it", "min", "mean", "max", "near the start"],
-            rows,
-            "First episodes' lengths: " + ", ".join(map(str, summ["first_episodes"])),
-        )
-    ]
-
-
-def _gym_row(r: dict, picked: bool | None = None) -> list:
-    row = [r["env"], r["learner"], _f(r["alpha"], ".4g"), _f(r["lambda"], "g"),
-           f"{r['solved']}/{r['runs']}", _f(r["median_steps_to_solved"], ",.0f"),
-           f"{_f(r['final_return_mean'], '.1f')} ± {_f(r['final_return_se'], '.1f')}",
-           str(r["diverged"]), _f(r["wall_total"], ",.0f")]  # fmt: skip
-    if picked is not None:
-        row.append(("pick", "in") if picked else "")
-    return row
-
-
-_GYM_HEAD = ["env", "learner", "α", "λ", "solved", "median steps to solved",
-             "final greedy return ± se", "diverged", "wall s"]  # fmt: skip
-
-
-def _gym(summ: dict) -> list[Table]:
-    if summ["kind"] == "search":
-        rows = [_gym_row(s, s["picked"]) for c in summ["cells"] for s in c["settings"]]
-        return [Table("The settings search", [*_GYM_HEAD, "picked"], rows)]
-    return [Table(f"Steps to solved and final greedy return, {summ['runs']} seeds",
-                  _GYM_HEAD, [_gym_row(r) for r in summ["rows"]])]  # fmt: skip
-
-
-def _modern_final(r: dict) -> str:
-    """The greedy final result of a ``modern`` row: robot goals / crashes / time-outs of
-    the 1,000 rooms (mean over the seeds) and the mean payoff; race track the mean greedy
-    length and its ratio to the floor."""
-    if r["env"] == "robot":
-        counts = " / ".join(_f(r[f"final_{k}_mean"], ".1f") for k in ("goal", "crash", "timeout"))
-        return f"{counts} ({_f(r['final_payoff_mean'], '.3f')})"
-    return f"{_f(r['final_mean_steps_mean'], '.1f')} ({_f(r['final_ratio_mean'], '.2f')} × floor)"
-
-
-def _modern_row(r: dict, picked: bool | None = None) -> list:
-    setting = r["setting"] + (
-        f" ({r['candidate']})" if r.get("candidate") not in (None, r["setting"]) else ""
-    )
-    row = [r["env"], r["learner"], setting, f"{r['reached']}/{r['runs']}",
-           _f(r["median_steps_to_success"], ",.0f"), _f(r["median_wall_to_success"], ",.1f"),
-           _modern_final(r), _f(r["steps_per_second"], ",.0f"),
-           _f(r["run_wall_total"], ",.0f")]  # fmt: skip
-    if picked is not None:
-        row.append(("pick", "in") if picked else "")
-    return row
-
-
-_MODERN_HEAD = ["task", "learner", "setting", "reached", "median steps to the criterion",
-                "median wall s to it", "greedy final", "steps/s", "wall s, all runs"]  # fmt: skip
-
-
-def _modern(summ: dict) -> list[Table]:
-    """``modern`` (today's agents beside Modified Q) and ``modern-search``."""
-    note = (f"budgets {summ['budgets']['robot']:,} robot / {summ['budgets']['racetrack']:,} "
-            f"race-track steps; robot window {summ['window']:,} training trials")  # fmt: skip
-    if summ["kind"] == "search":
-        rows = [_modern_row(s, s["picked"]) for c in summ["cells"] for s in c["settings"]]
-        return [Table("The tuned settings' search", [*_MODERN_HEAD, "picked"], rows, note)]
-    return [Table(f"Steps and wall time to the thesis's criterion, {summ['runs']} seeds",
-                  _MODERN_HEAD, [_modern_row(r) for r in summ["rows"]], note)]  # fmt: skip
-
-
-def tables(summ: dict) -> list[Table]:
-    """Our numbers of a report summary as tables, by the summary's shape (chapter 2's
-    curves; a robot grid, training curves, evaluation or pictures; the book's learning
-    curves, alpha sweeps or cost-to-go; gym-classic; modern); ``[]`` for a shape not known here
-    (the page then shows the text table alone)."""
-    kind = summ.get("kind")
-    if "floor" in summ and "curves" in summ:
-        return _chapter2(summ)
-    if "groups" in summ:
-        return _grid(summ)
-    if "scale" in summ:  # the other robot kinds
-        return {"curves": _robot_curves, "evaluation": _evaluation,
-                "pictures": _pictures}.get(kind, lambda s: [])(summ)  # fmt: skip
-    if "book" in summ:
-        return {"learning-curve": _sb_curves, "alpha-sweep": _sb_sweep,
-                "cost-to-go": _sb_grid}.get(kind, lambda s: [])(summ)  # fmt: skip
-    if "protocol" in summ and "budgets" in summ:  # before gym-classic: both have a protocol
-        return _modern(summ)
-    if "protocol" in summ:
-        return _gym(summ)
-    return []
 
 
 # --------------------------------------------------------------------------------------------
@@ -618,14 +335,14 @@ def _comparison_table(rows: list[dict]) -> str:
     body = []
     for r in rows:
         fmt = r["format"]
-        ours = _f(r["ours"], "," + fmt)
+        ours = num(r["ours"], "," + fmt)
         if r["sd"] is not None and r["seeds"] > 1:
-            ours += f" ± {_f(r['sd'], ',' + fmt)}"
+            ours += f" ± {num(r['sd'], ',' + fmt)}"
         iv = r["interval"]
         cls = {True: "in", False: "out", None: ""}[r["inside"]]
         delta = "–" if r["delta"] is None else f"{r['delta']:+,{fmt}}"
         ratio = "–" if r["ratio"] is None else f"×{r['ratio']:.2f}"
-        thesis = r["thesis_text"] or _f(r["thesis"], "g")
+        thesis = r["thesis_text"] or num(r["thesis"], "g")
         mark = {True: " (inside)", False: " (outside)", None: ""}[r["inside"]]
         body.append(
             "<tr>" + _cell(r["what"]) + _cell(ours)
@@ -737,7 +454,7 @@ def _entry_html(e: Entry, base: Path) -> str:
     cmp_rows = comparisons(summ)
     if cmp_rows:
         parts.append(_comparison_table(cmp_rows))
-    for t in tables(summ):
+    for t in e.tables:
         parts.append(_table_html(t))
     for f in e.figures:
         parts.append(_figure_html(f, e.id))

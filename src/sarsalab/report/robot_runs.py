@@ -41,6 +41,7 @@ from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, 
 from sarsalab.io import save_figure, write_csv
 from sarsalab.report.intervals import interval
 from sarsalab.report.plots import Curve, contour_grid, learning_curves, robot_trajectories
+from sarsalab.report.tables import Table, num, pm
 
 __all__ = [
     "DEFAULT_STORE",
@@ -59,6 +60,7 @@ __all__ = [
     "format_value",
     "grid_csv",
     "grid_groups",
+    "grid_tables",
     "mean_sd",
     "nan_none",
     "other_readings",
@@ -661,3 +663,50 @@ def format_cells(summ: dict) -> list[str]:
             vals = "".join(format_value(cell.get((eta, lam)), ".3f", 7) for lam in LAMBDAS)
             lines.append("  " + f"{eta:>12g}" + vals)
     return lines
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def grid_tables(summ: dict, *, best_payoff: bool = False) -> list[Table]:
+    """A grid summary's tables on the HTML page: the successful robots per group (with
+    chapter 5's best cell's payoff if ``best_payoff``) and the mean payoff per cell."""
+    k = summ["scale"]["robots_per_cell"]
+    rows = []
+    for g in summ["groups"]:
+        iv = g.get("successful_interval") or {}
+        pi = iv.get("pi95")
+        count = pm(g["successful"], ".1f") if k > 1 else num(g["successful"]["mean"], ".0f")
+        rows.append([
+            g["group"], count,
+            f"[{pi[0]:.1f}, {pi[1]:.1f}]" if pi else "–",
+            " ".join(str(c) for c in g["successful_per_seed"]),
+            num(g["updates_millions"], ".2f"), num(g["trial_length"], ".1f"), str(g["diverged"]),
+            *([num(g.get("best_payoff"), ".3f")] if best_payoff else []),
+        ])  # fmt: skip
+    out = [Table(
+        f"Successful robots of 36 (η, λ) cells, {k} robot(s) per cell",
+        ["group", "successful", "95 % interval, one run", "per seed", "updates (M)",
+         "trial length", "diverged", *(["best cell payoff"] if best_payoff else [])],
+        rows,
+        f"Successful: mean payoff over 0.98 over the last {summ['scale']['window']:,} training "
+        "trials; updates and trial length are means over the successful robots.",
+    )]  # fmt: skip
+    cells = {}
+    for g in summ["groups"]:
+        for c in g["cells"]:
+            cells.setdefault(g["group"], {})[(c["eta"], c["lambda"])] = c["mean_payoff"]
+    etas = sorted({e for v in cells.values() for e, _ in v})
+    lams = sorted({lam for v in cells.values() for _, lam in v})
+    if etas and lams:
+        rows = [[g, num(eta, "g"), *(num(v.get((eta, lam)), ".3f") for lam in lams)]
+                for g, v in cells.items() for eta in etas]  # fmt: skip
+        out.append(
+            Table(
+                "Mean payoff over the success window, per (η, λ) cell (mean over seeds)",
+                ["group", "η \\ λ", *(num(x, "g") for x in lams)],
+                rows,
+            )
+        )
+    return out

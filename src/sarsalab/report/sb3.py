@@ -30,6 +30,7 @@ from sarsalab.experiments import sb3 as M
 from sarsalab.experiments import scales
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.tables import Table, num
 
 __all__ = [
     "ModernData",
@@ -38,6 +39,7 @@ __all__ = [
     "collect",
     "figure",
     "format_table",
+    "html_tables",
     "summary",
     "write_report",
 ]
@@ -436,3 +438,46 @@ def _row(r: dict) -> str:
         f"{_to_cell(r, 'wall', ',.1f'):>14}{_final_cell(r):>30}"
         f"{_num(r['steps_per_second']):>10}{r['run_wall_mean']:>8.0f}"
     )
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def _html_final(r: dict) -> str:
+    """The greedy final result of a ``modern`` row: robot goals / crashes / time-outs of
+    the 1,000 rooms (mean over the seeds) and the mean payoff; race track the mean greedy
+    length and its ratio to the floor."""
+    if r["env"] == "robot":
+        counts = " / ".join(num(r[f"final_{k}_mean"], ".1f") for k in ("goal", "crash", "timeout"))
+        return f"{counts} ({num(r['final_payoff_mean'], '.3f')})"
+    return f"{num(r['final_mean_steps_mean'], '.1f')} ({num(r['final_ratio_mean'], '.2f')} × floor)"
+
+
+def _html_row(r: dict, picked: bool | None = None) -> list:
+    setting = r["setting"] + (
+        f" ({r['candidate']})" if r.get("candidate") not in (None, r["setting"]) else ""
+    )
+    row = [r["env"], r["learner"], setting, f"{r['reached']}/{r['runs']}",
+           num(r["median_steps_to_success"], ",.0f"), num(r["median_wall_to_success"], ",.1f"),
+           _html_final(r), num(r["steps_per_second"], ",.0f"),
+           num(r["run_wall_total"], ",.0f")]  # fmt: skip
+    if picked is not None:
+        row.append(("pick", "in") if picked else "")
+    return row
+
+
+_HTML_HEAD = ["task", "learner", "setting", "reached", "median steps to the criterion",
+              "median wall s to it", "greedy final", "steps/s", "wall s, all runs"]  # fmt: skip
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's table: ``modern`` (today's agents
+    beside Modified Q) or ``modern-search`` (the settings tried, with the picks)."""
+    note = (f"budgets {summ['budgets']['robot']:,} robot / {summ['budgets']['racetrack']:,} "
+            f"race-track steps; robot window {summ['window']:,} training trials")  # fmt: skip
+    if summ["kind"] == "search":
+        rows = [_html_row(s, s["picked"]) for c in summ["cells"] for s in c["settings"]]
+        return [Table("The tuned settings' search", [*_HTML_HEAD, "picked"], rows, note)]
+    return [Table(f"Steps and wall time to the thesis's criterion, {summ['runs']} seeds",
+                  _HTML_HEAD, [_html_row(r) for r in summ["rows"]], note)]  # fmt: skip

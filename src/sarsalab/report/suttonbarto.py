@@ -40,6 +40,7 @@ from sarsalab.experiments.suttonbarto import (
 )
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report.plots import Curve, learning_curves
+from sarsalab.report.tables import Table, num, pm
 
 __all__ = [
     "BOOK_AXES",
@@ -50,6 +51,7 @@ __all__ = [
     "collect",
     "cost_to_go_figure",
     "format_table",
+    "html_tables",
     "mean_se",
     "summary",
     "sweep_figure",
@@ -612,3 +614,79 @@ def format_table(summ: dict) -> str:
     else:
         lines += _grid_table(summ)
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def _html_curves(summ: dict) -> list[Table]:
+    eps = list(summ["curves"][0]["episodes"]) if summ["curves"] else []
+    eps.sort(key=int)
+    rows = [[c["label"], num(c["alpha"], ".4g"), f"{c['ok']}/{c['runs']}",
+             *(pm(c["episodes"][e], ".1f", "se") for e in eps),
+             f"{num(c['mean_over_all_episodes'], '.1f')} ± "
+             f"{num(c['mean_over_all_episodes_se'], '.1f')}"] for c in summ["curves"]]  # fmt: skip
+    return [Table(f"Steps per episode, mean ± se over {summ['runs']} runs",
+                  ["curve", "α", "runs ok", *(f"episode {e}" for e in eps), "all episodes"],
+                  rows)]  # fmt: skip
+
+
+def _html_sweep(summ: dict) -> list[Table]:
+    alphas = sorted({p["alpha_x_tilings"] for c in summ["curves"] for p in c["points"]})
+    rows = []
+    for c in summ["curves"]:
+        pts = {p["alpha_x_tilings"]: p for p in c["points"]}
+        cells = []
+        for a in alphas:
+            p = pts.get(a)
+            if p is None:
+                cells.append("")
+            elif p["mean"] is None:
+                cells.append((f"{p['diverged']} diverged", "muted"))
+            else:
+                text = f"{p['mean']:.1f} ± {num(p['se'], '.1f')}"
+                if p["diverged"]:
+                    text += f" ({p['diverged']} div.)"
+                cells.append(text if p["plotted"] else (text, "muted"))
+        best = c.get("best")
+        rows.append(
+            [
+                c["label"],
+                *cells,
+                f"{best['mean']:.1f} at {best['alpha_x_tilings']:g}" if best else "–",
+            ]
+        )
+    best = summ.get("best")
+    return [Table(
+        f"{summ['measure']}, mean ± se over {summ['runs']} runs, against α × 8 tilings",
+        ["curve", *(num(a, "g") for a in alphas), "best"],
+        rows,
+        "Greyed: not drawn (a diverged run at this α or a smaller one)."
+        + (f" Best overall: {best['label']}, {best['mean']:.1f} at α × 8 = "
+           f"{best['alpha_x_tilings']:g}." if best else ""),
+    )]  # fmt: skip
+
+
+def _html_grid(summ: dict) -> list[Table]:
+    rows = [[str(s["episode"]), str(s["steps_in_episode"]), num(s["min"], ".1f"),
+             num(s["mean"], ".1f"), num(s["max"], ".1f"), num(s["at_start"], ".1f")]
+            for s in summ["snapshots"]]  # fmt: skip
+    return [
+        Table(
+            "The cost-to-go -max_a q(s, a) after each episode shown",
+            ["after episode", "steps in it", "min", "mean", "max", "near the start"],
+            rows,
+            "First episodes' lengths: " + ", ".join(map(str, summ["first_episodes"])),
+        )
+    ]
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's tables, by its kind (learning curve,
+    alpha sweep, cost-to-go)."""
+    return {
+        "learning-curve": _html_curves,
+        "alpha-sweep": _html_sweep,
+        "cost-to-go": _html_grid,
+    }[summ["kind"]](summ)
