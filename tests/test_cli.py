@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from sarsalab.cli import main
+from sarsalab.validation import ConfigError
 
 SARSALAB = [sys.executable, "-m", "sarsalab"]
 
@@ -167,6 +168,7 @@ def test_chapter_table_holds_each_chapter_once_with_its_modules():
             assert callable(getattr(c.experiments, name)), (group, name)
         for name in ("collect", "summary", "write_report", "format_table", "html_tables"):
             assert callable(getattr(c.report, name)), (group, name)
+        assert c.title and isinstance(c.thesis, bool)
         run = c.experiments.run_config
         assert run.__module__ == c.experiments.__name__
         assert pickle.loads(pickle.dumps(run)) is run
@@ -177,6 +179,12 @@ def test_chapter_table_holds_each_chapter_once_with_its_modules():
         assert set(c.options) <= set(c.scale()) <= set(c.options) | set(OPTIONAL)
         assert c.options[1] == c.length
     assert CHAPTERS["chapter2"].scale("quick") == {"runs": 5, "epochs": 50}
+    # an option of other families is refused naming every family that takes it
+    with pytest.raises(ConfigError) as err:
+        CHAPTERS["chapter2"].scale(trials=3)
+    takers = dict.fromkeys(c.what for c in CHAPTERS.values() if c.length == "trials")
+    assert len(takers) == 4 and all(w in str(err.value) for w in takers)
+    assert str(err.value).endswith("; the race-track experiments (chapter 2) take --epochs")
     assert CHAPTERS["chapter5"].scale("quick", trials=60, crash="proximity") == {
         "runs": 1, "trials": 60, "crash": "proximity", "angle_coding": "literal",
     }  # fmt: skip

@@ -7,14 +7,16 @@ summaries of the shape their reports give."""
 from __future__ import annotations
 
 import base64
+import html
 import json
 import re
+import types
 from pathlib import Path
 
 import pytest
 
 import browser
-from sarsalab.chapters import CHAPTERS
+from sarsalab.chapters import CHAPTERS, REPORT_INTERFACE, Chapter
 from sarsalab.cli import main
 from sarsalab.report import html as report_html
 from sarsalab.report.tables import Table
@@ -22,6 +24,8 @@ from sarsalab.report.tables import Table
 FAST = ["--workers", "1", "--no-progress"]
 TINY = ["--scale", "quick", "--runs", "2", "--epochs", "1"]
 SMALLER = ["--scale", "quick", "--runs", "1", "--epochs", "1"]
+#: each part's heading, as the command line gives them to the page
+TITLES = {g: c.title for g, c in CHAPTERS.items()}
 
 
 def _report(capsys, *args: str) -> dict:
@@ -94,6 +98,14 @@ def test_every_experiment_is_listed_and_the_missing_ones_with_their_command(page
     assert not next(e for e in summ["experiments"] if e["id"] == "fig2.2")["reported"]
 
 
+def test_every_part_is_headed_by_its_chapter_s_title(page):
+    """The headings are the registry's titles (the modern part was once headed "sb3")."""
+    text = page[0].read_text(encoding="utf-8")
+    heads = re.findall(r'<h2 id="exp-([^"]*)">(.*?)</h2>', text)
+    assert heads == [(g, html.escape(c.title)) for g, c in CHAPTERS.items()]
+    assert '<h2 id="exp-sb3">Today&#x27;s agents beside the thesis&#x27;s' in text
+
+
 def test_the_page_is_self_contained(page):
     path, *_ = page
     text = path.read_text(encoding="utf-8")
@@ -148,7 +160,7 @@ def test_the_page_is_written_atomically(tmp_path, monkeypatch):
     entries = [report_html.Entry("fig2.1", "chapter2", "t", missing="m",
                                  todo=[{"command": "sarsalab run fig2.1"}])]  # fmt: skip
     meta = report_html.page_meta(tmp_path / "r.db", "sarsalab report all --html")
-    path = report_html.write_page(tmp_path / "report.html", entries, meta)
+    path = report_html.write_page(tmp_path / "report.html", entries, meta, titles=TITLES)
     before = path.read_bytes()
     assert b"sarsalab run fig2.1" in before
 
@@ -158,7 +170,7 @@ def test_the_page_is_written_atomically(tmp_path, monkeypatch):
     monkeypatch.setattr("sarsalab.io.os.replace", fail)
     entries[0].todo = [{"command": "sarsalab run fig2.2"}]
     with pytest.raises(OSError, match="disk full"):
-        report_html.write_page(path, entries, meta)
+        report_html.write_page(path, entries, meta, titles=TITLES)
     assert path.read_bytes() == before  # the old page, whole
     assert [p.name for p in tmp_path.iterdir()] == ["report.html"]  # no temporary left
 
@@ -250,7 +262,7 @@ def test_the_difference_is_coloured_by_the_interval():
                                     "last": None},
                               tables=CHAPTERS["chapter4"].report.html_tables(GRID))  # fmt: skip
     meta = report_html.page_meta("r.db", "sarsalab report all --html")
-    text = report_html.build_page([entry], meta, ".")
+    text = report_html.build_page([entry], meta, ".", titles=TITLES)
     assert '<td class="out">-3.9 (outside)</td>' in text
     assert '<td class="in">-1.0 (inside)</td>' in text
     assert "<td>[15.7, 22.5]</td>" in text and "<td>23</td>" in text
@@ -268,7 +280,7 @@ def test_evaluation_counts_are_compared_with_their_interval():
         [report_html.Entry("table4.6", "chapter4", "t", summary=EVAL, made_by="m",
                            report_command="r",
                            tables=CHAPTERS["chapter4"].report.html_tables(EVAL))],
-        report_html.page_meta("r.db", "c"), ".",
+        report_html.page_meta("r.db", "c"), ".", titles=TITLES,
     )  # fmt: skip
     assert "<td>928.3 ± 42.2</td>" in text and "<td>991</td>" in text
     assert "1,000 new training rooms, controller &#x27;normal&#x27;" in text  # our table
@@ -340,10 +352,11 @@ def test_beyond_the_thesis_the_page_shows_our_tables(group, summ, expect):
     text = report_html.build_page(
         [report_html.Entry(summ["experiment"], group, "t", summary=summ, made_by="m",
                            report_command="r", tables=tables)],
-        report_html.page_meta("r.db", "c"), ".",
+        report_html.page_meta("r.db", "c"), ".", titles=TITLES,
     )  # fmt: skip
     for s in expect:
         assert s in text
+    assert f'<h2 id="exp-{group}">{html.escape(CHAPTERS[group].title)}</h2>' in text
 
 
 def test_the_page_shows_the_tables_it_is_given_not_ones_guessed_from_the_summary():
@@ -354,7 +367,8 @@ def test_the_page_shows_the_tables_it_is_given_not_ones_guessed_from_the_summary
     def build(tables):
         entry = report_html.Entry("modern", "sb3", "t", summary=MODERN, made_by="m",
                                   report_command="r", tables=tables)  # fmt: skip
-        return report_html.build_page([entry], report_html.page_meta("r.db", "c"), ".")
+        return report_html.build_page([entry], report_html.page_meta("r.db", "c"), ".",
+                                      titles=TITLES)  # fmt: skip
 
     text = build(CHAPTERS["sb3"].report.html_tables(MODERN))
     assert "to the thesis&#x27;s criterion" in text
@@ -362,6 +376,37 @@ def test_the_page_shows_the_tables_it_is_given_not_ones_guessed_from_the_summary
     text = build([Table("A stand-in table", ["a"], [["1"]])])
     assert "<h4>A stand-in table</h4>" in text and "to the thesis&#x27;s criterion" not in text
     assert "<h4>" not in build([]).replace("<h4>The thesis beside ours</h4>", "")
+
+
+def test_a_part_without_a_title_is_refused():
+    entry = report_html.Entry("x1", "newfamily", "t", missing="m", todo=[])
+    with pytest.raises(ValueError, match="no title for the part.*'newfamily'"):
+        report_html.build_page([entry], report_html.page_meta("r.db", "c"), ".", titles=TITLES)
+    text = report_html.build_page([entry], report_html.page_meta("r.db", "c"), ".",
+                                  titles={"newfamily": "A new family"})  # fmt: skip
+    assert '<h2 id="exp-newfamily">A new family</h2>' in text
+
+
+def test_every_family_is_registered_with_its_title_and_its_tables():
+    """One registered Chapter per family: a title of its own (the page's heading), whether
+    it is the thesis's, and the report hook that makes its summaries' tables."""
+    titles = [c.title for c in CHAPTERS.values()]
+    assert len(set(titles)) == len(titles) and all(t and t not in CHAPTERS for t in titles)
+    assert [g for g, c in CHAPTERS.items() if c.thesis] == ["chapter2", "chapter4", "chapter5"]
+    for c in CHAPTERS.values():
+        assert "html_tables" in REPORT_INTERFACE and callable(c.report.html_tables)
+    # a report module without the hook (or any other of the interface) is refused
+    rep = types.ModuleType("sarsalab.report.stub")
+    for name in REPORT_INTERFACE:
+        if name != "html_tables":
+            setattr(rep, name, getattr(CHAPTERS["gymclassic"].report, name))
+    ch = CHAPTERS["gymclassic"]
+    with pytest.raises(TypeError, match="sarsalab.report.stub lacks html_tables"):
+        Chapter("stub", ch.experiments, rep, "trials", False, "stubs", title="Stubs",
+                thesis=False)  # fmt: skip
+    rep.html_tables = lambda summ: []
+    assert Chapter("stub", ch.experiments, rep, "trials", False, "stubs", title="Stubs",
+                   thesis=False).report is rep  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------

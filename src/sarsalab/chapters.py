@@ -1,17 +1,23 @@
-"""The thesis's chapters in one table: what ``sarsalab list``, ``run`` and ``report`` read.
+"""The experiment families in one registry: what ``sarsalab list``, ``run`` and ``report``
+(also ``report --html``) read.
 
-Chapter 2 (the race track), chapter 4 (the robot's six fixed actions, MLP Q-learners),
-chapter 5 (real-valued actions) and, beyond the thesis, Sutton & Barto's mountain car
-(``suttonbarto``: figs 10.1, 10.2, 12.10, 12.11 of their 2nd edition), the classic-control
-table (``gymclassic``) and today's agents beside the thesis's (``sb3``: ``modern``) each have an
-experiments module (``EXPERIMENTS``, ``get_experiment``, ``SCALES``, ``resolve_scale``,
-``experiment_configs``, ``run_config``, ``cost``) and a report module (``collect``,
-``summary``, ``write_report``, ``format_table``).  A :class:`Chapter` names both, with what
-differs between the chapters on the command line: the option that sets a run's length
+A family is one registered :class:`Chapter`: the thesis's chapter 2 (the race track),
+chapter 4 (the robot's six fixed actions, MLP Q-learners), chapter 5 (real-valued actions)
+and, beyond the thesis, Sutton & Barto's mountain car (``suttonbarto``: figs 10.1, 10.2,
+12.10, 12.11 of their 2nd edition), the classic-control table (``gymclassic``) and today's
+agents beside the thesis's (``sb3``: ``modern``).  Each has an experiments module
+(:data:`EXPERIMENTS_INTERFACE`: its experiments, their runs, one run, their cost, its named
+scales) and a report module (:data:`REPORT_INTERFACE`: the stored runs of a set, its
+summary, its files and text table, and its summary's tables on the HTML page), both
+checked when the chapter is made.  A :class:`Chapter` names both, with what differs
+between the families on the command line and the page: the option that sets a run's length
 (``--epochs`` of 20 race-track trials, ``--trials`` of a run the thesis trains for 30,000
-trials, or, for the book's mountain car, ``--trials`` as the most episodes of a run) and
-whether runs take a crash test (``--crash``, the robot's).  An experiments module may say
-how its scale reads in words (``scale_text``).
+trials, or, for the book's mountain car, ``--trials`` as the most episodes of a run),
+whether runs take a crash test (``--crash``, the robot's), how messages name its
+experiments, the heading of its part of the HTML page and whether it is one of the
+thesis's chapters.  An experiments module may say how its scale reads in words
+(``scale_text``) and check what its runs need before any is run (``check_extra``).  Adding
+a family is an experiments module, a report module and one row of :data:`CHAPTERS`.
 
 A *scale* is the dict of a chapter's scale options as ``run`` and ``report`` pass them on
 (:meth:`Chapter.scale`): ``{"runs", "epochs"}`` for chapter 2, ``{"runs", "trials",
@@ -45,6 +51,8 @@ from sarsalab.validation import ConfigError
 
 __all__ = [
     "CHAPTERS",
+    "EXPERIMENTS_INTERFACE",
+    "REPORT_INTERFACE",
     "Chapter",
     "resolve",
     "select_set",
@@ -53,23 +61,34 @@ __all__ = [
     "stored_sets",
 ]
 
-#: the experiments each length or crash option belongs to, for the message that refuses it
-_OWNERS = {
-    "epochs": "the race-track experiments (chapter 2)",
-    "trials": "the robot experiments (chapters 4-5), Sutton & Barto's mountain car, gym-classic "
-    "and modern",
-    **{k: "the robot experiments (chapters 4-5)" for k in READINGS},
-}
+#: what a family's experiments module provides: ``EXPERIMENTS`` (id -> experiment, each
+#: with its ``title``), ``SCALES`` (the named scales), ``get_experiment(id)``,
+#: ``resolve_scale(name, runs, length)``, ``experiment_configs(exp, base_seed=, **scale)``
+#: (its runs' configurations), ``run_config(config)`` (one run, a pure function of its
+#: configuration) and ``cost(config)`` (for the order runs are started in)
+EXPERIMENTS_INTERFACE = ("EXPERIMENTS", "SCALES", "get_experiment", "resolve_scale",
+                         "experiment_configs", "run_config", "cost")  # fmt: skip
+#: what a family's report module provides: ``collect(exp, store, base_seed=, **scale)``
+#: (the stored runs of a set, or MissingRuns naming the command that makes them),
+#: ``summary(exp, data)`` (its numbers, a JSON-able dict), ``write_report(exp, data, out)``
+#: (its files), ``format_table(summary)`` (the text ``sarsalab report`` prints) and
+#: ``html_tables(summary)`` (its numbers as the HTML page's tables,
+#: :class:`sarsalab.report.tables.Table`)
+REPORT_INTERFACE = ("collect", "summary", "write_report", "format_table", "html_tables")
 
 
 @dataclass(frozen=True)
 class Chapter:
-    """One chapter of the thesis as the command line sees it.
+    """One experiment family (a chapter of the thesis, or one beyond it) as the command
+    line sees it.
 
     ``group`` is the id that names all its experiments at once (``chapter2``, ...);
-    ``experiments`` and ``report`` its two modules; ``length`` the scale option that sets
-    a run's length (``epochs`` or ``trials``); ``crash`` whether its runs take a crash test;
-    ``what`` how messages name its experiments."""
+    ``experiments`` and ``report`` its two modules (:data:`EXPERIMENTS_INTERFACE`,
+    :data:`REPORT_INTERFACE`; a module lacking any of it is refused here); ``length`` the
+    scale option that sets a run's length (``epochs`` or ``trials``); ``crash`` whether its
+    runs take a crash test; ``what`` how messages name its experiments; ``title`` the
+    heading of its part of the HTML page; ``thesis`` whether it is one of the thesis's
+    chapters (its paper scale is the thesis's)."""
 
     group: str
     experiments: ModuleType
@@ -77,6 +96,21 @@ class Chapter:
     length: str
     crash: bool
     what: str
+    title: str
+    thesis: bool
+
+    def __post_init__(self):
+        for mod, names in ((self.experiments, EXPERIMENTS_INTERFACE),
+                           (self.report, REPORT_INTERFACE)):  # fmt: skip
+            lacking = [n for n in names if not hasattr(mod, n)]
+            if lacking:
+                raise TypeError(
+                    f"{self.group}: the module {mod.__name__} lacks {', '.join(lacking)}"
+                )
+        if self.length not in ("epochs", "trials"):
+            raise ValueError(f"{self.group}: length must be epochs or trials, not {self.length!r}")
+        if not self.title:
+            raise ValueError(f"{self.group}: a chapter needs a title")
 
     @property
     def ids(self) -> tuple[str, ...]:
@@ -114,7 +148,7 @@ class Chapter:
             if val is not None and opt not in self.options and not (self.crash and opt in OPTIONAL):
                 flag = "--" + opt.replace("_", "-")
                 raise ConfigError(
-                    f"{flag} applies to {_OWNERS[opt]}; {self.what} take --{self.length}"
+                    f"{flag} applies to {_owners(opt)}; {self.what} take --{self.length}"
                 )
         length = epochs if self.length == "epochs" else trials
         r, n = self.experiments.resolve_scale(name or "paper", runs, length)
@@ -160,23 +194,37 @@ class Chapter:
 CHAPTERS: dict[str, Chapter] = {
     c.group: c
     for c in (
-        Chapter("chapter2", chapter2, report2, "epochs", False, "the race-track experiments"),
-        Chapter("chapter4", chapter4, report4, "trials", True, "the robot experiments"),
-        Chapter("chapter5", chapter5, report5, "trials", True, "the robot experiments"),
-        Chapter(
-            "suttonbarto",
-            suttonbarto,
-            report_sb,
-            "trials",
-            False,
-            "Sutton & Barto's mountain-car experiments",
-        ),
-        Chapter(
-            "gymclassic", gymclassic, report_gym, "trials", False, "the gym-classic experiments"
-        ),
-        Chapter("sb3", sb3, report_sb3, "trials", False, "the modern experiments"),
+        Chapter("chapter2", chapter2, report2, "epochs", False,
+                "the race-track experiments (chapter 2)",
+                title="Chapter 2: Q-learning rules on the race track", thesis=True),
+        Chapter("chapter4", chapter4, report4, "trials", True,
+                "the robot experiments (chapters 4-5)",
+                title="Chapters 3-4: on-line MLP Q-learners on the robot", thesis=True),
+        Chapter("chapter5", chapter5, report5, "trials", True,
+                "the robot experiments (chapters 4-5)",
+                title="Chapter 5: real-valued actions (AHC, Q-AHC)", thesis=True),
+        Chapter("suttonbarto", suttonbarto, report_sb, "trials", False,
+                "Sutton & Barto's mountain-car experiments",
+                title="Sutton & Barto: mountain car (2nd edition, chapters 10 and 12)",
+                thesis=False),
+        Chapter("gymclassic", gymclassic, report_gym, "trials", False,
+                "the gym-classic experiments",
+                title="Gymnasium classic control (beyond the thesis)", thesis=False),
+        Chapter("sb3", sb3, report_sb3, "trials", False, "the modern experiments",
+                title="Today's agents beside the thesis's: DQN and PPO against Modified Q "
+                "(beyond the thesis)", thesis=False),
     )
-}
+}  # fmt: skip
+
+
+def _owners(opt: str) -> str:
+    """The families a length or crash-test option belongs to, in the words of their
+    ``what`` (for the message that refuses it elsewhere)."""
+    whats = dict.fromkeys(
+        c.what for c in CHAPTERS.values() if opt == c.length or (c.crash and opt in READINGS)
+    )
+    names = list(whats)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
 
 
 def resolve(eid: str) -> tuple[Chapter, tuple[str, ...]]:

@@ -56,8 +56,8 @@ def _html_command(args) -> str:
 
 def _scale_commands(chapter, eid: str, store_opt: str) -> list[dict]:
     """The `sarsalab run` command of each named scale of ``eid``, the paper's first."""
-    thesis = chapter.group in ("chapter2", "chapter4", "chapter5")
-    what = {"paper": "the thesis's scale" if thesis else "the full scale", "quick": "a quick look"}
+    what = {"paper": "the thesis's scale" if chapter.thesis else "the full scale",
+            "quick": "a quick look"}  # fmt: skip
     return [{"command": f"sarsalab run {eid} --scale {name}{store_opt}",
              "what": what.get(name, f"scale {name}")}
             for name in chapter.experiments.SCALES]  # fmt: skip
@@ -159,7 +159,7 @@ def report_html(args) -> int:
     if not given:  # a part with nothing in the store: the one command that makes all of it
         meta["chapter_todo"] = {ch.group: _scale_commands(ch, ch.group, store_opt)
                                 for ch, ids in targets if len(ids) > 1}  # fmt: skip
-    path = write_page(out / name, entries, meta)
+    path = write_page(out / name, entries, meta, titles={ch.group: ch.title for ch, _ in targets})
     summ = page_summary(entries, meta, path)
     if args.json:
         dump(summ)

@@ -22,9 +22,9 @@ page:
 - page-wide: the store, the versions of the program that wrote the page, the machine, when
   it was written.
 
-It reads only what it is given (nothing here opens the store; each summary's tables come
-from the caller, who has them from its family's report module), and imports only
-downwards: ``io``, ``report.tables`` and the standard library.
+It reads only what it is given (nothing here opens the store; the chapters' headings and
+each summary's tables come from the caller, :mod:`sarsalab.chapters`' registry), and imports
+only downwards: ``io``, ``report.tables`` and the standard library.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import os
 import platform
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -44,7 +44,6 @@ from sarsalab.io import atomic_write_text
 from sarsalab.report.tables import Table, num
 
 __all__ = [
-    "CHAPTER_TITLES",
     "THESIS_FIRST_TRIAL",
     "Entry",
     "Table",
@@ -55,15 +54,6 @@ __all__ = [
     "page_summary",
     "write_page",
 ]
-
-#: the index's headings, by chapter group id (``sarsalab list``)
-CHAPTER_TITLES = {
-    "chapter2": "Chapter 2: Q-learning rules on the race track",
-    "chapter4": "Chapters 3-4: on-line MLP Q-learners on the robot",
-    "chapter5": "Chapter 5: real-valued actions (AHC, Q-AHC)",
-    "suttonbarto": "Sutton & Barto: mountain car (2nd edition, chapters 10 and 12)",
-    "gymclassic": "Gymnasium classic control (beyond the thesis)",
-}
 
 #: the thesis's only numbers for chapter 2's curves (appendix A.1, quoted in figs 2.1 and
 #: 2.4's statements): the first trial of the methods other than RTDP, ``(steps, in words)``
@@ -477,11 +467,19 @@ def _groups(entries: Sequence[Entry]) -> dict[str, list[Entry]]:
     return out
 
 
-def build_page(entries: Sequence[Entry], meta: dict, base: str | os.PathLike[str]) -> str:
+def build_page(
+    entries: Sequence[Entry], meta: dict, base: str | os.PathLike[str], *,
+    titles: Mapping[str, str],
+) -> str:  # fmt: skip
     """The HTML of the page for ``entries`` (in the order given, grouped by chapter) and
-    ``meta`` (:func:`page_meta`); file links are relative to ``base``, the page's folder."""
+    ``meta`` (:func:`page_meta`); file links are relative to ``base``, the page's folder.
+    ``titles`` heads each chapter, by its group id (the command line passes each
+    :class:`sarsalab.chapters.Chapter`'s ``title``); a group without one is refused."""
     base = Path(base)
     groups = _groups(entries)
+    untitled = [g for g in groups if not titles.get(g)]
+    if untitled:
+        raise ValueError(f"no title for the part(s) {', '.join(map(repr, untitled))} of the page")
     n_ok = sum(e.reported for e in entries)
     index = []
     for g, es in groups.items():
@@ -496,13 +494,13 @@ def build_page(entries: Sequence[Entry], meta: dict, base: str | os.PathLike[str
             )
         index.append(
             f'<section><strong><a href="#{anchor(g)}">'
-            f"{_e(CHAPTER_TITLES.get(g, g))}</a></strong><ul>{''.join(items)}</ul>"
+            f"{_e(titles[g])}</a></strong><ul>{''.join(items)}</ul>"
             "</section>"
         )
     body = []
     whole = meta.get("chapter_todo") or {}
     for g, es in groups.items():
-        body.append(f'<h2 id="{anchor(g)}">{_e(CHAPTER_TITLES.get(g, g))}</h2>')
+        body.append(f'<h2 id="{anchor(g)}">{_e(titles[g])}</h2>')
         if whole.get(g) and not any(e.reported for e in es):
             body.append(
                 f'<p class="missing">Nothing of this part is in the store. All of it: '
@@ -575,7 +573,11 @@ def page_summary(entries: Sequence[Entry], meta: dict, path: str | os.PathLike[s
     }
 
 
-def write_page(path: str | os.PathLike[str], entries: Sequence[Entry], meta: dict) -> Path:
-    """Write the page atomically (a temporary name in the same folder, then a rename)."""
+def write_page(
+    path: str | os.PathLike[str], entries: Sequence[Entry], meta: dict, *,
+    titles: Mapping[str, str],
+) -> Path:  # fmt: skip
+    """Write the page (:func:`build_page`) atomically (a temporary name in the same folder,
+    then a rename)."""
     path = Path(path)
-    return atomic_write_text(path, build_page(entries, meta, path.parent))
+    return atomic_write_text(path, build_page(entries, meta, path.parent, titles=titles))
