@@ -30,12 +30,12 @@ from sarsalab import criteria
 from sarsalab.experiments import gymclassic as G
 from sarsalab.experiments import scales
 from sarsalab.experiments.store import (
-    DEFAULT_STORE,
     MissingRuns,
     ResultStore,
     StoredRun,
 )
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.tables import Table, num
 
 __all__ = [
     "GymData",
@@ -44,7 +44,7 @@ __all__ = [
     "collect",
     "figure",
     "format_table",
-    "run_command",
+    "html_tables",
     "summary",
     "write_report",
 ]
@@ -62,28 +62,15 @@ class GymData:
     cells: dict
 
 
-def run_command(
-    eid: str, *, store: str | Path = DEFAULT_STORE, runs: int, trials: int, base_seed: int = 0
-) -> str:
-    """The ``sarsalab run`` command that stores exactly these runs
-    (:func:`sarsalab.experiments.scales.run_command`)."""
-    opts = {"runs": runs, "trials": trials, "seed": base_seed}
-    return scales.run_command(eid, G.SCALES, "trials", opts, store=store)
-
-
 def collect(
     exp: G.Experiment, store: ResultStore, *, runs: int, trials: int, base_seed: int = 0
 ) -> GymData:
     """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
-    if any is absent)."""
+    if any is absent: :func:`sarsalab.experiments.scales.stored_cells`)."""
     cells = G.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    out, missing = store.get_cells(cells)
-    if missing:
-        cmd = run_command(exp.id, store=store.path, runs=runs, trials=trials, base_seed=base_seed)
-        raise MissingRuns(
-            f"the store {store.path} lacks {missing} run(s) of {exp.id} at this scale ({runs} "
-            f"seeds, at most {trials:,} steps a run, base seed {base_seed}); run `{cmd}` first"
-        )
+    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+    words = f"{runs} seeds, at most {trials:,} steps a run"
+    out = scales.stored_cells(store, cells, exp.id, G.SCALES, "trials", opts, words=words)
     return GymData(exp, runs, trials, base_seed, out)
 
 
@@ -353,3 +340,31 @@ def format_table(summ: dict) -> str:
     )
     lines.append("learners: " + "; ".join(f"{k} = {v}" for k, v in summ["learners"].items()))
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the HTML page's tables (sarsalab.report.html)
+
+
+def _html_row(r: dict, picked: bool | None = None) -> list:
+    row = [r["env"], r["learner"], num(r["alpha"], ".4g"), num(r["lambda"], "g"),
+           f"{r['solved']}/{r['runs']}", num(r["median_steps_to_solved"], ",.0f"),
+           f"{num(r['final_return_mean'], '.1f')} ± {num(r['final_return_se'], '.1f')}",
+           str(r["diverged"]), num(r["wall_total"], ",.0f")]  # fmt: skip
+    if picked is not None:
+        row.append(("pick", "in") if picked else "")
+    return row
+
+
+_HTML_HEAD = ["env", "learner", "α", "λ", "solved", "median steps to solved",
+              "final greedy return ± se", "diverged", "wall s"]  # fmt: skip
+
+
+def html_tables(summ: dict) -> list[Table]:
+    """Our numbers of a summary as the HTML page's table: the settings search with its
+    picks, or the steps to solved and the final greedy return per (env, learner)."""
+    if summ["kind"] == "search":
+        rows = [_html_row(s, s["picked"]) for c in summ["cells"] for s in c["settings"]]
+        return [Table("The settings search", [*_HTML_HEAD, "picked"], rows)]
+    return [Table(f"Steps to solved and final greedy return, {summ['runs']} seeds",
+                  _HTML_HEAD, [_html_row(r) for r in summ["rows"]])]  # fmt: skip
