@@ -211,3 +211,33 @@ def test_train_racetrack_hands_the_record_its_given_options_only(monkeypatch):
     assert n_trials == 5
     assert params == {"alpha0": 0.3, "lam": 0.4, "t_max": 10.0, "corrected": True}
     assert inspect.signature(tr.train).parameters["n_trials"].default == 7
+
+
+def test_the_step_wise_agents_take_their_defaults_from_the_robot_records(monkeypatch):
+    """ACAgent's options are ACParams' fields, read when it is made (a record with another
+    lambda gives an agent with it); MLPAgent's shared options default to MLPParams'."""
+    import dataclasses
+    import inspect
+
+    from sarsalab.agents import ACAgent, MLPAgent
+    from sarsalab.agents.mlp import ScaledInputs
+    from sarsalab.learners import actor_critic as AC
+
+    unit = ScaledInputs([0.0], [1.0])
+    agent = ACAgent([0.0], [1.0], unit, learner="ahc")
+    assert agent.params == ACParams(learner="ahc")
+
+    @dataclasses.dataclass(frozen=True)
+    class Other(ACParams):
+        lam: float = param(0.6, "lambda", lo=0.0, hi=1.0)
+
+    monkeypatch.setattr(AC, "ACParams", Other)
+    assert ACAgent([0.0], [1.0], unit, learner="ahc").params.lam == 0.6
+    with pytest.raises(ConfigError, match="unknown option 'lamda' of ACAgent"):
+        ACAgent([0.0], [1.0], unit, lamda=0.5)
+    sig = inspect.signature(MLPAgent).parameters
+    robot = MLPParams()
+    for name in ("rule", "eta", "lam", "gamma", "hidden", "architecture", "corrected",
+                 "init_scale"):  # fmt: skip
+        assert sig[name].default == getattr(robot, name), name
+    assert (sig["temperature"].default, sig["t_min"].default) == (robot.t_start, robot.t_end)

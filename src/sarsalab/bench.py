@@ -164,7 +164,8 @@ def bench_robot(
     online = rows[0]
     return {
         "world": f"training rooms (40 x 40, 4 obstacles), crash test {world.crash}",
-        "networks": "6 x 26-3-1, eta 2.0, lambda 0.25, gamma 0.99",
+        "networks": f"6 x 26-{params.hidden}-1, eta {params.eta:g}, lambda {params.lam:g}, "
+        f"gamma {params.gamma:g}",
         "trials_per_method": n_trials,
         "repeats": repeats,
         "machine": _machine(),

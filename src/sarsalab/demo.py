@@ -95,14 +95,15 @@ def run_demo(
 def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
     """The best controller of chapter 4: train, save, evaluate on new rooms, draw."""
     from sarsalab.envs.robot import RobotWorld
-    from sarsalab.experiments.chapter4 import compact_result
+    from sarsalab.experiments.chapter4 import BEST, compact_result
     from sarsalab.learners.connectionist import MLPParams, evaluate_robot, train_robot
     from sarsalab.learners.controller import save_controller
     from sarsalab.report.robot_runs import trajectory_figure
 
     t0 = time.perf_counter()
     world = RobotWorld()
-    params = MLPParams(rule="modified", method="online", eta=2.0, lam=0.25)
+    eta, lam = BEST  # the thesis's best cell (section 4.4.3), with the record's other fields
+    params = MLPParams(rule="modified", method="online", eta=eta, lam=lam)
     res = train_robot(world, params, n_trials=n_trials, seed=seed)
     window = min(5_000, n_trials)
     r = compact_result(res, block=100, window=window)
@@ -123,10 +124,10 @@ def run_robot_demo(out: Path, *, n_trials: int, rooms: int, seed: int) -> dict:
     )
     pic = save_figure(fig, out / "robot-trajectories.png")
     return {
-        "rule": "modified",
-        "method": "online",
-        "eta": 2.0,
-        "lambda": 0.25,
+        "rule": params.rule,
+        "method": params.method,
+        "eta": params.eta,
+        "lambda": params.lam,
         "trials": n_trials,
         "train_seconds": train_seconds,
         "window": window,

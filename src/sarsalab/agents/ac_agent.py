@@ -53,6 +53,7 @@ from sarsalab.approx.mlp import all_within, forward_one
 from sarsalab.learners import actor_critic as AC
 from sarsalab.learners import robot_core as core
 from sarsalab.learners.connectionist import Net
+from sarsalab.params import default_of, specs
 from sarsalab.validation import ConfigError, check_choice, check_int
 
 __all__ = ["ACAgent", "ACSpec", "ACState"]
@@ -256,34 +257,28 @@ class ACAgent(StepIO):
     ``begin`` and ``step`` return the agent's own float64 action buffer (of
     :attr:`action_dim` values), overwritten by the next call: copy it to keep it."""
 
+    @staticmethod
+    def options() -> tuple[str, ...]:
+        """The keyword options: ``seed`` and every field of ``ACParams``."""
+        return ("seed", *specs(AC.ACParams))
+
     def __init__(
         self,
         low: ArrayLike,
         high: ArrayLike,
         inputs: M.ScaledInputs | M.CoarseCoding,
         *,
-        learner: str = "q-ahc",
-        eta: float = 2.0,
-        lam: float = 0.25,
-        gamma: float = 0.99,
-        hidden: int = 3,
-        elements: int = 3,
-        sigma_min: float = 0.02,
-        sigma_max: float = 0.5,
-        bound: str = "clip",
-        boosted: bool = True,
-        init_scale: float = 0.1,
-        t_start: float = 0.05,
-        t_end: float = 0.01,
-        t_trials: int = 20000,
-        spread: bool = False,
-        partition: bool = False,
-        restart: bool = False,
-        restart_after: int = 5000,
-        bonus: float = 0.1,
-        bonus_decay: float = 0.995,
         seed: int = 0,
+        **options,
     ) -> None:
+        # the options are ACParams' fields: their defaults, ranges and names live there alone
+        unknown = sorted(set(options) - set(specs(AC.ACParams)))
+        if unknown:
+            raise ConfigError(
+                f"unknown option {unknown[0]!r} of ACAgent; its options are ACParams' fields: "
+                + ", ".join(specs(AC.ACParams))
+            )
+        learner = options.get("learner", default_of(AC.ACParams, "learner"))
         check_choice("learner", learner, AC.STEERING_LEARNERS, "learners for a Box action")
         if not isinstance(inputs, (M.ScaledInputs, M.CoarseCoding)):
             raise ConfigError(
@@ -292,13 +287,7 @@ class ACAgent(StepIO):
             )
         seed = check_int("seed", seed, 0)
         lo, hi = _action_bounds(low, high)
-        params = AC.ACParams(
-            learner=learner, eta=eta, lam=lam, gamma=gamma, hidden=hidden, elements=elements,
-            sigma_min=sigma_min, sigma_max=sigma_max, bound=bound, boosted=boosted,
-            init_scale=init_scale, t_start=t_start, t_end=t_end, t_trials=t_trials,
-            spread=spread, partition=partition, restart=restart, restart_after=restart_after,
-            bonus=bonus, bonus_decay=bonus_decay,
-        )  # fmt: skip
+        params = AC.ACParams(**options)
         n_comp, n_in = lo.shape[0], inputs.n_inputs
         arch = params.architecture(n_comp)
         if arch.n_nets > AC.MAX_NETS:

@@ -24,11 +24,17 @@ from sarsalab import _rng
 from sarsalab.agents import linear as L
 from sarsalab.agents import mlp as M
 from sarsalab.agents.agent import Direct, StepIO
-from sarsalab.approx.mlp import ARCHITECTURES, Layout, init_weights
+from sarsalab.approx.mlp import Layout, init_weights
+from sarsalab.learners.connectionist import MLPParams
 from sarsalab.rules import RULES
 from sarsalab.validation import ConfigError, check_choice, check_int, check_range
 
 __all__ = ["MLPAgent"]
+
+
+#: the thesis's robot controller (section 4.3-4.4): the defaults the step-wise agent shares with
+#: it, read from its record (their one home)
+_ROBOT = MLPParams()
 
 
 class MLPAgent(StepIO):
@@ -50,24 +56,27 @@ class MLPAgent(StepIO):
         n_actions: int,
         inputs: M.ScaledInputs | M.CoarseCoding,
         *,
-        rule: str = "modified",
+        rule: str = _ROBOT.rule,
         policy: str = "boltzmann",
-        eta: float = 2.0,
-        lam: float = 0.25,
-        gamma: float = 0.99,
-        hidden: int = 3,
-        architecture: str = "separate",
-        corrected: bool = False,
+        eta: float = _ROBOT.eta,
+        lam: float = _ROBOT.lam,
+        gamma: float = _ROBOT.gamma,
+        hidden: int = _ROBOT.hidden,
+        architecture: str = _ROBOT.architecture,
+        corrected: bool = _ROBOT.corrected,
         epsilon: float = 0.1,
-        temperature: float = 0.05,
-        t_min: float = 0.01,
+        temperature: float = _ROBOT.t_start,
+        t_min: float = _ROBOT.t_end,
         beta: float = 0.9999,
-        init_scale: float = 0.1,
+        init_scale: float = _ROBOT.init_scale,
         seed: int = 0,
     ) -> None:
-        check_choice("rule", rule, RULES, "rules")
+        # the robot controller's fields are checked by its record (names, ranges, messages)
+        MLPParams(
+            rule=rule, eta=eta, lam=lam, gamma=gamma, hidden=hidden,
+            architecture=architecture, corrected=corrected, init_scale=init_scale,
+        )  # fmt: skip
         check_choice("policy", policy, L.POLICIES, "policies")
-        check_choice("architecture", architecture, ARCHITECTURES)
         if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)):
             raise ConfigError(f"n_actions must be a positive integer, got {n_actions!r}")
         check_int("n_actions", int(n_actions), 1, M.MAX_ACTIONS)
@@ -76,17 +85,10 @@ class MLPAgent(StepIO):
                 "inputs must be a ScaledInputs or a CoarseCoding (sarsalab.agents.mlp), got "
                 f"{type(inputs).__name__}"
             )
-        check_range("eta", eta, 0.0, math.inf, lo_open=True)
-        check_range("lam", lam, 0.0, 1.0)
-        check_range("gamma", gamma, 0.0, 1.0)
-        check_int("hidden", hidden, 1, 1000)
-        if not isinstance(corrected, (bool, np.bool_)):
-            raise ConfigError(f"corrected must be true or false, got {corrected!r}")
         check_range("epsilon", epsilon, 0.0, 1.0)
         check_range("temperature", temperature, 0.0, math.inf, lo_open=True)
         check_range("t_min", t_min, 0.0, math.inf, lo_open=True)
         check_range("beta", beta, 0.0, 1.0)
-        check_range("init_scale", init_scale, 0.0, math.inf)
         check_int("seed", seed, 0)
         self.n_actions = int(n_actions)
         self.inputs = inputs

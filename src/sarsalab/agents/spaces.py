@@ -13,8 +13,6 @@ what is supported.
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 
 from sarsalab.agents.ac_agent import ACAgent
@@ -176,11 +174,11 @@ def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAge
     if extra:
         raise ConfigError(f"{', '.join(extra)}: the scaled inputs take only low and high")
     olo, ohi = _box_bounds(obs, fo.get("low"), fo.get("high"), approx)
-    known = inspect.signature(ACAgent).parameters
-    unknown = sorted(k for k in agent_options if k not in known or k in ("low", "high", "inputs"))
+    known = ACAgent.options()
+    unknown = sorted(k for k in agent_options if k not in known)
     if unknown:
         raise ConfigError(
             f"{', '.join(unknown)}: not options of learner {learner!r} (ACAgent takes "
-            f"{', '.join(k for k in known if k not in ('low', 'high', 'inputs', 'learner'))})"
+            f"{', '.join(k for k in known if k != 'learner')})"
         )
     return ACAgent(lo, hi, ScaledInputs(olo, ohi), learner=learner, **agent_options)

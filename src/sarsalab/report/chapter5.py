@@ -29,7 +29,7 @@ import numpy as np
 
 from sarsalab import criteria
 from sarsalab.criteria import AT_LEAST, AT_MOST
-from sarsalab.experiments.chapter4 import READINGS, world_readings
+from sarsalab.experiments.chapter4 import BEST, READINGS, world_readings
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
     Experiment5,
@@ -142,7 +142,7 @@ def _marked(exp: Experiment5, groups: list[dict]) -> tuple[float, float]:
         return tuple(exp.marked)
     cells = [c for c in groups[0]["cells"] if c["mean_payoff"] is not None]
     if not cells:
-        return (2.0, 0.25)
+        return BEST
     best = max(cells, key=lambda c: c["mean_payoff"])
     if exp.marked == "best":
         return best["eta"], best["lambda"]
