@@ -112,7 +112,8 @@ from dataclasses import asdict, dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from sarsalab import _rng
 from sarsalab.approx.gaussian import (
@@ -1191,46 +1192,30 @@ def _choose(world, body, policy, scratch, rng, ratio):
     return _world_action(world, policy.hyper, ps.u, policy.steering, ratio)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
-    """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
-    The catcher task and the recording as :func:`sarsalab.learners.connectionist._episode`;
-    the same order of draws: the catcher's selection and normals, the target's, the
-    catcher's move, the target's move and new goal.  The target moves ``wp_t[W_D] /
-    wp[W_D]`` times as far as the controller's action says."""
-    agent = streams.agent
-    events = streams.events
-    ratio = target.world.wp[W_D] / world.wp[W_D] if world.wp[W_D] > 0.0 else 1.0
-    turn_t = 0.0
-    speed_t = 0.0
-    for t in range(max_steps):
-        core.begin_step(world, body, target, catcher, record, rec, t)
-        turn, speed = _choose(world, body, policy, scratch, agent, 1.0)
+@overload(core.controller_step, jit_options={"error_model": "numpy"})
+def _controller_step(world, body, target, streams, policy, scratch, catcher):
+    """:func:`sarsalab.learners.robot_core.controller_step` for an :class:`ACPolicy`:
+    the controller's real-valued action, then the target's (the same order of draws as
+    training: the catcher's selection and normals, the target's), the catcher's move, the
+    target's move and new goal.  The target moves ``wp_t[W_D] / wp[W_D]`` times as far as
+    the controller's action says."""
+    if not (isinstance(policy, types.BaseNamedTuple) and policy.instance_class is ACPolicy):
+        return None
+
+    def step(world, body, target, streams, policy, scratch, catcher):
+        turn, speed = _choose(world, body, policy, scratch, streams.agent, 1.0)
+        turn_t = 0.0
+        speed_t = 0.0
         if catcher:
-            turn_t, speed_t = _choose(target.world, target.body, policy, scratch, agent, ratio)
-        o = move_real(world, body, turn, speed, events)
+            ratio = target.world.wp[W_D] / world.wp[W_D] if world.wp[W_D] > 0.0 else 1.0
+            turn_t, speed_t = _choose(target.world, target.body, policy, scratch, streams.agent,
+                                      ratio)  # fmt: skip
+        o = move_real(world, body, turn, speed, streams.events)
         if o == RUNNING and catcher:
-            o = core.target_step(world, body, target, -1, turn_t, speed_t, events)
-        if o != RUNNING:
-            return core.end_episode(rec, record, t + 1, body, target, o)
-    return core.end_episode(rec, record, max_steps, body, target, TIMEOUT)
+            o = core.target_step(world, body, target, -1, turn_t, speed_t, streams.events)
+        return o
 
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher, out, rec):
-    """``len(out.payoff)`` trials, each in a new room (rooms stream), into ``out``."""
-    for k in range(out.payoff.shape[0]):
-        core.first_room(world, streams.rooms, body, catcher, target)
-        o, steps = _episode(world, body, target, streams, policy, scratch, max_steps, catcher,
-                            False, rec)  # fmt: skip
-        core.log_outcome(out, k, world, body, o, steps)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _record(world, body, target, streams, policy, scratch, max_steps, catcher, rec):
-    """A recorded trial from ``body``'s pose; returns ``(outcome, steps)``."""
-    return _episode(world, body, target, streams, policy, scratch, max_steps, catcher, True,
-                    rec)  # fmt: skip
+    return step
 
 
 def _eval_setup(world, weights, params, temperature, max_steps, stochastic):
@@ -1270,11 +1255,8 @@ def evaluate_ac(
     :func:`sarsalab.learners.robot_core.evaluation_summary` (with ``caught`` for the
     catcher)."""
     policy, scratch = _eval_setup(world, weights, params, temperature, max_steps, stochastic)
-
-    def run(w, body, target, streams, catcher, out, rec):
-        _evaluate(w, body, target, streams, policy, scratch, int(max_steps), catcher, out, rec)
-
-    return core.run_evaluation(world, run, n_rooms=n_rooms, seed=seed, target_speed=target_speed)
+    return core.run_evaluation(world, policy, scratch, max_steps=max_steps, n_rooms=n_rooms,
+                               seed=seed, target_speed=target_speed)  # fmt: skip
 
 
 def trajectories_ac(
@@ -1295,10 +1277,6 @@ def trajectories_ac(
     episodes; ``target_speed`` the catcher task (:func:`evaluate_ac`), adding ``targets``
     and ``target_goals``."""
     policy, scratch = _eval_setup(world, weights, params, temperature, max_steps, stochastic)
-    catcher = target_speed is not None
-
-    def episode(w, body, streams, target, rec):
-        return _record(w, body, target, streams, policy, scratch, int(max_steps), catcher, rec)
-
-    return core.drive_trajectories(world, episode, seed=seed, room=room, starts=starts,
-                              max_steps=max_steps, target_speed=target_speed)  # fmt: skip
+    return core.drive_trajectories(world, policy, scratch, seed=seed, room=room,
+                                   starts=starts, max_steps=max_steps,
+                                   target_speed=target_speed)  # fmt: skip

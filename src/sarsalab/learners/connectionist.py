@@ -76,7 +76,8 @@ from dataclasses import asdict, dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from sarsalab import _rng
 from sarsalab.approx.mlp import (
@@ -101,17 +102,14 @@ from sarsalab.envs.robot import (
     new_body,
     observe,
 )
+from sarsalab.learners import robot_core as core
 from sarsalab.learners.robot_core import (
     DIVERGED,
     OK,
     STATUS_NAMES,
-    begin_step,
     check_seed,
     diverged,
     drive_trajectories,
-    end_episode,
-    first_room,
-    log_outcome,
     log_trial_end,
     log_trial_start,
     new_log,
@@ -713,41 +711,23 @@ def _choose(world, body, policy, scratch, rng):
     return select(temp, scratch.q, rng, scratch.p, n_out)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
-    """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
-    ``catcher``: the goal is the target robot's position (:mod:`robot_core`).  With
-    ``record`` the poses (and the target's, and the target's goal) go to ``rec``."""
-    agent = streams.agent
-    events = streams.events
-    for t in range(max_steps):
-        begin_step(world, body, target, catcher, record, rec, t)
-        a = _choose(world, body, policy, scratch, agent)
-        b = _choose(target.world, target.body, policy, scratch, agent) if catcher else 0
-        out = move(world, body, a, events)
+@overload(core.controller_step, jit_options={"error_model": "numpy"})
+def _controller_step(world, body, target, streams, policy, scratch, catcher):
+    """:func:`sarsalab.learners.robot_core.controller_step` for a :class:`Policy`: the
+    action of six (fixed actions), then the target's with the same draws' stream, the move,
+    the target's move."""
+    if not (isinstance(policy, types.BaseNamedTuple) and policy.instance_class is Policy):
+        return None
+
+    def step(world, body, target, streams, policy, scratch, catcher):
+        a = _choose(world, body, policy, scratch, streams.agent)
+        b = _choose(target.world, target.body, policy, scratch, streams.agent) if catcher else 0
+        out = move(world, body, a, streams.events)
         if out == RUNNING and catcher:
-            out = target_step(world, body, target, b, 0.0, 0.0, events)
-        if out != RUNNING:
-            return end_episode(rec, record, t + 1, body, target, out)
-    return end_episode(rec, record, max_steps, body, target, TIMEOUT)
+            out = target_step(world, body, target, b, 0.0, 0.0, streams.events)
+        return out
 
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _evaluate(world, body, target, streams, policy, scratch, max_steps, catcher, out, rec):
-    """One trial in each of ``len(out.payoff)`` new rooms (rooms stream), into ``out``
-    (``rec``: the arrays of a recording that is not made)."""
-    for k in range(out.payoff.shape[0]):
-        first_room(world, streams.rooms, body, catcher, target)
-        outcome, steps = _episode(world, body, target, streams, policy, scratch, max_steps,
-                                  catcher, False, rec)  # fmt: skip
-        log_outcome(out, k, world, body, outcome, steps)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _record(world, body, target, streams, policy, scratch, max_steps, catcher, rec):
-    """One recorded trial from ``body``'s pose; returns ``(outcome, steps)``."""
-    return _episode(world, body, target, streams, policy, scratch, max_steps, catcher, True,
-                    rec)  # fmt: skip
+    return step
 
 
 def _eval_setup(world, weights, params, temperature, max_steps) -> tuple[Policy, Pass]:
@@ -786,11 +766,8 @@ def evaluate_robot(
     ``payoffs``, ``lengths``, ``outcomes``.
     """
     policy, scratch = _eval_setup(world, weights, params, temperature, max_steps)
-
-    def run(w, body, target, streams, catcher, out, rec):
-        _evaluate(w, body, target, streams, policy, scratch, int(max_steps), catcher, out, rec)
-
-    return run_evaluation(world, run, n_rooms=n_rooms, seed=seed, target_speed=target_speed)
+    return run_evaluation(world, policy, scratch, max_steps=max_steps, n_rooms=n_rooms,
+                          seed=seed, target_speed=target_speed)  # fmt: skip
 
 
 def trajectories(
@@ -811,10 +788,5 @@ def trajectories(
     bounds)``, e.g. from a RobotWorld's ``new_room()`` after ``generate_room``, or None
     for the first room of the EVAL_ROOMS stream of ``seed``."""
     policy, scratch = _eval_setup(world, weights, params, temperature, max_steps)
-    catcher = target_speed is not None
-
-    def episode(w, body, streams, target, rec):
-        return _record(w, body, target, streams, policy, scratch, int(max_steps), catcher, rec)
-
-    return drive_trajectories(world, episode, seed=seed, room=room, starts=starts,
+    return drive_trajectories(world, policy, scratch, seed=seed, room=room, starts=starts,
                               max_steps=max_steps, target_speed=target_speed)  # fmt: skip

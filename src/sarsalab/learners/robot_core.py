@@ -348,6 +348,54 @@ def first_room(world, rng, body, catcher, target):
 
 
 # --------------------------------------------------------------------------------------------
+# the evaluation and trajectory driver (chapters 4 and 5)
+
+
+def controller_step(world, body, target, streams, policy, scratch, catcher):
+    """One step of a trained controller without learning: its action at ``body``'s pose
+    (draws from ``streams.agent``), the move (``streams.events``) and, with ``catcher``, the
+    target's action and move; returns the outcome (RUNNING, GOAL, CRASH).
+
+    Each learner family implements this for its own policy record with numba's
+    ``@overload`` (``connectionist.Policy``: six fixed actions; ``actor_critic.ACPolicy``:
+    real-valued actions), so that the driver below is written once, knows no learner, and
+    is compiled once per family and cached on disk (a driver that took its step as a
+    function argument or closed over it would be compiled again in every process)."""
+    raise NotImplementedError("controller_step runs only inside compiled code")
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
+    """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
+    ``catcher``: the goal is the target robot's position (module docstring).  With
+    ``record`` the poses (and the target's, and the target's goal) go to ``rec``."""
+    for t in range(max_steps):
+        begin_step(world, body, target, catcher, record, rec, t)
+        o = controller_step(world, body, target, streams, policy, scratch, catcher)
+        if o != RUNNING:
+            return end_episode(rec, record, t + 1, body, target, o)
+    return end_episode(rec, record, max_steps, body, target, TIMEOUT)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def evaluate_rooms(world, body, target, streams, policy, scratch, max_steps, catcher, out, rec):
+    """One trial in each of ``len(out.payoff)`` new rooms (rooms stream), into ``out``
+    (``rec``: the arrays of a recording that is not made)."""
+    for k in range(out.payoff.shape[0]):
+        first_room(world, streams.rooms, body, catcher, target)
+        o, steps = episode(world, body, target, streams, policy, scratch, max_steps, catcher,
+                           False, rec)  # fmt: skip
+        log_outcome(out, k, world, body, o, steps)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def record_episode(world, body, target, streams, policy, scratch, max_steps, catcher, rec):
+    """One recorded trial from ``body``'s pose; returns ``(outcome, steps)``."""
+    return episode(world, body, target, streams, policy, scratch, max_steps, catcher, True,
+                   rec)  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
 # Python drivers
 
 
@@ -389,25 +437,25 @@ def evaluation_summary(payoff: np.ndarray, steps: np.ndarray, outcome: np.ndarra
     return res
 
 
-def run_evaluation(world: RobotWorld, run: Callable, *, n_rooms: int, seed: int,
-                   target_speed: float | None) -> dict:  # fmt: skip
-    """An evaluation on ``n_rooms`` new rooms of the EVAL_* streams of ``seed``:
-    ``run(world, body, target, streams, catcher, outcomes, recording)`` calls the chapter's
-    compiled loop, which fills the :class:`Outcomes`; returns
-    :func:`evaluation_summary`."""
+def run_evaluation(world: RobotWorld, policy, scratch, *, max_steps: int, n_rooms: int,
+                   seed: int, target_speed: float | None) -> dict:  # fmt: skip
+    """An evaluation of the controller ``policy`` (its family's policy record, with its
+    ``scratch``) on ``n_rooms`` new rooms of the EVAL_* streams of ``seed``, by the compiled
+    :func:`evaluate_rooms`; returns :func:`evaluation_summary`."""
     n_rooms = check_int("n_rooms", n_rooms, 1)
     seed = check_seed(seed)
     w = world.arrays()
     out = new_outcomes(n_rooms)
     catcher = target_speed is not None
-    run(w, new_body(), target_for(w, target_speed), evaluation_streams(seed), catcher, out,
-        no_recording())  # fmt: skip
+    evaluate_rooms(w, new_body(), target_for(w, target_speed), evaluation_streams(seed),
+                   policy, scratch, int(max_steps), catcher, out, no_recording())  # fmt: skip
     return evaluation_summary(*out, catcher=catcher)
 
 
 def drive_trajectories(
     world: RobotWorld,
-    episode: Callable[[World, Body, Streams, Target, Recording], tuple[int, int]],
+    policy,
+    scratch,
     *,
     seed: int,
     room: tuple | None,
@@ -415,9 +463,9 @@ def drive_trajectories(
     max_steps: int,
     target_speed: float | None,
 ) -> dict:
-    """Paths of a controller (no learning) from ``starts`` start poses in one room;
-    ``episode(world, body, streams, target, recording) -> (outcome, steps)`` runs one trial
-    from the body's pose, recording it.
+    """Paths of the controller ``policy`` (with its ``scratch``; no learning) from
+    ``starts`` start poses in one room, each trial run and recorded by the compiled
+    :func:`record_episode`.
 
     The room is ``room`` (the arrays ``(meta, segs, circs, bounds)``, copied) or else the
     first room of the EVAL_ROOMS stream of ``seed`` (for kind 'file': the file's room).
@@ -459,7 +507,8 @@ def drive_trajectories(
             i = M_STARTS + 3 * (k % listed)
             body.pose[:] = meta[i : i + 3]
         rec = new_recording(max_steps)
-        out, n = episode(w, body, streams, target, rec)
+        out, n = record_episode(w, body, target, streams, policy, scratch, int(max_steps),
+                                catcher, rec)  # fmt: skip
         paths.append(rec.path[: n + 1].copy())
         targets.append(rec.target_path[: n + 1].copy())
         g = rec.target_goals[: n + 1]
