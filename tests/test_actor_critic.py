@@ -24,14 +24,13 @@ import pytest
 from sarsalab.approx.gaussian import bounded, ll_gradient, log_likelihood
 from sarsalab.approx.mlp import Layout, action_values, output_gradient
 from sarsalab.envs.robot import W_D, W_GOAL_R, RobotWorld
+from sarsalab.learners.ac_sequences import bandit_run, sequence_updates
 from sarsalab.learners.actor_critic import (
     LEARNERS,
     ACParams,
-    bandit_run,
     evaluate_ac,
     initial_weights,
     selection_blocks,
-    sequence_updates,
     train_ac,
     trajectories_ac,
 )

@@ -15,7 +15,7 @@ from sarsalab.agents import ACAgent, evaluate, fit
 from sarsalab.agents.io import load_agent, save_agent
 from sarsalab.agents.mlp import ScaledInputs
 from sarsalab.agents.spaces import agent_for
-from sarsalab.learners.actor_critic import sequence_updates
+from sarsalab.learners.ac_sequences import sequence_updates
 from sarsalab.reference.actor_critic import ac_reference
 from sarsalab.validation import ConfigError
 

@@ -108,8 +108,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
-from typing import NamedTuple
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, types
@@ -117,7 +116,6 @@ from numba.extending import overload
 
 from sarsalab import _rng
 from sarsalab.approx.gaussian import (
-    BOUNDS,
     bound,
     ll_coefficients,
     normal,
@@ -125,7 +123,6 @@ from sarsalab.approx.gaussian import (
     srv_sigma,
 )
 from sarsalab.approx.mlp import (
-    Layout,
     decay_block,
     forward_one,
     gradient,
@@ -133,7 +130,6 @@ from sarsalab.approx.mlp import (
     update_block,
 )
 from sarsalab.envs.robot import (
-    AGENT,
     INIT,
     N_INPUTS,
     RUNNING,
@@ -148,218 +144,37 @@ from sarsalab.envs.robot import (
     observe,
 )
 from sarsalab.learners import robot_core as core
-from sarsalab.learners.connectionist import Net, NetParams, RobotTrainResult
-from sarsalab.params import check_fields, param
+from sarsalab.learners.ac_records import (  # noqa: F401 (re-exported: the records' public home is here)
+    LEARNERS,
+    MAX_NETS,
+    STEERING_LEARNERS,
+    VECTOR_LEARNERS,
+    ACHyper,
+    ACParams,
+    ACPass,
+    ACPolicy,
+    Architecture,
+    Draw,
+    PolicyLog,
+    Restart,
+    Shared,
+    Tables,
+    build_architecture,
+    dims_of,
+    hyper_of,
+    new_acpass,
+    new_shared,
+    no_given,
+    no_restart,
+    restart_of,
+    tables_of,
+)
+from sarsalab.learners.connectionist import Net, RobotTrainResult
 from sarsalab.rules import MODIFIED, td_errors
 from sarsalab.validation import ConfigError, check_int, check_range
 
-STEERING_LEARNERS = ("ahc", "srv", "q-ahc")
-VECTOR_LEARNERS = ("vector-ahc", "separate-q-ahc", "combined-q-ahc", "grouped-q-ahc")
-LEARNERS = STEERING_LEARNERS + VECTOR_LEARNERS
 #: start_actions are averaged over this many last trials for mean_actions
 RECENT = 100
-MAX_NETS = 62  # the active / live masks are int64 bit sets
-#: the random stream of the restart remedy's fresh networks (ids as sarsalab.envs.robot's)
-RESTART = 8
-
-
-@dataclass(frozen=True)
-class ACParams(NetParams):
-    """Everything that defines a chapter-5 run besides the world, trials and seed: the
-    networks' :class:`~sarsalab.learners.connectionist.NetParams` (defaults as chapter 4's
-    best Q-learner where the thesis says nothing else: eta 2, lambda 0.25, the temperature
-    schedule, initial weights +-0.1) and the learner's own.
-
-    ``elements``: K (q-ahc, grouped; per component for separate; the angle elements of
-    combined, whose speed elements are ``speed_elements``).  ``restart``,
-    ``restart_after`` (agent steps), ``bonus`` and ``bonus_decay`` (per step): the restart
-    remedy (module docstring).
-    """
-
-    learner: str = param("q-ahc", "chapter 5's learner", choices=LEARNERS)
-    elements: int = param(3, "action elements K per component", lo=1, hi=20)
-    speed_elements: int = param(2, "combined Q-AHC: speed elements", lo=1, hi=20)
-    sigma_min: float = param(0.02, "sigma at f_s = 0, a fraction of the range", lo=0.0, hi=1.0,
-                             lo_open=True)  # fmt: skip
-    sigma_max: float = param(
-        0.5, "sigma at f_s = 1, a fraction of the range (>= sigma_min)", hi=1.0
-    )
-    bound: str = param("clip", "how a sample is kept in its range", choices=BOUNDS,
-                       plural="bounds")  # fmt: skip
-    boosted: bool = param(True, "boosted log-likelihood coefficients (section 5.1.1)")
-    spread: bool = param(
-        False, "remedy (5.5.1): the K elements start at means spread over the range"
-    )
-    partition: bool = param(False, "remedy (5.5.1): element i of K keeps to part i of the range")
-    restart: bool = param(False, "remedy (5.5.1): restart idle elements with a selection bonus")
-    restart_after: int = param(5000, "restart: agent steps an element may stay idle",
-                               lo=1)  # fmt: skip
-    bonus: float = param(0.1, "restart: a restarted element's selection bonus", lo=0.0)
-    bonus_decay: float = param(0.995, "restart: the bonus's decay per step", lo=0.0, hi=1.0)
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-        # sigma_max's lower bound is another field: checked here, as before
-        check_range("sigma_max", self.sigma_max, self.sigma_min, 1.0)
-        if self.learner in ("ahc", "srv", "vector-ahc") and (self.spread or self.partition):
-            raise ConfigError(
-                f"spread and partition act on several elements per component; learner "
-                f"{self.learner!r} has one"
-            )
-        if self.learner in ("ahc", "srv", "vector-ahc") and self.restart:
-            raise ConfigError(
-                f"restart acts on the elements a Q selector chooses between; learner "
-                f"{self.learner!r} has none"
-            )
-        if self.learner == "srv" and self.sigma_max == self.sigma_min:
-            pass  # a constant sigma is allowed (f(V) is then flat)
-        if self.architecture(self._n_comp()).n_nets > MAX_NETS:
-            raise ConfigError(f"elements: at most {MAX_NETS} networks in all")
-
-    def _n_comp(self) -> int:
-        return 1 if self.learner in STEERING_LEARNERS else 2
-
-    @property
-    def task(self) -> str:
-        """The world task this learner needs: 'steering' or 'vector'."""
-        return "steering" if self.learner in STEERING_LEARNERS else "vector"
-
-    def architecture(self, n_comp: int | None = None) -> Architecture:
-        return build_architecture(self, self._n_comp() if n_comp is None else n_comp)
-
-    def layout(self, n_in: int = N_INPUTS, n_comp: int | None = None) -> Layout:
-        """All the networks as one 'separate' layout of ``n_nets`` outputs over ``n_in``
-        inputs (the robot's 26 unless given; :class:`sarsalab.agents.ACAgent` gives its
-        observation's) and ``n_comp`` action components (the task's unless given)."""
-        return Layout(int(n_in), self.hidden, self.architecture(n_comp).n_nets, "separate")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class Architecture:
-    """The tables the kernels read (module docstring); arrays are int64 / float64."""
-
-    n_comp: int
-    n_nets: int
-    sys_lo: np.ndarray  # first option (= Q net) of each system
-    sys_n: np.ndarray  # options per system
-    comp_sys: np.ndarray  # the system controlling each component
-    opt_elem: np.ndarray  # (n_opt, n_comp): the element option o uses for c, or -1
-    el_mu: np.ndarray  # mean network of each element
-    el_sig: np.ndarray  # sigma network, or -1 (SRV)
-    el_comp: np.ndarray
-    el_lo: np.ndarray  # the element's part of the range (fractions)
-    el_hi: np.ndarray
-    net_sys: np.ndarray  # the system whose TD error moves each network
-    spread_mu: np.ndarray  # initial mean of each element (fraction) with spread, else nan
-
-    @property
-    def n_sys(self) -> int:
-        return len(self.sys_lo)
-
-    @property
-    def n_opt(self) -> int:
-        return int(self.sys_n.sum())
-
-    @property
-    def n_el(self) -> int:
-        return len(self.el_mu)
-
-    def args(self) -> tuple:
-        return (self.sys_lo, self.sys_n, self.comp_sys, self.opt_elem, self.el_mu,
-                self.el_sig, self.el_lo, self.el_hi, self.net_sys)  # fmt: skip
-
-    def to_dict(self) -> dict:
-        return {
-            "networks": self.n_nets,
-            "systems": self.n_sys,
-            "options": self.sys_n.tolist(),
-            "components": self.n_comp,
-            "option_elements": self.opt_elem.tolist(),
-            "element_component": self.el_comp.tolist(),
-            "element_range": np.stack([self.el_lo, self.el_hi], 1).tolist(),
-            "srv": bool((self.el_sig < 0).any()),
-        }
-
-
-def build_architecture(params: ACParams, n_comp: int) -> Architecture:
-    """The systems, options and elements of ``params.learner`` (module docstring)."""
-    learner, k = params.learner, params.elements
-    srv = learner == "srv"
-    # per system: (component list, options as lists of element-per-component)
-    el_comp: list[int] = []
-
-    def new_elements(c: int, n: int) -> list[int]:
-        first = len(el_comp)
-        el_comp.extend([c] * n)
-        return list(range(first, first + n))
-
-    systems: list[list[list[int]]] = []  # systems -> options -> element per component (-1)
-    comp_sys = [0] * n_comp
-    # the steering learners take any number of components (one on the robot's steering
-    # task; ACAgent's Box actions): ahc / srv one element per component, q-ahc K options
-    # each with its own element per component (as grouped-q-ahc's two)
-    if learner in ("ahc", "srv"):
-        systems.append([[new_elements(c, 1)[0] for c in range(n_comp)]])
-    elif learner == "q-ahc":
-        per = [new_elements(c, k) for c in range(n_comp)]
-        systems.append([[per[c][i] for c in range(n_comp)] for i in range(k)])
-    elif learner == "vector-ahc":
-        systems.append([[new_elements(0, 1)[0], new_elements(1, 1)[0]]])
-    elif learner == "separate-q-ahc":
-        systems.append([[e, -1] for e in new_elements(0, k)])
-        systems.append([[-1, e] for e in new_elements(1, k)])
-        comp_sys = [0, 1]
-    elif learner == "combined-q-ahc":
-        ang = new_elements(0, k)
-        spd = new_elements(1, params.speed_elements)
-        systems.append([[a, s] for a in ang for s in spd])
-    else:  # grouped
-        ang = new_elements(0, k)
-        spd = new_elements(1, k)
-        systems.append([[a, s] for a, s in zip(ang, spd, strict=True)])
-    if (n_comp < 1) if learner in STEERING_LEARNERS else (n_comp != 2):
-        raise ConfigError(f"learner {learner!r} does not fit a task of {n_comp} components")
-    sys_n = np.array([len(s) for s in systems], dtype=np.int64)
-    sys_lo = np.concatenate([[0], np.cumsum(sys_n)[:-1]]).astype(np.int64)
-    opt_elem = np.array([o for s in systems for o in s], dtype=np.int64).reshape(-1, n_comp)
-    n_opt = int(sys_n.sum())
-    n_el = len(el_comp)
-    el_comp_a = np.array(el_comp, dtype=np.int64)
-    el_mu = np.zeros(n_el, dtype=np.int64)
-    el_sig = np.full(n_el, -1, dtype=np.int64)
-    j = n_opt
-    for e in range(n_el):
-        el_mu[e] = j
-        j += 1
-        if not srv:
-            el_sig[e] = j
-            j += 1
-    n_nets = j
-    comp_sys_a = np.array(comp_sys, dtype=np.int64)
-    net_sys = np.zeros(n_nets, dtype=np.int64)
-    for s in range(len(systems)):
-        net_sys[sys_lo[s] : sys_lo[s] + sys_n[s]] = s
-    for e in range(n_el):
-        s = comp_sys_a[el_comp_a[e]]
-        net_sys[el_mu[e]] = s
-        if el_sig[e] >= 0:
-            net_sys[el_sig[e]] = s
-    el_lo = np.zeros(n_el)
-    el_hi = np.ones(n_el)
-    spread_mu = np.full(n_el, np.nan)
-    for c in range(n_comp):
-        members = np.flatnonzero(el_comp_a == c)
-        m = len(members)
-        for i, e in enumerate(members):
-            if params.partition:
-                el_lo[e], el_hi[e] = i / m, (i + 1) / m
-            elif params.spread:
-                spread_mu[e] = (i + 0.5) / m
-    return Architecture(n_comp, n_nets, sys_lo, sys_n, comp_sys_a, opt_elem, el_mu, el_sig,
-                        el_comp_a, el_lo, el_hi, net_sys, spread_mu)  # fmt: skip
 
 
 def initial_weights(params: ACParams, seed: int, n_in: int = N_INPUTS,
@@ -390,174 +205,6 @@ class ACTrainResult(RobotTrainResult):
     mean_actions: np.ndarray = field(default_factory=lambda: np.zeros(0))
     architecture: dict = field(default_factory=dict)
     restarts: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int32))
-
-
-# --------------------------------------------------------------------------------------------
-# records
-
-
-class Tables(NamedTuple):
-    """The architecture's tables (:class:`Architecture`) as the kernels read them (int64,
-    ``el_lo``/``el_hi`` float64, ``opt_elem`` 2-d)."""
-
-    sys_lo: np.ndarray
-    sys_n: np.ndarray
-    comp_sys: np.ndarray
-    opt_elem: np.ndarray
-    el_mu: np.ndarray
-    el_sig: np.ndarray
-    el_lo: np.ndarray
-    el_hi: np.ndarray
-    net_sys: np.ndarray
-    el_comp: np.ndarray
-
-
-class ACHyper(NamedTuple):
-    """A chapter-5 learner's constants: ``lam``, ``gamma``, ``eta`` (0 in evaluation:
-    nothing learns), the sigma range ``smin``, ``smax`` (fractions of a range), the
-    temperature schedule ``t_start``, ``t_end``, ``t_trials``, the world's ``max_steps`` and
-    the action's bounds ``act_lo``, ``act_hi`` (world units, one per component)."""
-
-    lam: float
-    gamma: float
-    eta: float
-    smin: float
-    smax: float
-    t_start: float
-    t_end: float
-    t_trials: int
-    max_steps: int
-    act_lo: np.ndarray
-    act_hi: np.ndarray
-
-
-class ACPass(NamedTuple):
-    """One pass over every network at a state: inputs ``x``, hidden units ``hid``, the
-    networks' outputs ``out``, the gradient buffer ``g``, each system's option ``opt``
-    (int64) and each component's bounded action ``u`` (a fraction of its range)."""
-
-    x: np.ndarray
-    hid: np.ndarray
-    out: np.ndarray
-    g: np.ndarray
-    opt: np.ndarray
-    u: np.ndarray
-
-
-class Shared(NamedTuple):
-    """Scratch every pass shares: the selector's values ``qs`` and probabilities ``p``,
-    each system's TD error ``d``."""
-
-    qs: np.ndarray
-    p: np.ndarray
-    d: np.ndarray
-
-
-class Draw(NamedTuple):
-    """How a pass chooses: ``temp`` (0: greedy), the ``rng`` (agent stream), ``noise``
-    (False: the action is the mean), and ``given`` with ``opt`` (index within each system)
-    and ``normals`` (per component) to take given choices instead (the sequence tests)."""
-
-    temp: float
-    rng: np.ndarray
-    noise: bool
-    given: bool
-    opt: np.ndarray
-    normals: np.ndarray
-
-
-class Restart(NamedTuple):
-    """The restart remedy (module docstring): ``after`` (N agent steps), ``bonus`` (b),
-    ``decay`` (beta), ``scale`` (the fresh weights' +-init_scale), ``rng`` (the RESTART
-    stream), each element's ``idle`` count (int64) and ``bonus_el``, and ``counts``
-    (trials x elements, int32: the restarts made at the start of each trial)."""
-
-    after: int
-    bonus: float
-    decay: float
-    scale: float
-    rng: np.ndarray
-    idle: np.ndarray
-    bonus_el: np.ndarray
-    counts: np.ndarray
-
-
-class PolicyLog(NamedTuple):
-    """Per trial: ``selected`` (steps each option was selected), ``mu0`` / ``sig0`` (each
-    element's bounded mean and sigma, world units, at the trial's first state)."""
-
-    selected: np.ndarray
-    mu0: np.ndarray
-    sig0: np.ndarray
-
-
-class ACPolicy(NamedTuple):
-    """A trained controller for evaluation: its layout ``dims`` (:func:`dims_of`), tables,
-    constants (eta 0: nothing learns), weights and how it draws (``temp``, ``noise``);
-    ``steering``: the speed is the world's ``d``; ``restart``: a remedy state that is
-    never read (evaluation uses no bonus)."""
-
-    dims: tuple
-    tables: Tables
-    hyper: ACHyper
-    w: np.ndarray
-    temp: float
-    noise: bool
-    steering: bool
-    restart: Restart
-
-
-def tables_of(arch: Architecture) -> Tables:
-    return Tables(arch.sys_lo, arch.sys_n, arch.comp_sys, arch.opt_elem, arch.el_mu,
-                  arch.el_sig, arch.el_lo, arch.el_hi, arch.net_sys, arch.el_comp)  # fmt: skip
-
-
-def hyper_of(params: ACParams, max_steps: int, act_lo: np.ndarray, act_hi: np.ndarray, *,
-             eta: float | None = None) -> ACHyper:  # fmt: skip
-    """The constants of ``params`` with the action bounds ``act_lo, act_hi`` (world units;
-    the bandit's are fractions) and ``eta`` unless given (0 for evaluation)."""
-    return ACHyper(
-        float(params.lam), float(params.gamma), float(params.eta if eta is None else eta),
-        float(params.sigma_min), float(params.sigma_max), float(params.t_start),
-        float(params.t_end), int(params.t_trials), int(max_steps),
-        np.ascontiguousarray(act_lo, dtype=np.float64),
-        np.ascontiguousarray(act_hi, dtype=np.float64),
-    )  # fmt: skip
-
-
-def dims_of(params: ACParams, arch: Architecture, n_in: int = N_INPUTS) -> tuple:
-    """``(n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted)``: what the training
-    kernel has as compile-time constants, as a tuple for the other kernels (``n_in`` the
-    robot's 26 unless given)."""
-    return (int(n_in), int(params.hidden), int(arch.n_nets), int(arch.n_sys), int(arch.n_comp),
-            int(arch.n_el), BOUNDS.index(params.bound), bool(params.boosted))  # fmt: skip
-
-
-def new_acpass(arch: Architecture, n_hid: int, n_w: int, n_in: int = N_INPUTS) -> ACPass:
-    n_net = arch.n_nets
-    return ACPass(np.zeros(n_in), np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
-                  np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_comp))  # fmt: skip
-
-
-def new_shared(arch: Architecture) -> Shared:
-    return Shared(np.zeros(arch.n_nets), np.zeros(arch.n_nets), np.zeros(arch.n_sys))
-
-
-def no_restart(arch: Architecture, rows: int = 1) -> Restart:
-    return Restart(1, 0.0, 1.0, 0.0, np.array([1, 2], dtype=np.uint64),
-                   np.zeros(arch.n_el, dtype=np.int64), np.zeros(arch.n_el),
-                   np.zeros((rows, arch.n_el), dtype=np.int32))  # fmt: skip
-
-
-def restart_of(params: ACParams, arch: Architecture, seed: int, rows: int) -> Restart:
-    return Restart(int(params.restart_after), float(params.bonus), float(params.bonus_decay),
-                   float(params.init_scale), _rng.make_stream(seed, RESTART),
-                   np.zeros(arch.n_el, dtype=np.int64), np.zeros(arch.n_el),
-                   np.zeros((rows, arch.n_el), dtype=np.int32))  # fmt: skip
-
-
-def _no_given(arch: Architecture) -> tuple[np.ndarray, np.ndarray]:
-    return np.zeros(arch.n_sys, dtype=np.int64), np.zeros(arch.n_comp)
 
 
 # --------------------------------------------------------------------------------------------
@@ -757,7 +404,7 @@ def td_update_kernel(dims, tables, hyper, net, now, nxt, d, r, finished, active,
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _element_means(dims, tables, hyper, w, x, hid, out, mu_row, sig_row):
+def element_means(dims, tables, hyper, w, x, hid, out, mu_row, sig_row):
     """Every element's bounded mean action and sigma at ``x``, in world units (``hid``
     and ``out`` are scratch)."""
     n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
@@ -846,7 +493,7 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
             pt = now
             pn = nxt
             observe(world, body, pt.x)
-            _element_means(dims, tables, hyper, w, pt.x, pn.hid, pn.out, plog.mu0[trial],
+            element_means(dims, tables, hyper, w, pt.x, pn.hid, pn.out, plog.mu0[trial],
                            plog.sig0[trial])  # fmt: skip
             act_t = act(dims, tables, hyper, w, pt, shared, draw, RESTART, restart)
             for t in range(max_steps):
@@ -877,196 +524,6 @@ def _make_train_kernel(N_IN, N_HID, N_NET, N_SYS, N_COMP, N_EL, MODE, BOOSTED, S
         return core.OK, trial1, updates
 
     return _train
-
-
-# --------------------------------------------------------------------------------------------
-# the same update over given sequences, and a one-state bandit (tests; reference.actor_critic)
-
-
-class Sequence(NamedTuple):
-    """A given sequence: inputs ``X`` (n, 26), options ``O`` (n, systems), standard
-    normals ``NZ`` (n, components), payoffs ``R`` and trial ends ``TERM`` (n,)."""
-
-    X: np.ndarray
-    O: np.ndarray  # noqa: E741 (the thesis's o for options)
-    NZ: np.ndarray
-    R: np.ndarray
-    TERM: np.ndarray
-
-
-class SequenceOut(NamedTuple):
-    """Per row: weights after its update ``W``, each system's TD error ``D``, the bounded
-    actions ``U`` and each element's bonus ``bonus``."""
-
-    W: np.ndarray
-    D: np.ndarray
-    U: np.ndarray
-    bonus: np.ndarray
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _given(ps, x, draw, o, nz):
-    """``ps`` at inputs ``x`` and ``draw`` with the given options ``o`` and normals ``nz``."""
-    return (ACPass(x, ps.hid, ps.out, ps.g, ps.opt, ps.u),
-            Draw(draw.temp, draw.rng, draw.noise, True, o, nz))  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
-def _sequence(dims, tables, hyper, w, seq, out, rs_on, restart):
-    """The training loop's update over a given sequence (``seq``), results into ``out``."""
-    n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
-    n_w = w.shape[0]
-    nb = n_hid * (n_in + 1) + n_hid + 1
-    net = Net(w, np.zeros(n_w))
-    X, O, NZ, R, TERM = seq
-    pt = ACPass(X[0], np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
-                np.zeros(n_sys, dtype=np.int64), np.zeros(n_comp))  # fmt: skip
-    pn = ACPass(X[0], np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
-                np.zeros(n_sys, dtype=np.int64), np.zeros(n_comp))  # fmt: skip
-    shared = Shared(np.zeros(n_net), np.zeros(n_net), np.zeros(n_sys))
-    base = Draw(1.0, np.array([1, 2], dtype=np.uint64), True, True, O[0], NZ[0])
-    start = True
-    live = 0
-    act_t = 0
-    for t in range(X.shape[0]):
-        if start:
-            net.e[:] = 0.0
-            live = 0
-            if rs_on:
-                restart_elements(w, nb, n_el, tables, restart, t)
-            pt, draw = _given(pt, X[t], base, O[t], NZ[t])
-            act_t = act_kernel(dims, tables, hyper, w, pt, shared, draw, rs_on, restart)
-            start = False
-        for c in range(n_comp):
-            out.U[t, c] = pt.u[c]
-        finished = TERM[t]
-        act_n = 0
-        if not finished:
-            pn, draw = _given(pn, X[t + 1], base, O[t + 1], NZ[t + 1])
-            act_n = act_kernel(dims, tables, hyper, w, pn, shared, draw, rs_on, restart)
-        _ok, live = td_update_kernel(dims, tables, hyper, net, pt, pn, shared.d, R[t], finished,
-                                      act_t, live)  # fmt: skip
-        out.W[t] = w
-        for s in range(n_sys):
-            out.D[t, s] = shared.d[s]
-        for el in range(n_el):
-            out.bonus[t, el] = restart.bonus_el[el]
-        if finished:
-            start = True
-        else:
-            pt, pn = pn, pt
-            act_t = act_n
-
-
-def sequence_updates(
-    params: ACParams,
-    w0: np.ndarray,
-    X: np.ndarray,
-    options: np.ndarray,
-    normals: np.ndarray,
-    R: np.ndarray,
-    TERM: np.ndarray,
-    n_comp: int | None = None,
-    *,
-    restart_seed: int = 0,
-    info: dict | None = None,
-    n_in: int = N_INPUTS,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The compiled on-line update over a given sequence (format of
-    :mod:`sarsalab.reference.actor_critic`): ``options[t, s]`` the option system ``s``
-    takes at row ``t`` (index within the system; ignored for one-option systems),
-    ``normals[t, c]`` the standard normal of component ``c``.  Returns ``(W, D, U)``: the
-    weights after each row's update, each system's TD error, the bounded actions
-    (fractions).  ``n_in``: the inputs per row (the robot's 26 unless given).
-
-    With ``params.restart`` the remedy runs as in training (the greedy option of the
-    selector values counts, the given option is the one taken), its draws from the
-    RESTART stream of ``restart_seed``; ``info`` (a dict) then receives ``restarts``
-    (rows x elements: the restarts made at the start of the trial beginning at that row)
-    and ``bonus`` (each element's bonus after that row)."""
-    arch = params.architecture(n_comp)
-    lay = params.layout(n_in, n_comp)
-    w = lay.check_weights(w0).copy()
-    X = np.ascontiguousarray(X, dtype=np.float64)
-    n = len(X)
-    O = np.ascontiguousarray(options, dtype=np.int64).reshape(n, arch.n_sys)  # noqa: E741
-    NZ = np.ascontiguousarray(normals, dtype=np.float64).reshape(n, arch.n_comp)
-    R = np.ascontiguousarray(R, dtype=np.float64)
-    TERM = np.ascontiguousarray(TERM, dtype=np.bool_)
-    if X.shape != (n, n_in) or R.shape != (n,) or TERM.shape != (n,) or not TERM[-1]:
-        raise ConfigError(f"a sequence needs X (n, {n_in}), R, TERM (n,), the last row terminal")
-    if (O < 0).any() or (O >= arch.sys_n[None, :]).any():
-        raise ConfigError("options must index each system's options")
-    out = SequenceOut(np.empty((n, len(w))), np.empty((n, arch.n_sys)),
-                      np.empty((n, arch.n_comp)), np.zeros((n, arch.n_el)))  # fmt: skip
-    restart = restart_of(params, arch, core.check_seed(restart_seed), n)
-    ones = np.ones(arch.n_comp)
-    hyper = hyper_of(params, 1, 0 * ones, ones)
-    _sequence(dims_of(params, arch, n_in), tables_of(arch), hyper, w, Sequence(X, O, NZ, R, TERM),
-              out, params.restart, restart)  # fmt: skip
-    if info is not None:
-        info["restarts"] = restart.counts
-        info["bonus"] = out.bonus
-    return out.W, out.D, out.U
-
-
-class BanditOut(NamedTuple):
-    """Per bandit trial: each element's mean ``mu`` and ``sigma`` and the ``payoff``."""
-
-    mu: np.ndarray
-    sigma: np.ndarray
-    payoff: np.ndarray
-
-
-@njit(cache=True, error_model="numpy")
-def _bandit(dims, tables, hyper, w, x, a_star, width, draw, out):
-    n_in, n_hid, n_net, n_sys, n_comp, n_el, mode, boosted = dims
-    n_w = w.shape[0]
-    net = Net(w, np.zeros(n_w))
-    ps = ACPass(x, np.zeros(n_net * n_hid), np.zeros(n_net), np.zeros(n_w),
-                np.zeros(n_sys, dtype=np.int64), np.zeros(n_comp))  # fmt: skip
-    pn = ACPass(x, ps.hid, np.zeros(n_net), ps.g, ps.opt, ps.u)
-    shared = Shared(np.zeros(n_net), np.zeros(n_net), np.zeros(n_sys))
-    restart = Restart(1, 0.0, 1.0, 0.0, draw.rng, np.zeros(n_el, dtype=np.int64),
-                      np.zeros(n_el), np.zeros((1, n_el), dtype=np.int32))  # fmt: skip
-    for i in range(out.payoff.shape[0]):
-        _element_means(dims, tables, hyper, w, x, ps.hid, ps.out, out.mu[i], out.sigma[i])
-        active = act_kernel(dims, tables, hyper, w, ps, shared, draw, False, restart)
-        r = 1.0
-        for c in range(n_comp):
-            dz = (ps.u[c] - a_star[c]) / width
-            r *= math.exp(-0.5 * dz * dz)
-        out.payoff[i] = r
-        td_update_kernel(dims, tables, hyper, net, ps, pn, shared.d, r, True, active, 0)
-
-
-def bandit_run(
-    params: ACParams,
-    *,
-    a_star,
-    width: float = 0.2,
-    n_trials: int = 2000,
-    seed: int = 0,
-    n_comp: int | None = None,
-) -> dict:
-    """A one-state continuous bandit: each trial is one action ``u`` (fractions of the
-    range) from a fixed random state, paid ``exp(-|u - a_star|^2 / (2 width^2))`` and
-    ended.  Returns per trial the elements' means ``mu`` and ``sigma`` (fractions, at
-    the start of the trial), the payoffs, and the final weights."""
-    arch = params.architecture(n_comp)
-    a_star = np.atleast_1d(np.asarray(a_star, dtype=np.float64))
-    if a_star.shape != (arch.n_comp,):
-        raise ConfigError(f"a_star needs {arch.n_comp} numbers")
-    w = initial_weights(params, seed)
-    x = np.random.default_rng(seed).uniform(0.0, 1.0, N_INPUTS)
-    out = BanditOut(np.zeros((n_trials, arch.n_el)), np.zeros((n_trials, arch.n_el)),
-                    np.zeros(n_trials))  # fmt: skip
-    lo, hi = np.zeros(arch.n_comp), np.ones(arch.n_comp)
-    no_opt, no_z = _no_given(arch)
-    draw = Draw(float(params.t_end), _rng.make_stream(seed, AGENT), True, False, no_opt, no_z)
-    _bandit(dims_of(params, arch), tables_of(arch), hyper_of(params, 1, lo, hi), w, x, a_star,
-            float(width), draw, out)  # fmt: skip
-    return {"mu": out.mu, "sigma": out.sigma, "payoff": out.payoff, "weights": w}
 
 
 # --------------------------------------------------------------------------------------------

@@ -32,7 +32,7 @@ import numpy as np
 from sarsalab import _rng
 from sarsalab.reference.mlp import ref_forward, ref_gradient
 
-RESTART_STREAM = 8  # actor_critic.RESTART
+RESTART_STREAM = 8  # ac_records.RESTART
 
 
 def _selector(arch, out, state, decay):
@@ -121,7 +121,7 @@ def ac_reference(params, arch, layout, w0, X, O, NZ, R, TERM, *, restart_seed=0,
     """Step the on-line AHC / Q-AHC update over a sequence.  Returns ``(W, D, U)``: the
     weights after each row's update, each system's TD error, the bounded actions; with
     the restart remedy ``info`` receives ``restarts`` and ``bonus`` as
-    :func:`sarsalab.learners.actor_critic.sequence_updates` gives them."""
+    :func:`sarsalab.learners.ac_sequences.sequence_updates` gives them."""
     w = np.array(w0, dtype=np.float64)
     n = len(X)
     nb = layout.hidden_block + layout.output_block
