@@ -142,7 +142,7 @@ def _shown(default) -> str:
 
 @pytest.mark.parametrize(
     ("world", "records"),
-    [("robot", (NetParams, MLPParams)), ("racetrack", (TableParams,))],
+    [("robot", (NetParams, MLPParams, ACParams)), ("racetrack", (TableParams,))],
 )
 def test_every_option_named_after_a_record_field_reads_its_default_from_the_record(world, records):
     """No default written twice: an option whose destination is a field of the world's
@@ -152,13 +152,31 @@ def test_every_option_named_after_a_record_field_reads_its_default_from_the_reco
     seen = 0
     for action in parser._actions:
         record = next((r for r in records if action.dest in specs(r)), None)
-        if record is None or action.dest == "gradient":
-            continue
+        if record is None or action.dest in ("gradient", "learner"):
+            continue  # a reading (READINGS), and the command's choice of record
         seen += 1
         assert action.default is None, action.dest
         if spec_of(record, action.dest).kind != "bool":
             assert _shown(default_of(record, action.dest)) in action.help, action.dest
     assert seen >= 7
+
+
+def test_every_robot_learner_field_is_an_option_of_train_robot():
+    """Adding a field to NetParams, MLPParams or ACParams adds an option of `train robot`
+    (chapter 4's `gradient` is a reading, chapter 5's `learner` is --learner); a chapter-5
+    option with the Q-learner, or a Q option with a chapter-5 learner, is refused."""
+    from sarsalab.cli.train_robot import AC_OPTIONS
+
+    dests = {a.dest for a in _world_parser("robot")._actions}
+    fields_ = set(specs(NetParams)) | set(specs(MLPParams)) | set(specs(ACParams))
+    assert fields_ - {"learner"} <= dests
+    assert set(AC_OPTIONS) == set(specs(ACParams)) - set(specs(NetParams)) - {"learner"}
+    for argv, needle in ((["--elements", "4"], "--elements applies to the chapter-5 learners"),
+                         (["--learner", "ahc", "--architecture", "multi"],
+                          "--architecture applies to --learner q")):  # fmt: skip
+        args = build_parser().parse_args(["train", "robot", "--trials", "3", *argv])
+        with pytest.raises(ConfigError, match=needle):
+            args.fn(args)
 
 
 def test_every_table_parameter_is_an_option_of_train_racetrack():

@@ -155,10 +155,12 @@ def add_record_options(p, record, names: tuple[str, ...], *, note: str = "") -> 
         spec, default = spec_of(record, name), default_of(record, name)
         flags = ["--" + name.replace("_", "-"), *spec.aliases]
         if spec.kind == "bool":
-            if default:
-                raise ValueError(f"{name}: a flag needs a default of False")
-            p.add_argument(*flags, dest=name, action="store_true", default=None,
-                           help=f"{note}{spec.help}")  # fmt: skip
+            if default:  # --field / --no-field, the record's True when neither is given
+                p.add_argument(*flags, dest=name, action=argparse.BooleanOptionalAction,
+                               default=None, help=f"{note}{spec.help} (default on)")  # fmt: skip
+            else:
+                p.add_argument(*flags, dest=name, action="store_true", default=None,
+                               help=f"{note}{spec.help}")  # fmt: skip
             continue
         kind = {"float": float, "int": int, "choice": str}[spec.kind]
         shown = f"{default:g}" if spec.kind == "float" else f"{default}"

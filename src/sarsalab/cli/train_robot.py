@@ -9,13 +9,17 @@ from sarsalab.cli.common import add_readings, add_record_options, emit, record_v
 from sarsalab.cli.saved import describe_learner
 from sarsalab.envs.robot import RobotWorld
 from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS, THESIS_TRIALS
+from sarsalab.learners.ac_records import ACParams
 from sarsalab.learners.connectionist import MLPParams, NetParams
-from sarsalab.params import default_of
+from sarsalab.params import default_of, spec_of, specs
 
-#: the options of the networks every robot learner shares, and of chapter 4's Q-learner
-#: alone (``--gradient`` is a reading: its option comes with the others, add_readings)
-NET_OPTIONS = ("eta", "lam", "gamma", "hidden")
-Q_OPTIONS = ("rule", "method", "architecture", "corrected", "gradient")
+#: every field of the records is an option (a new field is a new option): the networks'
+#: fields every robot learner shares, chapter 4's Q-learner's own (``--gradient`` is a
+#: reading: its option comes with the others, add_readings) and chapter 5's own (its
+#: ``learner`` is --learner)
+NET_OPTIONS = tuple(specs(NetParams))
+Q_OPTIONS = tuple(n for n in specs(MLPParams) if n not in NET_OPTIONS)
+AC_OPTIONS = tuple(n for n in specs(ACParams) if n not in NET_OPTIONS and n != "learner")
 
 
 def _ac():
@@ -33,7 +37,7 @@ def cmd_train_robot(args) -> int:
     from sarsalab.validation import ConfigError
 
     learner = args.learner or "q"
-    task = args.task or ("discrete" if learner == "q" else _ac().ACParams(learner=learner).task)
+    task = args.task or ("discrete" if learner == "q" else ACParams(learner=learner).task)
     world = RobotWorld(
         kind=args.world_kind or "training",
         **{
@@ -54,13 +58,18 @@ def cmd_train_robot(args) -> int:
                 f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
                 f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
             )
+        for name in record_values(args, AC_OPTIONS):
+            raise ConfigError(
+                f"--{name.replace('_', '-')} applies to the chapter-5 learners (--learner "
+                f"{', '.join(_ac().LEARNERS)}), not to --learner q"
+            )
         params = MLPParams(**record_values(args, Q_OPTIONS), **common)
     else:
         only_q = [("--" + n.replace("_", "-"), getattr(args, n)) for n in Q_OPTIONS]
         for opt, val in only_q:
             if val not in (None, False):
                 raise ConfigError(f"{opt} applies to --learner q, not to {learner!r}")
-        params = _ac().ACParams(learner=learner, **common)
+        params = ACParams(learner=learner, **record_values(args, AC_OPTIONS), **common)
         if params.task != task:
             raise ConfigError(
                 f"--learner {learner} acts on the {params.task} task, not on --task {task}"
@@ -149,8 +158,8 @@ def add_parser(worlds):
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--learner", default=None,
-        help="q (chapter 4's Q-learner, default), or a chapter-5 learner: ahc, srv, q-ahc, "
-        "vector-ahc, separate-q-ahc, combined-q-ahc, grouped-q-ahc",
+        help="q (chapter 4's Q-learner, default), or a chapter-5 learner: "
+        + ", ".join(spec_of(ACParams, "learner").choices),
     )  # fmt: skip
     p.add_argument(
         "--task", default=None,
@@ -177,5 +186,9 @@ def add_parser(worlds):
         "--world", dest="world_kind", default=None,
         help="rooms to train in: training (default), circles or big",
     )  # fmt: skip
+    # the records' other fields after those above (which keep their place in the help)
+    shown = {a.dest for a in p._actions}
+    add_record_options(p, NetParams, tuple(n for n in NET_OPTIONS if n not in shown))
+    add_record_options(p, ACParams, AC_OPTIONS, note="chapter 5: ")
     p.set_defaults(fn=cmd_train_robot)
     return p
