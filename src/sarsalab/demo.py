@@ -19,8 +19,6 @@ from pathlib import Path
 from sarsalab.envs.racetrack import load_track
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.learners.tabular import GREEDY_TIES, evaluate_greedy, train
-from sarsalab.report.chapter2 import trajectory_figure
-from sarsalab.report.plots import Curve, learning_curves
 from sarsalab.solvers import optimal_expected_steps
 
 
@@ -32,6 +30,11 @@ def run_demo(
     robot_rooms: int = 1_000,
 ) -> dict:
     """Train, evaluate, draw; return the summary (the robot's part under ``"robot"``)."""
+    # the pictures' modules (matplotlib) are imported here, not with the module, so that
+    # the command line reads this function's defaults without loading them
+    from sarsalab.report.chapter2 import trajectory_figure
+    from sarsalab.report.plots import Curve, learning_curves
+
     out = Path(out)
     t0 = time.perf_counter()
     track = load_track("small")

@@ -100,7 +100,7 @@ def add_scale(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--store",
         default=DEFAULT_STORE,
-        help="SQLite results store (default ./sarsalab-results.db)",
+        help=f"SQLite results store (default ./{DEFAULT_STORE})",
     )
 
 

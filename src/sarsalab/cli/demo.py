@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sarsalab.cli.common import emit
+from sarsalab.cli.common import default_arg, emit
 
 
 def cmd_demo(args) -> int:
@@ -15,10 +15,14 @@ def cmd_demo(args) -> int:
 def add_parser(sub) -> None:
     """The ``demo`` command's parser."""
     p = sub.add_parser("demo", help="the README's main job: Modified Q on the small track")
-    p.add_argument("--out", default="sarsalab-demo", help="output folder (default ./sarsalab-demo)")
+    from sarsalab.demo import run_demo
+
+    # the demo's defaults are run_demo's
+    out, trials, seed = (default_arg(run_demo, k) for k in ("out", "n_trials", "seed"))
+    p.add_argument("--out", default=out, help=f"output folder (default ./{out})")
     p.add_argument(
-        "--trials", type=int, default=10_000, help="race-track training trials (default 10000)"
+        "--trials", type=int, default=trials, help=f"race-track training trials (default {trials})"
     )
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--seed", type=int, default=seed, help=f"seed (default {seed})")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(fn=cmd_demo)

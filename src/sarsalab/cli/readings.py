@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sarsalab.cli.common import DEFAULT_OUT, base_seed, emit, store_suffix
-from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES
+from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES, READINGS
 from sarsalab.experiments.store import DEFAULT_STORE
 
 
@@ -181,9 +181,9 @@ def add_parser(sub) -> None:
         "--crash-radius",
         type=float,
         default=None,
-        help="angle: the crash test's radius (default 1)",
+        help=f"angle: the crash test's radius (default {READINGS['crash_radius']:g})",
     )
     p.add_argument("--store", default=DEFAULT_STORE, help="SQLite results store")
-    p.add_argument("--out", default=DEFAULT_OUT, help="output folder (default ./sarsalab-report)")
+    p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default ./{DEFAULT_OUT})")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(fn=cmd_readings)

@@ -115,7 +115,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--out",
         default=DEFAULT_OUT,
-        help="output folder (default ./sarsalab-report; one sub-folder per experiment)",
+        help=f"output folder (default ./{DEFAULT_OUT}; one sub-folder per experiment)",
     )
     p.add_argument(
         "--html",
