@@ -259,3 +259,35 @@ def test_the_step_wise_agents_take_their_defaults_from_the_robot_records(monkeyp
                  "init_scale"):  # fmt: skip
         assert sig[name].default == getattr(robot, name), name
     assert (sig["temperature"].default, sig["t_min"].default) == (robot.t_start, robot.t_end)
+
+
+def test_bench_passes_on_only_what_was_given(monkeypatch):
+    """`sarsalab bench` hands its bench function only the options given (the function's own
+    defaults decide the rest, and its help shows them); an option of another target is
+    refused."""
+    import sarsalab.bench as B
+    from sarsalab.cli import main
+
+    got = {}
+
+    def fake(**kw):
+        got.update(kw)
+        raise _Trained()
+
+    import inspect
+
+    fake.__signature__ = inspect.signature(B.bench_gym)  # the help reads its defaults
+    monkeypatch.setattr(B, "bench_gym", fake)
+    with pytest.raises(_Trained):
+        main(["bench", "gym", "--steps", "7"])
+    assert got == {"steps": 7}
+    assert main(["bench", "gym", "--trials", "5"]) == 2
+    helps = {a.dest: a.help for a in build_parser()._subparsers._group_actions[0].choices[
+        "bench"]._actions}  # fmt: skip
+    assert f"{default_of_fn(B.bench_gym, 'numpy_steps'):,} gym" in helps["python_steps"]
+
+
+def default_of_fn(fn, name):
+    from sarsalab.cli.common import default_arg
+
+    return default_arg(fn, name)

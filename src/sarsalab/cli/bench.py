@@ -2,50 +2,47 @@
 
 from __future__ import annotations
 
-from sarsalab.cli.common import emit
+from sarsalab.cli.common import default_arg, emit
 from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES
 from sarsalab.validation import ConfigError
 
+#: each target's bench function and the options it takes -> its keyword
+_OPTIONS = {
+    "racetrack": ("bench_racetrack", {"trials": "n_trials", "python_steps": "python_steps"}),
+    "robot": ("bench_robot", {"trials": "n_trials", "python_steps": "numpy_steps"}),
+    "gym": ("bench_gym", {"steps": "steps", "python_steps": "numpy_steps"}),
+}
+
 
 def cmd_bench(args) -> int:
-    from sarsalab.bench import bench_racetrack, format_bench
+    import sarsalab.bench as B
     from sarsalab.validation import check_int
 
     if args.target != "robot" and args.crash is not None:
         raise ConfigError("--crash applies to the robot only (bench robot --crash ...)")
     if args.target != "gym" and args.steps is not None:
         raise ConfigError("--steps applies to `sarsalab bench gym`")
-    if args.target == "gym":
-        from sarsalab.bench import bench_gym, format_bench_gym
-
-        b = bench_gym(
-            steps=check_int("steps", 50_000 if args.steps is None else args.steps, 1),
-            numpy_steps=check_int(
-                "python-steps", 10_000 if args.python_steps is None else args.python_steps, 1
-            ),
-            repeats=check_int("repeats", args.repeats, 1),
-        )
-        return emit(args, b, format_bench_gym)
+    if args.target == "gym" and args.trials is not None:
+        raise ConfigError("--trials applies to `sarsalab bench racetrack|robot`")
+    name, keywords = _OPTIONS[args.target]
+    # only what was given is passed on: the bench functions hold the defaults
+    given = {kw: check_int(opt.replace("_", "-"), getattr(args, opt), 1)
+             for opt, kw in keywords.items() if getattr(args, opt) is not None}  # fmt: skip
+    if args.repeats is not None:
+        given["repeats"] = check_int("repeats", args.repeats, 1)
     if args.target == "robot":
-        from sarsalab.bench import bench_robot, format_bench_robot
+        given["crash"] = args.crash
+    b = getattr(B, name)(**given)
+    fmt = {"racetrack": B.format_bench, "robot": B.format_bench_robot, "gym": B.format_bench_gym}
+    return emit(args, b, fmt[args.target])
 
-        b = bench_robot(
-            n_trials=check_int("trials", 2_000 if args.trials is None else args.trials, 1),
-            numpy_steps=check_int(
-                "python-steps", 20_000 if args.python_steps is None else args.python_steps, 1
-            ),
-            repeats=check_int("repeats", args.repeats, 1),
-            crash=args.crash,
-        )
-        return emit(args, b, format_bench_robot)
-    b = bench_racetrack(
-        n_trials=check_int("trials", 100 if args.trials is None else args.trials, 1),
-        python_steps=check_int(
-            "python-steps", 100_000 if args.python_steps is None else args.python_steps, 1
-        ),
-        repeats=check_int("repeats", args.repeats, 1),
-    )
-    return emit(args, b, format_bench)
+
+def _defaults(option: str) -> str:
+    """The defaults of ``option`` per target, read from the bench functions."""
+    import sarsalab.bench as B
+
+    return ", ".join(f"{default_arg(getattr(B, name), kws[option]):,} {target}"
+                     for target, (name, kws) in _OPTIONS.items() if option in kws)  # fmt: skip
 
 
 def add_parser(sub) -> None:
@@ -56,22 +53,25 @@ def add_parser(sub) -> None:
         help="what to measure (gym: SARSA(lambda) with tile coding on mountain car, fused, "
         "step-wise over the compiled twin and over Gymnasium)",
     )  # fmt: skip
-    p.add_argument("--steps", type=int, default=None, help="gym: agent steps (default 50000)")
+    p.add_argument(
+        "--steps", type=int, default=None, help=f"gym: agent steps (default {_defaults('steps')})"
+    )
     p.add_argument(
         "--trials", type=int, default=None,
-        help="trials per method (default 100 race track, 2000 robot)",
+        help=f"trials per method (default {_defaults('trials')})",
     )  # fmt: skip
     p.add_argument(
         "--python-steps", type=int, default=None,
-        help="steps of the plain-Python / plain-NumPy reference (default 100000 race track, "
-        "20000 robot)",
+        help="steps of the plain-Python / plain-NumPy reference (default "
+        f"{_defaults('python_steps')})",
     )  # fmt: skip
+    import sarsalab.bench as B
+
+    repeats = default_arg(B.bench_robot, "repeats")
     p.add_argument(
-        "--repeats",
-        type=int,
-        default=3,
-        help="time each method this many times and keep the best (default 3)",
-    )
+        "--repeats", type=int, default=None,
+        help=f"time each method this many times and keep the best (default {repeats})",
+    )  # fmt: skip
     p.add_argument(
         "--crash", choices=CRASH_MODES, default=None,
         help=f"robot: the worlds' crash test (default {CRASH_DEFAULT}; forward measures the "

@@ -36,8 +36,12 @@ def scale_given(args) -> bool:
     return any(getattr(args, opt, None) is not None for opt in SCALE_OPTIONS)
 
 
+#: the base seed of a sweep when --seed is not given
+BASE_SEED = 0
+
+
 def base_seed(args) -> int:
-    return 0 if args.seed is None else args.seed
+    return BASE_SEED if args.seed is None else args.seed
 
 
 def same_options(args) -> str:
@@ -96,7 +100,9 @@ def add_scale(p: argparse.ArgumentParser) -> None:
         "schedule, window and the 50,000-trial runs scale with it)",
     )
     add_readings(p, "robot: ")
-    p.add_argument("--seed", type=int, default=None, help="base seed of the sweep (default 0)")
+    p.add_argument(
+        "--seed", type=int, default=None, help=f"base seed of the sweep (default {BASE_SEED})"
+    )
     p.add_argument(
         "--store",
         default=DEFAULT_STORE,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sarsalab.cli.common import DEFAULT_OUT, base_seed, emit, store_suffix
+from sarsalab.cli.common import BASE_SEED, DEFAULT_OUT, base_seed, emit, store_suffix
 from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES, READINGS
 from sarsalab.experiments.store import DEFAULT_STORE
 
@@ -170,7 +170,9 @@ def add_parser(sub) -> None:
     p.add_argument("--scale", default=None, help="paper (default) or quick")
     p.add_argument("--runs", type=int, help="robots per cell (default the scale's)")
     p.add_argument("--trials", type=int, help="trials of a 30,000-trial run (default the scale's)")
-    p.add_argument("--seed", type=int, default=None, help="base seed of the sweeps (default 0)")
+    p.add_argument(
+        "--seed", type=int, default=None, help=f"base seed of the sweeps (default {BASE_SEED})"
+    )
     p.add_argument(
         "--crash",
         default=None,

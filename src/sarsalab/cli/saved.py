@@ -125,7 +125,7 @@ def robot_view_options(p: argparse.ArgumentParser) -> None:
         "--seed",
         type=int,
         default=0,
-        help="seed of the rooms, or of an agent's first reset (default 0)",
+        help="seed of the rooms, or of an agent's first reset (default %(default)s)",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     p = p.add_argument_group("robot controllers only")

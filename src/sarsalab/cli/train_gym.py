@@ -191,7 +191,7 @@ def add_parser(worlds):
         "--gamma", type=float, default=None,
         help="discount in [0, 1] (default 1; chapter 5's with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default %(default)s)")
     p.add_argument(
         "--save",
         help="write the agent file (for `evaluate` and `show`); without it nothing is written",

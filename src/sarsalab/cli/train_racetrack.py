@@ -59,7 +59,7 @@ def add_parser(worlds):
     add_record_options(p, TableParams, OPTIONS)
     p.add_argument("--trials", type=int, default=None,
                    help=f"training trials (default {default_arg(train, 'n_trials')})")  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default %(default)s)")
     p.add_argument(
         "--save",
         help="write Q, the steps and the track to this .npz (for `evaluate` and `show "

@@ -150,7 +150,7 @@ def add_parser(worlds):
         "--trials", type=int, default=None, help=f"training trials (default {THESIS_TRIALS})"
     )
     add_record_options(p, MLPParams, ("corrected",), note="q: ")
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default %(default)s)")
     p.add_argument(
         "--save",
         help="write the controller file (for `evaluate` and `show`); without it nothing is written",
