@@ -116,7 +116,11 @@ def saved_agent(args, command: str) -> bool:
     return False
 
 
-def robot_view_options(p: argparse.ArgumentParser) -> None:
+def robot_view_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    """The options `evaluate` and `show` share: the saved file (an agent, a controller or,
+    for those commands, a race-track table), --seed and --json, then the group of the
+    robot controllers' own (rooms, time-out, temperature, the catcher, the world's
+    readings, default the controller's); returns that group for the command's own."""
     p.add_argument(
         "file", help="an agent file written by `sarsalab train gym ENV_ID --save`, or a "
         "controller file written by `sarsalab train robot --save`",

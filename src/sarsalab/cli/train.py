@@ -28,7 +28,8 @@ def add_parser(sub) -> None:
         "train",
         default_command="racetrack",
         usage=_USAGE,
-        help="train one run: a race-track table (default) or a robot controller",
+        help="train one run: a race-track table (default), a robot controller or an agent on a "
+        "Gymnasium environment",
         description="`sarsalab train [racetrack] --track small ...` trains a lookup table on a "
         "race track (the world when none is named); `sarsalab train robot ...` trains a robot "
         "controller (chapter 4's Q-learner or, with --learner, a chapter-5 learner); "
