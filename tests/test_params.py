@@ -291,3 +291,15 @@ def default_of_fn(fn, name):
     from sarsalab.cli.common import default_arg
 
     return default_arg(fn, name)
+
+
+def test_the_experiments_pin_the_thesis_set_up_that_the_records_default_to():
+    """Chapter 4's experiments state section 4.3's network and exploration in every run's
+    configuration (pinned, so that a changed default does not change a stored run's
+    meaning); today the records' defaults are the same values."""
+    from sarsalab.experiments.chapter4 import EXPLORATION, NETWORK, THESIS_T_TRIALS
+
+    robot = MLPParams()
+    assert {k: getattr(robot, k) for k in NETWORK} == NETWORK
+    assert {k: getattr(robot, k) for k in EXPLORATION} == EXPLORATION
+    assert robot.t_trials == THESIS_T_TRIALS

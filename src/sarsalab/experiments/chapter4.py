@@ -147,7 +147,10 @@ CONCAVE = ("enclosure", "u-trap")
 
 #: room geometry of appendix A.2.1, stated in every configuration
 TRAINING_ROOM = {"size": 40.0, "gap": 2.0, "r_max": 5.0, "r_min": 2.5, "n_obstacles": 4}
-#: network and exploration of section 4.3
+#: network and exploration of section 4.3, stated in every configuration.  Pinned here, not
+#: read from the learner records' defaults (which are the same today): a stored run means
+#: the thesis's set-up, so a changed library default must not change which runs a table
+#: names (tests/test_params.py checks that the two agree now)
 NETWORK = {"hidden": 3, "architecture": "separate", "init_scale": 0.1}
 EXPLORATION = {"t_start": 0.05, "t_end": 0.01}
 
