@@ -80,7 +80,7 @@ def test_a_changed_summary_is_caught():
 
 
 def test_the_final_table_is_the_summarys():
-    """The complete candidates' rows of the one-robot final, as format_final prints them."""
+    """The nine candidates' rows of the one-robot final, as format_final prints them."""
     from sarsalab.report.readings import format_final
 
     res = _load("readings-final-1.json")
@@ -88,7 +88,7 @@ def test_the_final_table_is_the_summarys():
     lines = format_final(done).splitlines()
     i = next(k for k, line in enumerate(lines) if line.startswith("candidate "))
     block = "\n".join(lines[i : i + 1 + len(done["candidates"])])
-    assert len(done["candidates"]) == len(res["provenance"]["complete"]) == 6
+    assert len(done["candidates"]) == len(res["provenance"]["complete"]) == 9
     assert block in _page("docs/readings.md")
 
 
@@ -126,9 +126,23 @@ CLAIMS = [
      "({readings.7.score:.2f})", "readings-screen.json"),
     ("docs/readings.md", "({provenance.runs} runs, {provenance.core_seconds:,.0f} core-seconds",
      "readings-screen.json"),
-    ("docs/readings.md", "ran six of the nine candidates before the session's end: "
-     "{provenance.runs:,} runs, {provenance.core_seconds:,.0f} core-seconds",
+    ("docs/readings.md", "(`--from`): {provenance.runs:,} runs, {provenance.core_seconds:,.0f} "
+     "core-seconds", "readings-final-1.json"),
+    ("docs/readings.md", "{provenance.wall_seconds:,} s of wall time", "readings-final-1.json"),
+    ("docs/readings.md", f"(table 4.4: {_ours(6, '4.4', 0)} / {_ours(6, '4.4', 1)} / "
+     f"{_ours(6, '4.4', 2)}, {_ours(7, '4.4', 0)} / {_ours(7, '4.4', 1)} / {_ours(7, '4.4', 2)} "
+     f"and, both together, {_ours(8, '4.4', 0)} / {_ours(8, '4.4', 1)} / {_ours(8, '4.4', 2)}",
      "readings-final-1.json"),
+    ("docs/readings.md", f"corrected damaged robots {_ours(6, '4.5', 1)}, {_ours(7, '4.5', 1)} "
+     f"and {_ours(8, '4.5', 1)} against 16", "readings-final-1.json"),
+    ("docs/readings.md", f"goals (100 steps, T 0) are {_ours(6, '4.7', 0)}, {_ours(7, '4.7', 0)} "
+     f"and {_ours(8, '4.7', 0)} against {_ours(1, '4.7', 0)} for", "readings-final-1.json"),
+    ("docs/readings.md", "`move-first` takes table 4.6's distance from "
+     "{candidates.1.tables.table4.6.distance:.2f} to {candidates.7.tables.table4.6.distance:.2f}",
+     "readings-final-1.json"),
+    ("docs/readings.md", "`rays r=0.5, unclamped` ({candidates.5.score:.3f}) and `rays\n  "
+     "r=0.5, branch` ({candidates.4.score:.3f}); the next is `rays, branch, turn_order "
+     "move-first` ({candidates.7.score:.3f})", "readings-final-1.json"),
     ("docs/readings.md", f"With `rays` r = 0.5 table 4.2 is {_u('4.2', 0)} / {_u('4.2', 1)} /"
      f"\n  {_u('4.2', 2)} successful robots", "readings-final-1.json"),
     ("docs/readings.md", f"table 4.4 (on-line, damaged) {_b('4.4', 0)} / {_b('4.4', 1)} / "
@@ -163,8 +177,10 @@ def test_claims_pick_what_they_name():
     assert (gym["rows"][7]["env"], gym["rows"][7]["learner"]) == ("Acrobot-v1", "watkins-tiles")
     assert [gym["rows"][k]["env"] for k in (3, 4)] == ["MountainCar-v0"] * 2
     final = _load("readings-final-1.json")
-    assert [final["candidates"][k]["candidate"] for k in (4, 5)] == [
-        "rays r=0.5, branch", "rays r=0.5, unclamped"]  # fmt: skip
+    assert [final["candidates"][k]["candidate"] for k in (1, 4, 5, 6, 7, 8)] == [
+        "rays, branch", "rays r=0.5, branch", "rays r=0.5, unclamped",
+        "rays, branch, centres literal", "rays, branch, turn_order move-first",
+        "rays, branch, turn_order move-first, centres literal"]  # fmt: skip
     terms = final["candidates"][5]["tables"]
     assert [terms["table4.5"]["terms"][1]["what"], terms["table4.7"]["terms"][3]["what"]] == [
         "damaged successful", "100 steps, T 0.01: goal"]  # fmt: skip

@@ -572,20 +572,21 @@ def format_final(res: dict) -> str:
     """The final table: per candidate each table's distance, the score, what it
     contradicts; then the commands of the missing runs."""
     tabs = res["tables"]
+    w = max([34, *(len(r["candidate"]) + 2 for r in res["candidates"])])  # the name column
     lines = [
         f"final score, {res['runs']} robot(s) per cell, {res['trials']:,} trials per "
         f"30,000-trial run, base seed {res['base_seed']}: per table the RMS of (ours - "
         "thesis) / binomial noise; score = mean over the tables of distance / the "
         "candidates' median distance (docs/readings.md); lower is closer",
         "",
-        f"{'candidate':<34}" + "".join(f"{t[5:]:>8}" for t in tabs) + f"{'score':>8}  contradicts",
+        f"{'candidate':<{w}}" + "".join(f"{t[5:]:>8}" for t in tabs) + f"{'score':>8}  contradicts",
     ]
     for r in res["candidates"]:
         if r["missing"]:
-            lines.append(f"{r['candidate']:<34}  runs missing")
+            lines.append(f"{r['candidate']:<{w}}  runs missing")
             continue
         cells = "".join(f"{r['tables'][t]['distance']:>8.2f}" for t in tabs)
-        lines.append(f"{r['candidate']:<34}{cells}{r['score']:>8.3f}  "
+        lines.append(f"{r['candidate']:<{w}}{cells}{r['score']:>8.3f}  "
                      f"{', '.join(c[5:] for c in r['contradicts']) or '-'}")  # fmt: skip
     lines += ["", f"best: {res['best'] or 'none complete'}"]
     todo = [c for r in res["candidates"] for c in r["missing"]]
