@@ -6,6 +6,9 @@ hand-made tracks of a few dozen states so that the plain-Python references stay 
 
 from __future__ import annotations
 
+import json
+import os
+import time
 from importlib import resources
 
 import pytest
@@ -129,6 +132,33 @@ def pytest_collection_modifyitems(config, items):
             extended = False
         if extended:
             item.add_marker(pytest.mark.extended)
+
+
+# Where a cold run's time goes: with SARSALAB_TEST_CPU=PREFIX each process (each xdist worker)
+# writes PREFIX.<worker>.json, the CPU seconds of every test it ran (setup, call and teardown:
+# a module fixture counts for the first test that uses it, and a kernel's compile for the
+# test whose process compiled it; sweeps' worker processes are not counted).  Wall times
+# (--durations) mix in the waits for another worker's compile (tests/numba_share.py); CPU
+# time is what the suite's five minutes on two cores are made of.
+_CPU_SECONDS: dict[str, float] = {}
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    if not os.environ.get("SARSALAB_TEST_CPU"):
+        yield
+        return
+    t0 = time.process_time()
+    yield
+    _CPU_SECONDS[item.nodeid] = time.process_time() - t0
+
+
+def pytest_sessionfinish(session):
+    prefix = os.environ.get("SARSALAB_TEST_CPU")
+    if prefix and _CPU_SECONDS:
+        worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+        with open(f"{prefix}.{worker}.json", "w") as f:
+            json.dump(_CPU_SECONDS, f, indent=0, sort_keys=True)
 
 
 # The property tests must not depend on the machine's speed either: no deadline per example
