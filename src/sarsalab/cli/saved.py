@@ -8,7 +8,9 @@ import argparse
 from pathlib import Path
 
 from sarsalab.cli.common import add_readings
-from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS
+from sarsalab.envs.robot import RobotWorld
+from sarsalab.experiments.chapter4 import CATCHER_MAX_STEPS, LEARNER_READINGS, READINGS
+from sarsalab.params import default_of
 from sarsalab.validation import ConfigError
 
 
@@ -51,7 +53,7 @@ def controller_and_world(args):
     if args.target_speed is not None:
         extra["target_speed"] = args.target_speed
         if args.max_steps is None:
-            args.max_steps = 500  # table 4.9's time-out
+            args.max_steps = CATCHER_MAX_STEPS  # table 4.9's time-out
     return ctrl, params, evaluate, trajectories, extra, _world_for_evaluation(ctrl, args)
 
 
@@ -140,7 +142,8 @@ def robot_view_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     p.add_argument("--room-file", default=None, help="a JSON room file or a built-in room")
     p.add_argument(
         "--max-steps", type=int, default=None,
-        help="steps before a time-out (default 200; 500 with --target-speed)",
+        help=f"steps before a time-out (default {default_of(RobotWorld, 'max_steps')}; "
+        f"{CATCHER_MAX_STEPS} with --target-speed)",
     )  # fmt: skip
     p.add_argument(
         "--temperature", type=float, default=0.0,

@@ -127,6 +127,8 @@ THESIS_TRIALS = 30_000
 THESIS_DAMAGED_TRIALS = 50_000
 THESIS_T_TRIALS = 20_000
 THESIS_WINDOW = 5_000
+#: table 4.9's time-out of the catcher's trials (section 4.4.4)
+CATCHER_MAX_STEPS = 500
 THESIS_UPDATES_MARK = 1_000_000  # fig. 4.4: contours after one million updates
 
 SCALES = {"paper": {"runs": 1, "trials": THESIS_TRIALS}, "quick": {"runs": 1, "trials": 3_000}}
@@ -502,7 +504,10 @@ EXPERIMENTS: dict[str, Experiment] = {
             thesis_columns=("target speed", "average payoff", "caught", "crash", "timed-out"),
             thesis_table=_T49,
             evaluation=EvalSpec(
-                "normal", max_steps=(500,), temperatures=(0.0,), target_speeds=(1.0, 0.9, 0.7, 0.5)
+                "normal",
+                max_steps=(CATCHER_MAX_STEPS,),
+                temperatures=(0.0,),
+                target_speeds=(1.0, 0.9, 0.7, 0.5),
             ),
         ),  # fmt: skip
         Experiment(
