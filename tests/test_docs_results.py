@@ -79,6 +79,18 @@ def test_a_changed_summary_is_caught():
     assert format_screen(res) not in _page("docs/readings.md")
 
 
+def test_the_finalists_table_is_the_summarys():
+    from sarsalab.report.readings import format_final
+
+    res = _load("readings-final-3.json")
+    lines = format_final(res).splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("candidate "))
+    assert [c["candidate"] for c in res["candidates"]] == [
+        "rays r=0.5, unclamped", "rays r=0.5, branch"]  # fmt: skip
+    assert res["best"] == "rays r=0.5, unclamped" and res["runs"] == 3
+    assert "\n".join(lines[i : i + 3]) in _page("docs/readings.md")
+
+
 def test_the_final_table_is_the_summarys():
     """The nine candidates' rows of the one-robot final, as format_final prints them."""
     from sarsalab.report.readings import format_final
@@ -106,6 +118,10 @@ def _b(table: str, term: int) -> str:  # the final's rays r = 0.5, branch (candi
 
 def _u(table: str, term: int) -> str:  # the final's rays r = 0.5, unclamped (candidate 5)
     return _ours(5, table, term)
+
+
+def _f3(candidate: int, table: str, term: int, fmt: str) -> str:  # the 3-seed finalists
+    return f"{{candidates.{candidate}.tables.table{table}.terms.{term}.ours:{fmt}}}"
 
 
 CLAIMS = [
@@ -152,6 +168,23 @@ CLAIMS = [
      f"{_u('4.5', 1)} against 16", "readings-final-1.json"),
     ("docs/readings.md", f"{_u('4.7', 0)} /\n  {_u('4.7', 3)} / {_u('4.7', 6)} goals with "
      "r = 0.5", "readings-final-1.json"),
+    ("docs/readings.md", "864 new runs, {provenance.core_seconds:,.0f}\ncore-seconds, "
+     "{provenance.wall_seconds:,} s of wall time", "readings-final-3.json"),
+    ("docs/readings.md", "(score {candidates.0.score:.3f}\n  against {candidates.1.score:.3f})",
+     "readings-final-3.json"),
+    ("docs/readings.md", f"table 4.2 {_f3(0, '4.2', 0, '.1f')} / {_f3(0, '4.2', 1, '.1f')} / "
+     f"{_f3(0, '4.2', 2, '.1f')}\n  successful robots", "readings-final-3.json"),
+    ("docs/readings.md", f"(on-line, damaged) {_f3(0, '4.4', 0, '.1f')} / "
+     f"{_f3(0, '4.4', 1, '.1f')} / {_f3(0, '4.4', 2, '.1f')} with `unclamped`",
+     "readings-final-3.json"),
+    ("docs/readings.md", f"{_f3(0, '4.5', 0, '.1f')} and {_f3(0, '4.5', 1, '.1f')} against 27 "
+     "and 16", "readings-final-3.json"),
+    ("docs/readings.md", f"(15.3 against {_f3(1, '4.5', 1, '.1f')} of the thesis's 16)",
+     "readings-final-3.json"),
+    ("docs/readings.md", f"reaches {_f3(0, '4.7', 0, '.0f')} of 1,000\n  goals greedily",
+     "readings-final-3.json"),
+    ("docs/readings.md", f"times out {_f3(0, '4.8', 2, '.1f')} times in 1,000",
+     "readings-final-3.json"),
 ]  # fmt: skip
 
 
