@@ -267,6 +267,7 @@ def test_bench_passes_on_only_what_was_given(monkeypatch):
     refused."""
     import sarsalab.bench as B
     from sarsalab.cli import main
+    from sarsalab.cli.common import default_arg
 
     got = {}
 
@@ -284,13 +285,7 @@ def test_bench_passes_on_only_what_was_given(monkeypatch):
     assert main(["bench", "gym", "--trials", "5"]) == 2
     helps = {a.dest: a.help for a in build_parser()._subparsers._group_actions[0].choices[
         "bench"]._actions}  # fmt: skip
-    assert f"{default_of_fn(B.bench_gym, 'numpy_steps'):,} gym" in helps["python_steps"]
-
-
-def default_of_fn(fn, name):
-    from sarsalab.cli.common import default_arg
-
-    return default_arg(fn, name)
+    assert f"{default_arg(B.bench_gym, 'numpy_steps'):,} gym" in helps["python_steps"]
 
 
 def test_the_experiments_pin_the_thesis_set_up_that_the_records_default_to():

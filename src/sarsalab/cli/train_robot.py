@@ -9,9 +9,9 @@ from sarsalab.cli.common import add_readings, add_record_options, emit, record_v
 from sarsalab.cli.saved import describe_learner
 from sarsalab.envs.robot import RobotWorld
 from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS, THESIS_TRIALS
-from sarsalab.learners.ac_records import ACParams
+from sarsalab.learners.ac_records import LEARNERS, ACParams
 from sarsalab.learners.connectionist import MLPParams, NetParams
-from sarsalab.params import default_of, spec_of, specs
+from sarsalab.params import default_of, specs
 
 #: every field of the records is an option (a new field is a new option): the networks'
 #: fields every robot learner shares, chapter 4's Q-learner's own (``--gradient`` is a
@@ -56,12 +56,12 @@ def cmd_train_robot(args) -> int:
         if task != "discrete":
             raise ConfigError(
                 f"--learner q (chapter 4's Q-learner) takes --task discrete; the real-valued "
-                f"task {task!r} takes --learner {', '.join(_ac().LEARNERS)}"
+                f"task {task!r} takes --learner {', '.join(LEARNERS)}"
             )
         for name in record_values(args, AC_OPTIONS):
             raise ConfigError(
                 f"--{name.replace('_', '-')} applies to the chapter-5 learners (--learner "
-                f"{', '.join(_ac().LEARNERS)}), not to --learner q"
+                f"{', '.join(LEARNERS)}), not to --learner q"
             )
         params = MLPParams(**record_values(args, Q_OPTIONS), **common)
     else:
@@ -159,7 +159,7 @@ def add_parser(worlds):
     p.add_argument(
         "--learner", default=None,
         help="q (chapter 4's Q-learner, default), or a chapter-5 learner: "
-        + ", ".join(spec_of(ACParams, "learner").choices),
+        + ", ".join(LEARNERS),
     )  # fmt: skip
     p.add_argument(
         "--task", default=None,
