@@ -41,6 +41,9 @@ TRIALS = 300
 LEGACY_CRASH = "forward"
 #: the angle coding every case was recorded with (the default before issue 12 chose 'literal')
 LEGACY_ANGLE = "clamped"
+#: the crash radius every case was recorded with (A.2's 1 unit; issue 24 chose 0.5)
+LEGACY_RADIUS = 1.0
+LEGACY_WORLD = {"crash": LEGACY_CRASH, "angle_coding": LEGACY_ANGLE, "crash_radius": LEGACY_RADIUS}
 SEEDS = (0, 1)
 
 ROBOT_RULES = (
@@ -102,7 +105,9 @@ def _robot_case(rule, method="online", corrected=False, damaged=False, seed=0, c
     from sarsalab.envs.robot import RobotWorld
     from sarsalab.learners.connectionist import MLPParams, train_robot
 
-    world = RobotWorld(damaged=damaged, crash=crash, angle_coding=LEGACY_ANGLE)
+    world = RobotWorld(
+        damaged=damaged, crash=crash, angle_coding=LEGACY_ANGLE, crash_radius=LEGACY_RADIUS
+    )
     params = MLPParams(rule=rule, method=method, corrected=corrected)
     return _fields(train_robot(world, params, n_trials=TRIALS, seed=seed), TRAIN_FIELDS)
 
@@ -117,7 +122,7 @@ def _robot_eval_case(seed):
         trajectories,
     )
 
-    world = RobotWorld(crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE)
+    world = RobotWorld(crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE, crash_radius=LEGACY_RADIUS)
     params = MLPParams()
     w = train_robot(world, params, n_trials=TRIALS, seed=seed).weights
     out = {}
@@ -128,11 +133,17 @@ def _robot_eval_case(seed):
         tr = trajectories(world, w, params, seed=seed, starts=3, **kw)
         out.update({f"traj.{tag}.{k}": v for k, v in _paths(tr).items()})
     room_world = RobotWorld(
-        kind="file", room_file="u-trap", crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE
+        kind="file",
+        room_file="u-trap",
+        crash=LEGACY_CRASH,
+        angle_coding=LEGACY_ANGLE,
+        crash_radius=LEGACY_RADIUS,
     )
     tr = trajectories(room_world, w, params, seed=seed, starts=2)
     out.update({f"traj.u-trap.{k}": v for k, v in _paths(tr).items()})
-    circles = RobotWorld(kind="circles", crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE)
+    circles = RobotWorld(
+        kind="circles", crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE, crash_radius=LEGACY_RADIUS
+    )
     ev = evaluate_robot(circles, w, params, n_rooms=20, seed=seed)
     out.update({f"eval.circles.{k}": v for k, v in _fields(ev, EVAL_FIELDS).items()})
     return out
@@ -143,7 +154,9 @@ def _ac_case(learner, seed=0, crash=LEGACY_CRASH, **kw):
     from sarsalab.learners.actor_critic import ACParams, train_ac
 
     params = ACParams(learner=learner, **kw)
-    world = RobotWorld(task=params.task, crash=crash, angle_coding=LEGACY_ANGLE)
+    world = RobotWorld(
+        task=params.task, crash=crash, angle_coding=LEGACY_ANGLE, crash_radius=LEGACY_RADIUS
+    )
     return _fields(train_ac(world, params, n_trials=TRIALS, seed=seed), AC_FIELDS)
 
 
@@ -152,7 +165,9 @@ def _ac_eval_case(learner, seed):
     from sarsalab.learners.actor_critic import ACParams, evaluate_ac, train_ac, trajectories_ac
 
     params = ACParams(learner=learner)
-    world = RobotWorld(task=params.task, crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE)
+    world = RobotWorld(
+        task=params.task, crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE, crash_radius=LEGACY_RADIUS
+    )
     w = train_ac(world, params, n_trials=TRIALS, seed=seed).weights
     out = {}
     for tag, kw in (("greedy", {}), ("stochastic", {"stochastic": True, "temperature": 0.02}),
@@ -185,8 +200,8 @@ def _gym_case(seed):
 
     out = {}
     for name, kw, n_act in (
-        ("robot", {"crash": LEGACY_CRASH, "angle_coding": LEGACY_ANGLE}, 6),
-        ("robot-jump", {"jump": True, "crash": LEGACY_CRASH, "angle_coding": LEGACY_ANGLE}, 7),
+        ("robot", LEGACY_WORLD, 6),
+        ("robot-jump", {"jump": True, **LEGACY_WORLD}, 7),
         ("racetrack", {"track": "small"}, 9),
     ):  # fmt: skip
         env = gymnasium.make(
@@ -208,7 +223,11 @@ def _gym_case(seed):
         out[f"{name}.ends"] = digest(tuple(ends))
     for task in ("steering", "vector"):
         env = gymnasium.make(
-            "sarsalab/Robot-v0", task=task, crash=LEGACY_CRASH, angle_coding=LEGACY_ANGLE
+            "sarsalab/Robot-v0",
+            task=task,
+            crash=LEGACY_CRASH,
+            angle_coding=LEGACY_ANGLE,
+            crash_radius=LEGACY_RADIUS,
         )
         rng = np.random.default_rng(seed)
         obs, _ = env.reset(seed=seed)
@@ -249,6 +268,7 @@ def _run_keys_case():
                         trials=trials,
                         crash=crash,
                         angle_coding=LEGACY_ANGLE,
+                        crash_radius=LEGACY_RADIUS,
                     )
                     keys = sorted(config_key(c) for cs in cfgs.values() for c in cs)
                     out[f"{eid}.{scale}.{crash}"] = digest(tuple(keys))

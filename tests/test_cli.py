@@ -186,7 +186,8 @@ def test_chapter_table_holds_each_chapter_once_with_its_modules():
     assert len(takers) == 4 and all(w in str(err.value) for w in takers)
     assert str(err.value).endswith("; the race-track experiments (chapter 2) take --epochs")
     assert CHAPTERS["chapter5"].scale("quick", trials=60, crash="proximity") == {
-        "runs": 1, "trials": 60, "crash": "proximity", "angle_coding": "literal",
+        "runs": 1, "trials": 60, "crash": "proximity", "crash_radius": 0.5,
+        "angle_coding": "unclamped",
     }  # fmt: skip
 
 

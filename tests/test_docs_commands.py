@@ -70,6 +70,8 @@ PLACEHOLDERS = {
     "ENV_ID": "CartPole-v1",
     "FILE": "best.npz",
     "HOST:PORT": "10.0.0.5:6379",
+    "EID": "table4.2",  # reproduction.md: `sarsalab report EID --runs K --json`
+    "K": "3",
     "C": "literal",  # reproduction.md: `--angle-coding C`, C each coding of the table's columns
 }
 """Placeholder words of the docs' commands and the value each is checked with."""

@@ -124,6 +124,14 @@ def _f3(candidate: int, table: str, term: int, fmt: str) -> str:  # the 3-seed f
     return f"{{candidates.{candidate}.tables.table{table}.terms.{term}.ours:{fmt}}}"
 
 
+def _ev(table: str, what: str) -> str:  # the first row of an evaluation table, mean
+    return f"{{sets.table{table}.summary.rows.0.{what}.mean:.1f}}"
+
+
+def _pol(row: int) -> str:  # fig. 4.10's policy rows: 6, 12, 18 are the damaged robots 0-2
+    return f"{{sets.fig4.10.summary.policy_by_angle.{row}.goal}}"
+
+
 CLAIMS = [
     ("docs/gym_classic.md", "median steps to solved moved from\n122,929 to "
      "{rows.7.median_steps_to_solved:,.0f}", "gym-classic.json"),
@@ -185,6 +193,14 @@ CLAIMS = [
      "readings-final-3.json"),
     ("docs/readings.md", f"times out {_f3(0, '4.8', 2, '.1f')} times in 1,000",
      "readings-final-3.json"),
+    ("docs/reproduction.md", f"table 4.6's greedy robots reach {_ev('4.6', 'goal')}\n  of 1,000 "
+     f"goals (thesis 991) and crash {_ev('4.6', 'crash')} times (thesis 5); table 4.8's crash "
+     f"{_ev('4.8', 'crash')} times\n  (thesis 13), table 4.9's against the catcher at speed 1 "
+     f"{_ev('4.9', 'crash')} times (thesis 37)", "chapter4-5.json"),
+    ("docs/reproduction.md", f"reach {_ev('4.7', 'goal')} goals\n  of 1,000 in 100 steps (thesis "
+     f"962) and time out {_ev('4.7', 'timeout')} times (thesis 23)", "chapter4-5.json"),
+    ("docs/reproduction.md", f"reach {_pol(6)}, {_pol(12)} and {_pol(18)} goals",
+     "chapter4-5.json"),
 ]  # fmt: skip
 
 
@@ -230,7 +246,7 @@ def test_claims_pick_what_they_name():
 
 def test_the_results_script_renders_every_table_it_names():
     mod = _script()
-    assert set(mod.TABLES) == {"grid", "after-updates", "evaluations", "costs"}
+    assert set(mod.TABLES) == {"grid", "after-updates", "evaluations", "damaged-policy", "costs"}
 
 
 def test_collect_makes_the_sets_named_and_keeps_the_others(monkeypatch):
@@ -254,3 +270,49 @@ def test_collect_makes_the_sets_named_and_keeps_the_others(monkeypatch):
         mod.collect("s.db", [], only=["table4.2"], into=both)
     with pytest.raises(SystemExit, match="table9.9"):
         mod.collect("s.db", [], only=["table9.9"])
+
+
+def test_a_partial_summary_names_the_sets_it_lacks():
+    """A summary made set by set renders what it has and names every set it lacks with its
+    robots per cell (never a table that looks complete)."""
+    mod = _script()
+    group = {"group": "modified", "successful_per_seed": [1, 2], "successful": {"mean": 1.5},
+             "successful_interval": {"pi95": [0.0, 4.0], "thesis_inside": True},
+             "thesis": {"successful": 28}}  # fmt: skip
+    res = {"sets": {"table4.2": {"runs": 10, "summary": {"groups": [group]}}}}
+    grid = mod.grid_table(res)
+    assert "| table4.2 | modified | 10 | 1, 2 | 1.5 | [0.0, 4.0] | 28 | in | – |" in grid
+    tail = grid.splitlines()[-1]
+    assert tail.startswith("Not yet in the summary: table4.1 (3 robots per cell), table4.3")
+    assert "table4.2" not in tail and "table5.1 (10 robots per cell)" in tail
+    assert mod.after_updates_table(res) == "Not yet in the summary: fig4.4 (10 robots per cell)."
+    evals = mod.evaluation_table(res).splitlines()
+    assert len(evals) == 4 and evals[-1].endswith(
+        "table4.8 (3 robots per cell), table4.9 (3 robots per cell)."
+    )
+
+
+def test_the_chapter_4_5_tables_are_the_summarys():
+    """docs/reproduction.md holds every block ``results.py tables`` makes from the committed
+    chapter 4-5 summary, character for character, between its markers."""
+    mod = _script()
+    res = _load("chapter4-5.json")
+    page = _page("docs/reproduction.md")
+    for name, fn in mod.TABLES.items():
+        block = f"<!-- results:{name} -->\n{fn(res)}\n<!-- /results -->"
+        assert block in page, f"docs/reproduction.md lacks the {name} block of the summary"
+    assert res["readings"] == "--crash rays --crash-radius 0.5 --angle-coding unclamped"
+
+
+def test_chapter_4_5_claims_pick_what_they_name():
+    """Row 0 of an evaluation is 100 steps greedy (table 4.9's: the catcher at speed 1);
+    fig. 4.10's policy rows 6, 12, 18 are the damaged robots 0-2 over every state."""
+    sets = _load("chapter4-5.json")["sets"]
+    for t in ("table4.6", "table4.7"):
+        row = sets[t]["summary"]["rows"][0]
+        assert (row["max_steps"], row["T"]) == (100, 0.0)
+    assert sets["table4.9"]["summary"]["rows"][0]["target_speed"] == 1.0
+    pol = sets["fig4.10"]["summary"]["policy_by_angle"]
+    picked = [(pol[k]["controller"], pol[k]["robot"], pol[k]["readings"], pol[k]["goal_side"])
+              for k in (6, 12, 18)]  # fmt: skip
+    assert picked == [("damaged", r, "all", "any") for r in range(3)]

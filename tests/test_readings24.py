@@ -26,8 +26,9 @@ FORWARD, LEFT_GO, RIGHT_STAY = 1, 0, 5  # straight on; turn +15 then move; turn 
 
 
 def _room(rects=(), goal=(2.0, 38.0), **world):
-    """A 40 x 40 room with axis-aligned rectangles ``(x0, y0, x1, y1)`` as obstacles."""
-    w = R.RobotWorld(n_obstacles=0, **world).arrays()
+    """A 40 x 40 room with axis-aligned rectangles ``(x0, y0, x1, y1)`` as obstacles; the
+    crash radius A.2's 1 unit unless given (the distances below are placed for it)."""
+    w = R.RobotWorld(n_obstacles=0, **{"crash_radius": 1.0, **world}).arrays()
     meta, segs = w.meta, w.segs
     meta[R.M_GOAL_X], meta[R.M_GOAL_Y] = goal
     ns = 0

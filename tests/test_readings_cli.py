@@ -25,21 +25,32 @@ CH4 = CHAPTERS["chapter4"]
 def test_defaults_and_legacy_readings_in_the_world():
     spec = chapter4.get_experiment("table4.6").runs[0]
     base = chapter4.run_config_for(spec, trials=60, seed=1)
+    # issue 24's winner: rays at radius 0.5 with the unclamped coding
     assert base["world"]["crash"] == chapter4.CRASH_DEFAULT == "rays"
-    assert base["world"]["angle_coding"] == chapter4.ANGLE_DEFAULT == "literal"
-    same = chapter4.run_config_for(spec, trials=60, seed=1, crash="rays", crash_radius=1.0,
-                                   angle_coding="literal")  # fmt: skip
+    assert base["world"]["crash_radius"] == chapter4.CRASH_RADIUS_DEFAULT == 0.5
+    assert chapter4.ANGLE_DEFAULT == "unclamped"
+    same = chapter4.run_config_for(spec, trials=60, seed=1, crash="rays", crash_radius=0.5,
+                                   angle_coding="unclamped")  # fmt: skip
     assert config_key(base) == config_key(same)
-    assert "crash_radius" not in base["world"]
-    # the legacy coding is left out of the world, so the runs stored before issue 12 keep
-    # their keys; the world loads it back as clamped
-    legacy = chapter4.run_config_for(spec, trials=60, seed=1, angle_coding="clamped")
-    assert "angle_coding" not in legacy["world"] and config_key(legacy) != config_key(base)
+    # the normal sensor's unclamped inputs are clamped's: stored as clamped (left out)
+    assert "angle_coding" not in base["world"]
+    # the legacy radius is left out of the world, so the runs stored before issue 24 keep
+    # their keys; the world loads it back as 1
+    legacy_r = chapter4.run_config_for(spec, trials=60, seed=1, crash_radius=1.0)
+    assert "crash_radius" not in legacy_r["world"]
+    assert config_key(legacy_r) != config_key(base)
     from sarsalab.envs.robot import RobotWorld
 
+    assert RobotWorld.from_dict(legacy_r["world"]).crash_radius == 1.0
+    assert RobotWorld.from_dict(base["world"]).crash_radius == 0.5
+    # the legacy coding is left out of the world, so the runs stored before issue 12 keep
+    # their keys; the world loads it back as clamped
+    lit = chapter4.run_config_for(spec, trials=60, seed=1, angle_coding="literal")
+    assert lit["world"]["angle_coding"] == "literal" and config_key(lit) != config_key(base)
+    legacy = chapter4.run_config_for(spec, trials=60, seed=1, angle_coding="clamped")
+    assert "angle_coding" not in legacy["world"] and config_key(legacy) == config_key(base)
     assert RobotWorld.from_dict(legacy["world"]).angle_coding == "clamped"
-    assert RobotWorld.from_dict(base["world"]).angle_coding == "literal"
-    assert RobotWorld().angle_coding == "literal"
+    assert RobotWorld().angle_coding == "unclamped" and RobotWorld().crash_radius == 0.5
     other = chapter4.run_config_for(spec, trials=60, seed=1, crash="swept", crash_radius=0.5,
                                     angle_coding="branch")  # fmt: skip
     assert other["world"]["crash"] == "swept" and other["world"]["crash_radius"] == 0.5
@@ -56,7 +67,7 @@ def test_defaults_and_legacy_readings_in_the_world():
             spec5, trials=60, seed=1, crash="rays", angle_coding="literal"
         )
         assert cfg["world"]["crash"] == "rays" and cfg["world"]["angle_coding"] == "literal"
-        assert "crash_radius" not in cfg["world"]
+        assert cfg["world"]["crash_radius"] == chapter4.CRASH_RADIUS_DEFAULT
 
 
 def test_readings_are_validated_naming_the_field():
@@ -72,42 +83,43 @@ def test_readings_are_validated_naming_the_field():
 
 
 def test_scale_lists_readings_only_when_not_the_default():
-    quick = {"runs": 1, "trials": 3000, "crash": "rays", "angle_coding": "literal"}
+    quick = {"runs": 1, "trials": 3000, "crash": "rays", "crash_radius": 0.5,
+             "angle_coding": "unclamped"}  # fmt: skip
     assert CH4.scale("quick") == quick
-    assert CH4.scale("quick", crash_radius=1.0, angle_coding="literal") == quick
-    legacy = CH4.scale("quick", crash="forward", angle_coding="clamped")
+    assert CH4.scale("quick", crash_radius=0.5, angle_coding="unclamped") == quick
+    legacy = CH4.scale("quick", crash="forward", crash_radius=1.0, angle_coding="clamped")
     assert legacy == {"runs": 1, "trials": 3000, "crash": "forward"}
     # the command that selects a set names every reading that is not today's default,
     # the legacy coding a set leaves out included
     assert set_options(CH4, {**quick, "seed": 0}) == "--scale quick"
     assert set_options(CH4, {**legacy, "seed": 0}) == (
-        "--scale quick --crash forward --angle-coding clamped"
+        "--scale quick --crash forward --crash-radius 1 --angle-coding clamped"
     )
     assert set_scale(CH4, {**legacy, "seed": 0}) == legacy
-    s = CH4.scale("quick", crash="obstacles", crash_radius=0.75, angle_coding="unclamped")
+    s = CH4.scale("quick", crash="obstacles", crash_radius=0.75, angle_coding="branch")
     assert s == {"runs": 1, "trials": 3000, "crash": "obstacles", "crash_radius": 0.75,
-                 "angle_coding": "unclamped"}  # fmt: skip
+                 "angle_coding": "branch"}  # fmt: skip
     assert set_scale(CH4, {**s, "seed": 0}) == s
     assert set_scale(CH4, {**CH4.scale("quick"), "seed": 0}) == CH4.scale("quick")
     assert set_scale(CH4, {**CH4.scale("quick"), "seed": 0, "bogus": 1}) is None
     cmd = set_options(CH4, {**s, "seed": 2})
-    assert cmd == ("--scale quick --crash obstacles --crash-radius 0.75 --angle-coding unclamped"
+    assert cmd == ("--scale quick --crash obstacles --crash-radius 0.75 --angle-coding branch"
                    " --seed 2")  # fmt: skip
 
 
 def test_sweeps_with_other_readings_are_sets_of_their_own(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     store = str(tmp_path / "r.db")
-    readings = ["--crash", "swept", "--crash-radius", "0.5"]
+    readings = ["--crash", "swept", "--crash-radius", "0.75"]
     assert main(["run", "table4.6", "--trials", "40", *readings, "--store", store, *FAST,
                  "--json"]) == 0  # fmt: skip
     out = json.loads(capsys.readouterr().out)
-    assert out["crash"] == "swept" and out["crash_radius"] == 0.5
-    assert out["next"].endswith(f"--trials 40 --crash swept --crash-radius 0.5 --store {store}")
+    assert out["crash"] == "swept" and out["crash_radius"] == 0.75
+    assert out["next"].endswith(f"--trials 40 --crash swept --crash-radius 0.75 --store {store}")
     assert main(["report", "table4.6", "--store", store]) == 0
     first = capsys.readouterr().out.splitlines()[0]
     assert first.endswith(
-        "--scale quick --trials 40 --crash swept --crash-radius 0.5; reporting it"
+        "--scale quick --trials 40 --crash swept --crash-radius 0.75; reporting it"
     )
     assert main(["run", "table4.6", "--trials", "40", "--store", store, *FAST, "--json"]) == 0
     capsys.readouterr()

@@ -64,14 +64,18 @@ def test_readings_on_a_store_without_them_name_the_commands(tmp_path, capsys, mo
     res = json.loads(capsys.readouterr().out)
     assert [r["reading"] for r in res["readings"]] == [r.name for r in CRASH_READINGS]
     assert res["best"] is None and all(r["score"] is None for r in res["readings"])
+    # radius 0.5 is the default (issue 24), so only the other radii's commands name theirs
     swept = next(r for r in res["readings"] if r["reading"] == "swept r=0.5")
     assert swept["missing"] == [
-        f"sarsalab run table4.2 --scale paper --runs 3 --crash swept --crash-radius 0.5 "
-        f"--store {store}"
+        f"sarsalab run table4.2 --scale paper --runs 3 --crash swept --store {store}"
+    ]
+    rays = next(r for r in res["readings"] if r["reading"] == "rays")
+    assert rays["missing"] == [
+        f"sarsalab run table4.2 --scale paper --runs 3 --crash-radius 1 --store {store}"
     ]
     assert main(["readings", "angle", "--runs", "3", "--store", str(store)]) == 0
     text = capsys.readouterr().out
-    # literal is the default coding, so only the others' commands name theirs
+    # unclamped is the default coding, so only the others' commands name theirs
     assert "sarsalab run table4.4" in text and "--angle-coding clamped" in text
     assert "clamped (rays)" in text and "literal (rays)" in text  # one row per coding
     assert main(["readings", "crash", "--crash", "rays", "--store", str(store)]) == 2

@@ -418,10 +418,11 @@ def test_play_runs_and_pauses(browser_page, robot_page):
     page = browser_page
     log = browser.open_page(page, robot_page)
     data = page_data(robot_page)
-    # the longest run, at 10 steps a second: still playing when paused
-    _, room, start = max((run["steps"], i, j) for i, r in enumerate(data["rooms"])
-                         for j, run in enumerate(r["runs"]))  # fmt: skip
-    assert data["rooms"][room]["runs"][start]["steps"] >= 30
+    # the longest run, at 10 steps a second: still playing when paused (2 s or more of play
+    # left after frame 2, so a slow click still pauses it before its end)
+    steps, room, start = max((run["steps"], i, j) for i, r in enumerate(data["rooms"])
+                             for j, run in enumerate(r["runs"]))  # fmt: skip
+    assert steps >= 20
     page.select_option("#room", str(room))
     page.select_option("#start", str(start))
     page.select_option("#speed", "10")
@@ -431,7 +432,7 @@ def test_play_runs_and_pauses(browser_page, robot_page):
     page.click("#play")
     st = _state(page)
     assert not st["playing"] and page.locator("#play").inner_text() == "play"
-    assert 2 <= st["frame"] < 30
+    assert 2 <= st["frame"] < steps
     page.wait_for_timeout(300)
     assert _state(page) == st  # paused
     pose = data["rooms"][room]["runs"][start]["poses"][st["frame"]]

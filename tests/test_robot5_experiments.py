@@ -108,7 +108,9 @@ def test_chapter4_hashes_unchanged():
     """Chapter 4's keys (pinned in tests/test_robot_tasks.py) are untouched by chapter 5."""
     spec = ex4.get_experiment("table4.2").runs[0]
     assert config_key(
-        ex4.run_config_for(spec, trials=30000, seed=0, crash="forward", angle_coding="clamped")
+        ex4.run_config_for(
+            spec, trials=30000, seed=0, crash="forward", crash_radius=1.0, angle_coding="clamped"
+        )
     ) == ("ce97b35095cb3088dafb8ae252b4fea9f8a6713e73cb221305b6f695b41c03c5")
 
 

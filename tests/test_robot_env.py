@@ -39,8 +39,9 @@ def _room(world: R.RobotWorld, seed: int, stream: int = R.ROOMS):
 
 
 def _hand_room(size=40.0, goal=(35.0, 35.0), polys=(), circles=(), crash="forward"):
-    """Room arrays written directly (not through the file loader)."""
-    world = R.RobotWorld(crash=crash, size=size, n_obstacles=0)
+    """Room arrays written directly (not through the file loader); the crash radius A.2's
+    1 unit, the distances of the tests being placed for it."""
+    world = R.RobotWorld(crash=crash, size=size, n_obstacles=0, crash_radius=1.0)
     wp = world.params_array()
     meta, segs, circs, bounds = R.new_room_arrays()
     meta[R.M_GOAL_X], meta[R.M_GOAL_Y] = goal

@@ -298,3 +298,18 @@ def test_the_default_crash_test_is_named_once_per_layer():
     del old["crash"]
     assert R.RobotWorld.from_dict(old).crash == CRASH_LEGACY != CRASH_DEFAULT
     assert R.RobotWorld.from_dict({"crash": "swept"}).crash == "swept"
+    # the same for the radius and the coding (issue 24's winner is neither legacy value)
+    from sarsalab.envs.robot.layout import (
+        ANGLE_DEFAULT,
+        ANGLE_LEGACY,
+        CRASH_RADIUS_DEFAULT,
+        CRASH_RADIUS_LEGACY,
+    )
+
+    assert chapter4.READINGS["crash_radius"] == CRASH_RADIUS_DEFAULT == R.RobotWorld().crash_radius
+    assert chapter4.READINGS["angle_coding"] == ANGLE_DEFAULT == R.RobotWorld().angle_coding
+    assert chapter4.LEGACY["crash_radius"] == CRASH_RADIUS_LEGACY != CRASH_RADIUS_DEFAULT
+    assert chapter4.LEGACY["angle_coding"] == ANGLE_LEGACY != ANGLE_DEFAULT
+    del old["crash_radius"], old["angle_coding"]
+    back = R.RobotWorld.from_dict(old)
+    assert (back.crash_radius, back.angle_coding) == (CRASH_RADIUS_LEGACY, ANGLE_LEGACY)

@@ -31,7 +31,7 @@ CHAPTER4_MOVE_SHA = "432b8bea2ecdc8e534cef85e148b915baf2b218f567106102fdf66494e9
 
 def _rooms(kind: str, crash: str, n: int, seed: int = 7, **kw):
     """``n`` generated rooms of one kind: (wp, meta, segs, circs, bounds) each (copies)."""
-    world = R.RobotWorld(kind=kind, crash=crash, **kw)
+    world = R.RobotWorld(kind=kind, crash=crash, **{"crash_radius": 1.0, **kw})
     wp = world.params_array()
     meta, segs, circs, bounds = world.new_room()
     pose = np.zeros(3)
@@ -57,7 +57,7 @@ def _move_fingerprint(n_rooms=40, n_poses=60) -> tuple[str, np.ndarray]:
     rs = np.random.default_rng(12345)
     for crash in ("forward", "proximity"):
         for kind in ("training", "circles"):
-            world = R.RobotWorld(kind=kind, crash=crash, jump=True)
+            world = R.RobotWorld(kind=kind, crash=crash, jump=True, crash_radius=1.0)
             wp = world.params_array()
             meta, segs, circs, bounds = world.new_room()
             pose = np.zeros(3)
@@ -279,7 +279,7 @@ def test_chapter4_run_hashes_unchanged():
     spec = E.get_experiment("table4.2").runs[0]
     assert "task" not in E.run_config_for(spec, trials=30000, seed=0)["world"]
     # the readings of the runs stored before issue 12 (their keys must not move)
-    keys = [config_key(E.run_config_for(spec, trials=30000, seed=0, crash=c,
+    keys = [config_key(E.run_config_for(spec, trials=30000, seed=0, crash=c, crash_radius=1.0,
                                         angle_coding="clamped"))
             for c in ("forward", "proximity")]  # fmt: skip
     assert keys == [

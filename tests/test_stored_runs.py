@@ -47,14 +47,17 @@ def test_old_store_reports_the_same_numbers(eid, old_store, tmp_path):
     got = _without_files(json.loads(out.getvalue()))
     want = json.loads((DATA / f"{eid}.json").read_text())
     # since issue 12 made `rays` the default crash test and `literal` the default angle
-    # coding, the options that select a set of `forward`, clamped runs name both; the runs
-    # and every number are the same
+    # coding, and issue 24 the radius 0.5 and `unclamped`, the options that select a set of
+    # `forward`, radius 1, clamped runs name all three; the runs and every number are the same
     sel_got, sel_want = got.get("selected") or {}, want.get("selected") or {}
     if sel_want.get("crash") == "forward":
-        assert sel_got["options"] == sel_want["options"] + " --crash forward --angle-coding clamped"
+        assert sel_got["options"] == (
+            sel_want["options"] + " --crash forward --crash-radius 1 --angle-coding clamped"
+        )
         sel_got["options"] = sel_want["options"]
-        # and the summary's scale names the coding, no longer the default
+        # and the summary's scale names the coding and the radius, no longer the defaults
         assert got["scale"].pop("angle_coding") == "clamped"
+        assert got["scale"].pop("crash_radius") == 1.0
     # issue 23: an evaluation's mean payoff is now the exact mean rounded once, not NumPy's
     # pairwise float sum, so it may move by one unit in the last place; nothing else may
     # issue 24: fig. 4.10's report adds the controllers' policy by goal angle, a new table

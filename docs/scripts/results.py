@@ -35,7 +35,7 @@ from pathlib import Path
 SETS = {
     "table4.1": 3, "table4.2": 10, "fig4.4": 10, "table4.3": 3, "table4.4": 10,
     "table4.5": 10, "table4.6": 3, "table4.7": 3, "table4.8": 3, "table4.9": 3,
-    "fig5.4": 3, "table5.1": 10,
+    "fig4.10": 3, "fig5.4": 3, "table5.1": 10,
 }  # fmt: skip
 GRIDS = ("table4.1", "table4.2", "table4.3", "table4.4", "table4.5", "table5.1")
 EVALUATIONS = ("table4.6", "table4.7", "table4.8", "table4.9")
@@ -139,6 +139,19 @@ def _inside(iv: dict | None) -> str:
     return "in" if iv["thesis_inside"] else "**out**"
 
 
+def _not_yet(results: dict, names) -> str:
+    """The line under a table that names the sets it lacks (a summary is made set by set,
+    possibly on several machines: what is not in it yet is said, not left out silently)."""
+    missing = [e for e in names if e not in results["sets"]]
+    if not missing:
+        return ""
+    return (
+        "\n\nNot yet in the summary: "
+        + ", ".join(f"{e} ({SETS[e]} robots per cell)" for e in missing)
+        + "."
+    )
+
+
 def grid_table(results: dict) -> str:
     """Every count of successful robots with its intervals beside the thesis's."""
     lines = [
@@ -146,7 +159,7 @@ def grid_table(results: dict) -> str:
         "| thesis | | updates, trial length (successful) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for eid in GRIDS:
+    for eid in (e for e in GRIDS if e in results["sets"]):
         s = results["sets"][eid]
         for g in s["summary"]["groups"]:
             iv = g.get("successful_interval")
@@ -158,10 +171,12 @@ def grid_table(results: dict) -> str:
                 f"| {eid} | {g['group']} | {s['runs']} | {per} | {g['successful']['mean']:.1f} "
                 f"| {_iv(iv, 'pi95')} | {'–' if th is None else th} | {_inside(iv)} | {extra} |"
             )
-    return "\n".join(lines)
+    return "\n".join(lines) + _not_yet(results, GRIDS)
 
 
 def after_updates_table(results: dict) -> str:
+    if "fig4.4" not in results["sets"]:
+        return _not_yet(results, ["fig4.4"]).strip()
     s = results["sets"]["fig4.4"]
     lines = [
         "| fig. 4.4 | robots over 0.95 after 1 M updates, per seed | mean | 95 % for one robot "
@@ -183,7 +198,7 @@ def evaluation_table(results: dict) -> str:
         "| table | setting | goal: mean [95 % for one robot] / thesis | crash | time-out |",
         "|---|---|---|---|---|",
     ]
-    for eid in EVALUATIONS:
+    for eid in (e for e in EVALUATIONS if e in results["sets"]):
         for r in results["sets"][eid]["summary"]["rows"]:
             if r["target_speed"] is not None:
                 setting = f"catcher speed {r['target_speed']:g}"
@@ -201,22 +216,45 @@ def evaluation_table(results: dict) -> str:
                 cells.append(f"{r[n]['mean']:.1f} {_iv(iv, 'pi95')} / "
                              f"{'–' if t is None else t}{mark}")  # fmt: skip
             lines.append(f"| {eid} | {setting} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return "\n".join(lines) + _not_yet(results, EVALUATIONS)
 
 
 def cost_table(results: dict) -> str:
     lines = ["| set | robots per cell | distinct runs | core-seconds | longest run (s) |",
              "|---|---|---|---|---|"]  # fmt: skip
-    for eid, s in results["sets"].items():
+    for eid in (e for e in SETS if e in results["sets"]):
+        s = results["sets"][eid]
         c = s["cost"]
         lines.append(f"| {eid} | {s['runs']} | {c['runs']:,} | {c['core_seconds']:,.0f} | "
                      f"{c['longest']:.1f} |")  # fmt: skip
     return "\n".join(lines)
 
 
+def policy_table(results: dict) -> str:
+    """What fig. 4.10's robots (the eta 2, lambda 0.25 cell's, normal and damaged sensor, one
+    per seed) do in the states of their greedy runs when the goal is on their right (psi* in
+    (180, 360) degrees), split for the damaged sensor by its reading (``psi < 0``: the
+    ambiguous readings, where psi* = psi + 2 pi is coded as psi): the shares of the turns
+    and of the actions that stay on the spot, and the goals of the 1,000 greedy runs."""
+    if "fig4.10" not in results["sets"]:
+        return _not_yet(results, ["fig4.10"]).strip()
+    words = {"all": "every reading", "reading_nonneg": "ψ ≥ 0", "reading_neg": "ψ < 0"}
+    lines = ["| sensor | robot (seed) | goal on the right, reading | states | turn left | "
+             "straight | turn right | stay on the spot | greedy goals of 1,000 |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in results["sets"]["fig4.10"]["summary"]["policy_by_angle"]:
+        if r["goal_side"] != "right" or (r["damaged"] and r["readings"] == "all"):
+            continue
+        pct = [f"{100 * r[k]:.1f} %" for k in ("left", "straight", "right", "stay")]
+        lines.append(f"| {r['controller']} | {r['robot']} | {words[r['readings']]} | "
+                     f"{r['samples']:,} | " + " | ".join(pct) + f" | {r['goal']} |")  # fmt: skip
+    return "\n".join(lines)
+
+
 #: the blocks of docs/reproduction.md made from the file, by name
 TABLES = {"grid": grid_table, "after-updates": after_updates_table,
-          "evaluations": evaluation_table, "costs": cost_table}  # fmt: skip
+          "evaluations": evaluation_table, "damaged-policy": policy_table,
+          "costs": cost_table}  # fmt: skip
 
 
 def tables(results: dict) -> str:

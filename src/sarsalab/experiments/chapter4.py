@@ -42,6 +42,7 @@ __all__ = [
     "ANGLE_DEFAULT",
     "CONTOUR_LEVELS",
     "CRASH_DEFAULT",
+    "CRASH_RADIUS_DEFAULT",
     "CRASH_MODES",
     "ETAS",
     "EXPERIMENTS",
@@ -83,7 +84,9 @@ CRASH_DEFAULT = "rays"
 #: the goal angle's codings (:data:`sarsalab.envs.robot.ANGLE_CODINGS`)
 ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
 #: the default angle coding (:data:`sarsalab.envs.robot.layout.ANGLE_DEFAULT`)
-ANGLE_DEFAULT = "literal"
+ANGLE_DEFAULT = "unclamped"
+#: the default crash radius (:data:`sarsalab.envs.robot.layout.CRASH_RADIUS_DEFAULT`)
+CRASH_RADIUS_DEFAULT = 0.5
 #: the codings that give the normal sensor exactly clamped's inputs
 SAME_AS_CLAMPED_WHEN_NORMAL = ("branch", "unclamped")
 #: the turn orders, obstacle-centre ranges and gradient timings (issue 24;
@@ -96,7 +99,8 @@ GRADIENT_TIMINGS = ("before", "after")
 #: defaults: the crash test and its radius, the goal angle's coding, the order of turn and
 #: move, the range sensors' coding range r, the obstacle centres' range (the world's) and
 #: when the uncorrected on-line update takes its gradient (the learner's)
-READINGS = {"crash": CRASH_DEFAULT, "crash_radius": 1.0, "angle_coding": ANGLE_DEFAULT,
+READINGS = {"crash": CRASH_DEFAULT, "crash_radius": CRASH_RADIUS_DEFAULT,
+            "angle_coding": ANGLE_DEFAULT,
             "turn_order": "turn-first", "range_r": 8.0, "centres": "inside",
             "gradient": "before"}  # fmt: skip
 #: the values at which a run's configuration leaves a reading out: the only ones there

@@ -98,13 +98,15 @@ readings (``W_CODING``):
 * ``branch``: ``u_left = pi - psi`` for every ``psi <= pi``, negative values included (so a
   damaged ``psi < 0`` gives ``u_left > pi``: "very similar" to facing the goal, not the
   same); ``u_right`` as clamped.  The normal sensor's inputs are those of ``clamped``;
-* ``unclamped``: both halves unclamped outside ``[0, 2 pi)``: ``u_left`` as branch and
+* ``unclamped`` (the default, ``ANGLE_DEFAULT``, since issue 24's scored final of
+  docs/readings.md): both halves unclamped outside ``[0, 2 pi)``: ``u_left`` as branch and
   ``u_right = psi - pi`` also for ``psi < 0`` (there ``u_right < -pi``: the right half
   fully on).  The normal sensor's inputs are those of ``clamped``;
-* ``literal`` (default, ``ANGLE_DEFAULT``: the lowest score of the four in the scored
-  experiment of docs/reproduction.md): ``u_left = pi - psi`` and ``u_right = psi - pi``
-  whatever ``psi``, for both sensors: facing the goal from its left (``psi`` just above 0)
-  switches the right half on, from its right (``psi`` just below 2 pi) the left half.
+* ``literal`` (issue 12's default, no longer a candidate: it contradicts A.2's sentence
+  that facing the goal switches every angle input off): ``u_left = pi - psi`` and
+  ``u_right = psi - pi`` whatever ``psi``, for both sensors: facing the goal from its left
+  (``psi`` just above 0) switches the right half on, from its right (``psi`` just below
+  2 pi) the left half.
 
 Dynamics (one step)
 -------------------
@@ -123,7 +125,8 @@ rule, drawn from the EVENTS stream), heading kept.
 3. Crash test, ``W_CRASH`` (A.2: "crashed if within 1 unit of an obstacle"; section 4.2: a
    trial runs "until an action results in a collision"; which test the thesis's simulator
    made is not said, so ``RobotWorld.crash`` names the readings), radius ``W_CRASH_R``
-   (``RobotWorld.crash_radius``, 1 by default):
+   (``RobotWorld.crash_radius``, ``CRASH_RADIUS_DEFAULT`` = 0.5 by default since issue 24's
+   scored final; 1, A.2's unit, for every run and file made before):
 
    * forward (NOTES.md's, the default before issue 12): a forward move crashes when the
      range straight ahead along the new heading is less than ``d + W_CRASH_R`` (1.9).
@@ -140,10 +143,11 @@ rule, drawn from the EVENTS stream), heading kept.
    * swept: as obstacles, for the whole move segment from the start to the end position
      (a move that passes an obstacle's corner within the radius crashes even if it ends
      clear of it); a jump or a turn on the spot is tested at its end position.
-   * rays: one of the five range rays at the end pose (position and new heading) reading
-     less than ``W_CRASH_R`` is a crash (so a turn on the spot towards a wall 0.9 ahead
-     crashes: the "wall beside the robot that has fallen behind its forward sensor arc"
-     of section 4.4.5).  The robot moves there.
+   * rays (the default, ``CRASH_DEFAULT``): one of the five range rays at the end pose
+     (position and new heading) reading less than ``W_CRASH_R`` is a crash (so, at radius
+     1, a turn on the spot towards a wall 0.9 ahead crashes: the "wall beside the robot
+     that has fallen behind its forward sensor arc" of section 4.4.5).  The robot moves
+     there.
    * moving-rays, moving-swept (issue 24): rays and swept for a step that moves forward;
      a turn or a stay on the spot (and a jump) never crashes.
 

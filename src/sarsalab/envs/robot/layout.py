@@ -46,9 +46,9 @@ CRASH_FORWARD, CRASH_PROXIMITY, CRASH_OBSTACLES, CRASH_SWEPT, CRASH_RAYS = 0, 1,
 CRASH_MOVING_RAYS, CRASH_MOVING_SWEPT = 5, 6
 #: the readings of "crashed if within 1 unit of an obstacle" (A.2; the package docstring)
 CRASH_MODES = ("forward", "proximity", "obstacles", "swept", "rays", "moving-rays", "moving-swept")
-#: the default crash test, chosen by the scored experiment of docs/readings.md (issue 12):
-#: of the nine readings run at table 4.2's scale, "rays" came closest to the thesis's
-#: tables 4.2, 4.6, 4.8 and 4.9 (docs/reproduction.md)
+#: the default crash test, chosen by the scored experiments of docs/readings.md: "rays"
+#: (issue 12, on tables 4.2, 4.6, 4.8 and 4.9), at radius :data:`CRASH_RADIUS_DEFAULT`
+#: (issue 24's final, every table of chapter 4 scored, the damaged sensor's included)
 CRASH_DEFAULT = "rays"
 #: the crash test of every run and file made before issue 12 (a world dict without a
 #: ``crash`` entry was made with it)
@@ -56,10 +56,11 @@ CRASH_LEGACY = "forward"
 ANGLE_CLAMPED, ANGLE_BRANCH, ANGLE_UNCLAMPED, ANGLE_LITERAL = 0, 1, 2, 3
 #: the readings of the goal angle's coding (A.2, section 4.4.1; the package docstring)
 ANGLE_CODINGS = ("clamped", "branch", "unclamped", "literal")
-#: the default angle coding, chosen by the scored experiment of docs/reproduction.md (issue
-#: 12 section 2): of the four codings run on tables 4.4 and 4.7, A.2's literal coding (for
-#: both sensors, the normal one too) came closest to the thesis
-ANGLE_DEFAULT = "literal"
+#: the default angle coding, chosen by issue 24's scored final (docs/readings.md): with
+#: ``rays`` at radius 0.5 it scored best of the nine candidates at one robot per cell and
+#: of the two finalists at three.  (Issue 12 had chosen ``literal``, which contradicts
+#: A.2's sentence that a robot facing its goal has every angle input off.)
+ANGLE_DEFAULT = "unclamped"
 #: the angle coding of every run and file made before issue 12 (NOTES.md's clamped halves;
 #: a world dict without an ``angle_coding`` entry was made with it)
 ANGLE_LEGACY = "clamped"
@@ -115,7 +116,14 @@ WP_LEN = 20
 
 D_MOVE = 0.9  # A.2.2
 GOAL_RADIUS = 1.0
+#: A.2's "within 1 unit of an obstacle": the radius a room file's starts must keep clear of
+#: (the widest reading, so a start is valid whatever the crash radius) and the radius of
+#: every run and file made before issue 24 (a world dict without ``crash_radius``)
 CRASH_RADIUS = 1.0
+CRASH_RADIUS_LEGACY = CRASH_RADIUS
+#: the default crash radius (issue 24's final, docs/readings.md): "rays" at 0.5 kept the
+#: damaged-sensor tables 4.4 and 4.5 within the thesis's noise, at 1 they were near zero
+CRASH_RADIUS_DEFAULT = 0.5
 MAX_TRIES = 10_000
 
 # --------------------------------------------------------------------------------------------

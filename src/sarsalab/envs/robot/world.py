@@ -18,7 +18,8 @@ from sarsalab.envs.robot.layout import (
     CRASH_DEFAULT,
     CRASH_LEGACY,
     CRASH_MODES,
-    CRASH_RADIUS,
+    CRASH_RADIUS_DEFAULT,
+    CRASH_RADIUS_LEGACY,
     D_MOVE,
     GOAL_RADIUS,
     KINDS,
@@ -109,12 +110,14 @@ class RobotWorld:
     explicitly), and older saved controllers without it load as ``"discrete"``.
 
     ``crash`` is the crash test (:data:`CRASH_MODES`: forward, proximity, obstacles,
-    swept, rays) and ``crash_radius`` its radius (A.2's 1 unit by default); ``damaged`` the
+    swept, rays, moving-rays, moving-swept) and ``crash_radius`` its radius (A.2's "within
+    1 unit"; :data:`CRASH_RADIUS_DEFAULT`, 0.5, by default); ``damaged`` the
     goal-angle sensor without the mod (section 4.4.1) and ``angle_coding`` how the angle
     feeds its six inputs (:data:`ANGLE_CODINGS`: clamped, branch, unclamped, literal); the
-    package docstring defines each; ``crash`` defaults to :data:`CRASH_DEFAULT` and
-    ``angle_coding`` to :data:`ANGLE_DEFAULT`, the readings that the scored experiments of
-    docs/readings.md and docs/reproduction.md chose.  Files and stored runs made
+    package docstring defines each; ``crash`` defaults to :data:`CRASH_DEFAULT`,
+    ``crash_radius`` to :data:`CRASH_RADIUS_DEFAULT` and ``angle_coding`` to
+    :data:`ANGLE_DEFAULT`, the readings that the scored experiments of docs/readings.md
+    chose (issues 12 and 24).  Files and stored runs made
     before these options existed load as they were made (:meth:`from_dict`).
 
     Issue 24's readings: ``turn_order`` (:data:`ORDERS`), whether an action turns before it
@@ -138,7 +141,7 @@ class RobotWorld:
     r_min: float | None = None
     n_obstacles: int | None = None
     task: str = "discrete"
-    crash_radius: float = CRASH_RADIUS
+    crash_radius: float = CRASH_RADIUS_DEFAULT
     angle_coding: str = ANGLE_DEFAULT
     turn_order: str = ORDER_DEFAULT
     range_r: float = RANGE_R
@@ -229,11 +232,14 @@ class RobotWorld:
     def from_dict(cls, d: dict) -> RobotWorld:
         """The world of a stored run's or a saved controller's world dict.  A dict without a
         ``crash`` entry was written before the crash test was an option, with
-        :data:`CRASH_LEGACY`, and one without ``angle_coding`` with :data:`ANGLE_LEGACY`
-        (neither today's default; stored runs leave the coding out exactly when it is the
-        legacy one); every other missing entry loads with its default, which is also the
-        value those files were made with."""
-        return cls(**{"crash": CRASH_LEGACY, "angle_coding": ANGLE_LEGACY, **d})
+        :data:`CRASH_LEGACY`, one without ``angle_coding`` with :data:`ANGLE_LEGACY` and
+        one without ``crash_radius`` with :data:`CRASH_RADIUS_LEGACY` (none of them
+        today's default; stored runs leave the coding and the radius out exactly when they
+        are the legacy ones); every other missing entry loads with its default, which is
+        also the value those files were made with."""
+        legacy = {"crash": CRASH_LEGACY, "angle_coding": ANGLE_LEGACY,
+                  "crash_radius": CRASH_RADIUS_LEGACY}  # fmt: skip
+        return cls(**{**legacy, **d})
 
     def to_dict(self) -> dict:
         """Every option, JSON-able; ``RobotWorld(**d)`` rebuilds the world."""
