@@ -6,7 +6,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from sarsalab.cli.common import emit
+from sarsalab.agents.agent import evaluate as evaluate_agent
+from sarsalab.cli.common import default_arg, emit
 from sarsalab.cli.saved import (
     controller_and_world,
     is_table,
@@ -15,7 +16,14 @@ from sarsalab.cli.saved import (
     saved_agent,
 )
 from sarsalab.experiments.chapter4 import ANGLE_DEFAULT
+from sarsalab.learners.connectionist import evaluate_robot
+from sarsalab.learners.tabular import evaluate_greedy
 from sarsalab.validation import ConfigError
+
+#: ``evaluate TABLE``'s greedy trials: as many as a robot controller's evaluation rooms
+#: (:func:`evaluate_robot`), ten times :func:`evaluate_greedy`'s quick look, so the mean
+#: trial length beside the optimal floor is good to about 1 %
+TABLE_TRIALS = default_arg(evaluate_robot, "n_rooms")
 
 
 def cmd_evaluate(args) -> int:
@@ -35,7 +43,7 @@ def cmd_evaluate(args) -> int:
         world,
         ctrl.weights,
         params,
-        n_rooms=1000 if args.rooms is None else args.rooms,
+        **({} if args.rooms is None else {"n_rooms": args.rooms}),
         max_steps=world.max_steps,
         temperature=args.temperature,
         seed=args.seed,
@@ -67,17 +75,18 @@ def _evaluate_table(args) -> int:
     floor, value iteration's expected trial length from the start line."""
     import numpy as np
 
-    from sarsalab.learners.tabular import evaluate_greedy
     from sarsalab.report import replay
     from sarsalab.solvers import optimal_expected_steps
 
     p = Path(args.file)
     refuse_robot_options(args, ("max_steps",), (), "`sarsalab evaluate TABLE` takes --track, "
                           "--episodes, --max-steps, --seed and --json")  # fmt: skip
-    trials = 1000 if args.episodes is None else args.episodes
+    trials = TABLE_TRIALS if args.episodes is None else args.episodes
     if trials < 1:
         raise ConfigError(f"--episodes must be at least 1, got {trials}")
-    max_steps = 1000 if args.max_steps is None else args.max_steps
+    max_steps = (
+        default_arg(evaluate_greedy, "max_steps") if args.max_steps is None else (args.max_steps)
+    )
     if max_steps < 1:
         raise ConfigError(f"--max-steps must be at least 1, got {max_steps}")
     track, q, params = replay.load_table(p, args.track)
@@ -182,7 +191,7 @@ def _evaluate_agent(args) -> int:
     from sarsalab.agents import SOLVED, evaluate
     from sarsalab.report.agents import describe_agent
 
-    episodes = 100 if args.episodes is None else args.episodes
+    episodes = default_arg(evaluate_agent, "episodes") if args.episodes is None else (args.episodes)
     if episodes < 1:
         raise ConfigError(f"--episodes must be at least 1, got {episodes}")
     agent, config, env = _agent_and_env(args.file)
@@ -234,11 +243,13 @@ def add_parser(sub) -> None:
         "beside the optimal floor",
     )
     robot = robot_view_options(p)
-    robot.add_argument("--rooms", type=int, default=None, help="rooms (trials), default 1000")
+    robot.add_argument("--rooms", type=int, default=None, help="rooms (trials) (default "
+                       f"{default_arg(evaluate_robot, 'n_rooms'):,})")  # fmt: skip
     p.add_argument(
         "--episodes", type=int, default=None,
-        help="agent files: greedy episodes, no learning (default 100); race-track tables: "
-        "greedy trials (default 1000)",
+        help="agent files: greedy episodes, no learning (default "
+        f"{default_arg(evaluate_agent, 'episodes')}); race-track tables: greedy trials "
+        f"(default {TABLE_TRIALS:,})",
     )  # fmt: skip
     p.add_argument(
         "--track", default=None,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sarsalab.cli.common import emit
+from sarsalab.cli.common import default_arg, emit
 from sarsalab.cli.saved import (
     controller_and_world,
     describe_learner,
@@ -14,7 +14,11 @@ from sarsalab.cli.saved import (
     robot_view_options,
     saved_agent,
 )
+from sarsalab.report.replay import robot_replay
 from sarsalab.validation import ConfigError
+
+#: the picture's and the replay's start poses and the replay's rooms: the replay's own
+STARTS, ROOMS = default_arg(robot_replay, "starts"), default_arg(robot_replay, "rooms")
 
 
 def cmd_show(args) -> int:
@@ -42,7 +46,7 @@ def cmd_show(args) -> int:
         raise ConfigError("--rooms applies to --html (the picture of --out draws one room, "
                           "the one of --seed)")  # fmt: skip
     if args.starts is None:
-        args.starts = 4
+        args.starts = STARTS
     ctrl, params, _, trajectories, extra, world = controller_and_world(args)
     out = {"controller": ctrl.path, "picture": None, "replay": None, "starts": args.starts}
     if args.out is not None:
@@ -64,7 +68,7 @@ def cmd_show(args) -> int:
         )
         out["picture"] = str(save_figure(trajectory_figure(paths, title=title), args.out))
     if args.html is not None:
-        n_rooms = args.rooms if args.rooms is not None else 1 if world.kind == "file" else 3
+        n_rooms = args.rooms if args.rooms is not None else 1 if world.kind == "file" else ROOMS
         data = replay.robot_replay(
             world, ctrl.weights, params, trajectories, seed=args.seed, rooms=n_rooms,
             starts=args.starts, temperature=args.temperature,
@@ -227,12 +231,13 @@ def add_parser(sub) -> None:
     robot = robot_view_options(p)
     robot.add_argument(
         "--starts", type=int, default=None,
-        help="start poses to draw (default 4); a race-track table: start cells (default all)",
+        help=f"start poses to draw (default {STARTS}); a race-track table: start cells "
+        "(default all)",
     )  # fmt: skip
     robot.add_argument(
         "--rooms", type=int, default=None,
-        help="--html: rooms to replay, of seeds --seed, --seed + 1, ... (default 3; 1 with "
-        "--room-file)",
+        help="--html: rooms to replay, of seeds --seed, --seed + 1, ... (default "
+        f"{ROOMS}; 1 with --room-file)",
     )  # fmt: skip
     p.add_argument(
         "--out", default=None,
