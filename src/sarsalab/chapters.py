@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from types import ModuleType
 
 from sarsalab.experiments import chapter2, chapter4, chapter5, gymclassic, sb3, suttonbarto
-from sarsalab.experiments.chapter4 import LEGACY, OPTIONAL, READINGS
+from sarsalab.experiments.readings import LEGACY, OPTIONAL, READINGS
 from sarsalab.experiments.scales import scale_options
 from sarsalab.experiments.store import ResultStore, config_key
 from sarsalab.report import chapter2 as report2
@@ -133,7 +133,7 @@ class Chapter:
         **readings,
     ) -> dict:
         """The scale dict of the named scale (None: paper) with the options given (the
-        robot's readings as keywords of :data:`sarsalab.experiments.chapter4.READINGS`, None
+        robot's readings as keywords of :data:`sarsalab.experiments.readings.READINGS`, None
         for the default), validated; an option of another chapter (``--trials`` for the race
         track, ``--epochs`` or ``--crash`` ... for the robot) is refused with a ConfigError
         saying which option this chapter takes.  The robot's readings other than ``crash``
@@ -175,7 +175,7 @@ class Chapter:
     def full_scale(self, scale: dict) -> dict:
         """``scale`` with every reading it leaves out at its legacy value: a scale dict, like
         a run's world, lists the optional readings only when they are not the legacy ones
-        (:data:`sarsalab.experiments.chapter4.LEGACY`), which need not be today's defaults."""
+        (:data:`sarsalab.experiments.readings.LEGACY`), which need not be today's defaults."""
         if not self.crash:
             return dict(scale)
         return {**{k: LEGACY[k] for k in OPTIONAL}, **scale}

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from sarsalab.cli.common import default_arg, emit
-from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES
+from sarsalab.experiments.readings import CRASH_DEFAULT, CRASH_MODES
 from sarsalab.validation import ConfigError
 
 #: each target's bench function and the options it takes -> its keyword

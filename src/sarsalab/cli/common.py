@@ -8,7 +8,7 @@ import json
 import os
 import sys
 
-from sarsalab.experiments.chapter4 import READINGS
+from sarsalab.experiments.readings import READINGS
 from sarsalab.experiments.scales import store_option
 from sarsalab.experiments.store import DEFAULT_STORE
 
@@ -113,11 +113,11 @@ def add_scale(p: argparse.ArgumentParser) -> None:
 def add_readings(p, prefix: str, default: str | None = None, *, learner: bool = True) -> None:
     """One option per reading of the robot that the thesis leaves open (``--crash``,
     ``--crash-radius``, ``--angle-coding``, ``--turn-order``, ``--range-r``, ``--centres``,
-    ``--gradient``), made from :data:`sarsalab.experiments.chapter4.READING_OPTIONS` with
+    ``--gradient``), made from :data:`sarsalab.experiments.readings.READING_OPTIONS` with
     each default read from ``READINGS`` (``default`` names it instead, for a command whose
     default is the controller's own); ``learner`` False leaves out the learner's readings
     (src/sarsalab/envs/robot/__init__.py defines the world's)."""
-    from sarsalab.experiments.chapter4 import LEARNER_READINGS, READING_OPTIONS, READINGS
+    from sarsalab.experiments.readings import LEARNER_READINGS, READING_OPTIONS, READINGS
 
     for name, (what, values) in READING_OPTIONS.items():
         if not learner and name in LEARNER_READINGS:

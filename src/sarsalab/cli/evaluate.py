@@ -15,7 +15,7 @@ from sarsalab.cli.saved import (
     robot_view_options,
     saved_agent,
 )
-from sarsalab.experiments.chapter4 import ANGLE_DEFAULT
+from sarsalab.experiments.readings import ANGLE_DEFAULT
 from sarsalab.learners.connectionist import evaluate_robot
 from sarsalab.learners.tabular import evaluate_greedy
 from sarsalab.validation import ConfigError

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sarsalab.cli.common import BASE_SEED, DEFAULT_OUT, base_seed, emit, store_suffix
-from sarsalab.experiments.chapter4 import CRASH_DEFAULT, CRASH_MODES, READINGS
+from sarsalab.experiments.readings import CRASH_DEFAULT, CRASH_MODES, READINGS
 from sarsalab.experiments.store import DEFAULT_STORE
 
 

@@ -29,7 +29,7 @@ HTML_SET_RULE = (
 def _html_pick(chapter, sets: list[dict]) -> dict:
     """The set of runs the HTML report shows of several (:data:`HTML_SET_RULE`)."""
     from sarsalab.chapters import OPTIONAL
-    from sarsalab.experiments.chapter4 import READINGS
+    from sarsalab.experiments.readings import READINGS
 
     def rank(o: dict):
         full = chapter.full_scale({k: v for k, v in o.items() if k != "seed"})

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from sarsalab.cli.common import add_readings
 from sarsalab.envs.robot import RobotWorld
-from sarsalab.experiments.chapter4 import CATCHER_MAX_STEPS, LEARNER_READINGS, READINGS
+from sarsalab.experiments.chapter4 import CATCHER_MAX_STEPS
+from sarsalab.experiments.readings import LEARNER_READINGS, READINGS
 from sarsalab.params import default_of
 from sarsalab.validation import ConfigError
 

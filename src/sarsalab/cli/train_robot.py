@@ -8,7 +8,8 @@ import time
 from sarsalab.cli.common import add_readings, add_record_options, emit, record_values
 from sarsalab.cli.saved import describe_learner
 from sarsalab.envs.robot import RobotWorld
-from sarsalab.experiments.chapter4 import LEARNER_READINGS, READINGS, THESIS_TRIALS
+from sarsalab.experiments.chapter4 import THESIS_TRIALS
+from sarsalab.experiments.readings import LEARNER_READINGS, READINGS
 from sarsalab.learners.ac_records import LEARNERS, ACParams
 from sarsalab.learners.connectionist import MLPParams, NetParams
 from sarsalab.params import default_of, specs

@@ -43,7 +43,7 @@ from sarsalab.experiments import chapter4 as ch4
 from sarsalab.experiments.chapter4 import (
     BEST,
     BLOCK,
-    CONTOUR_LEVELS,  # figs. 5.5 and 5.7: 'the same as used in chapter 4'
+    CONTOUR_LEVELS,
     ETAS,
     EXPLORATION,
     LAMBDAS,
@@ -58,9 +58,8 @@ from sarsalab.experiments.chapter4 import (
     resolve_scale,
     run_seed,
     scaled,
-    split_readings,
-    world_readings,
 )
+from sarsalab.experiments.readings import split_readings, world_readings
 from sarsalab.validation import ConfigError, check_choice
 
 __all__ = [
@@ -371,7 +370,7 @@ def _world(task: str, readings: dict) -> dict:
 
 def run_config_for(spec: RunSpec5, *, trials: int, seed: int, **kw) -> dict:
     """The full configuration of one run of ``spec`` (everything that can change it), with
-    the readings (keywords of :data:`sarsalab.experiments.chapter4.READINGS`; the learner's
+    the readings (keywords of :data:`sarsalab.experiments.readings.READINGS`; the learner's
     own, the gradient timing, applies to the Modified-Q references only)."""
     readings, _ = split_readings(world_readings(**kw), damaged=False, learner=False)
     if spec.learner == FIXED:

@@ -54,9 +54,9 @@ def scale_options(
     """The options that select exactly the set ``opts`` (a scale dict plus ``seed``) of
     an experiment whose named scales are ``scales`` and whose length option is ``length``.
     ``readings``: today's default of each reading its sets hold (the robot's crash test and
-    readings, :data:`~sarsalab.experiments.chapter4.READINGS`), named only where the set's
+    readings, :data:`~sarsalab.experiments.readings.READINGS`), named only where the set's
     value differs; ``legacy``: the value of a reading a set does not list (the sets stored
-    before the reading existed, :data:`~sarsalab.experiments.chapter4.LEGACY`), which need
+    before the reading existed, :data:`~sarsalab.experiments.readings.LEGACY`), which need
     not be today's default."""
 
     def overrides(name: str) -> list[str]:

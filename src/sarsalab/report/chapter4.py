@@ -20,7 +20,6 @@ from sarsalab.criteria import ABOVE
 from sarsalab.experiments.chapter4 import (
     BLOCK,
     CONTOUR_LEVELS,
-    READINGS,
     TRAINING_ROOM,
     EvalSpec,
     Experiment,
@@ -28,8 +27,8 @@ from sarsalab.experiments.chapter4 import (
     experiment_configs,
     make_controller,
     scaled,
-    world_readings,
 )
+from sarsalab.experiments.readings import READINGS, world_readings
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report.intervals import interval
@@ -99,7 +98,7 @@ def collect(
     """Read every run of the experiment from the store (MissingRuns naming the ``sarsalab
     run`` command if any is absent) and compute its evaluations and trajectories from the
     stored weights (``readings``: keywords of
-    :data:`sarsalab.experiments.chapter4.READINGS`)."""
+    :data:`sarsalab.experiments.readings.READINGS`)."""
     world_readings(**readings)  # checks them, naming the field
     readings = {**READINGS, **readings}
     crash = readings["crash"]

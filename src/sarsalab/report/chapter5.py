@@ -29,13 +29,14 @@ import numpy as np
 
 from sarsalab import criteria
 from sarsalab.criteria import AT_LEAST, AT_MOST
-from sarsalab.experiments.chapter4 import BEST, READINGS, world_readings
+from sarsalab.experiments.chapter4 import BEST
 from sarsalab.experiments.chapter5 import (
     FIXED_LEARNERS,
     Experiment5,
     experiment_configs,
     unavailable,
 )
+from sarsalab.experiments.readings import READINGS, world_readings
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
 from sarsalab.report.robot_runs import (

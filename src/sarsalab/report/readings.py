@@ -42,14 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sarsalab import criteria
-from sarsalab.experiments.chapter4 import (
-    ETAS,
-    LEGACY,
-    READINGS,
-    experiment_configs,
-    get_experiment,
-    world_readings,
-)
+from sarsalab.experiments.chapter4 import ETAS, experiment_configs, get_experiment
+from sarsalab.experiments.readings import LEGACY, READINGS, world_readings
 from sarsalab.experiments.store import MissingRuns, ResultStore, config_key
 from sarsalab.report import chapter4 as report4
 from sarsalab.report.robot_runs import run_command

@@ -31,12 +31,8 @@ from typing import Protocol
 import numpy as np
 
 from sarsalab.experiments import scales
-from sarsalab.experiments.chapter4 import (
-    ETAS,
-    LAMBDAS,
-    READINGS,
-    SCALES,
-)
+from sarsalab.experiments.chapter4 import ETAS, LAMBDAS, SCALES
+from sarsalab.experiments.readings import READINGS
 from sarsalab.experiments.store import DEFAULT_STORE, MissingRuns, ResultStore, config_key
 from sarsalab.io import save_figure, write_csv
 from sarsalab.report.intervals import interval
@@ -169,7 +165,7 @@ class RobotData:
     crash: str
     seeds: list[int]
     #: the other readings (besides the crash test) where they are not the default
-    #: (:data:`sarsalab.experiments.chapter4.READINGS`)
+    #: (:data:`sarsalab.experiments.readings.READINGS`)
     readings: dict = field(default_factory=dict)
 
     @property
@@ -194,7 +190,7 @@ def run_command(
     **readings,
 ) -> str:
     """The ``sarsalab run`` command that stores exactly these runs (``readings``: keywords
-    of :data:`sarsalab.experiments.chapter4.READINGS`;
+    of :data:`sarsalab.experiments.readings.READINGS`;
     :func:`sarsalab.experiments.scales.run_command`)."""
     opts = {"runs": runs, "trials": trials, **READINGS, **readings, "seed": base_seed}
     return scales.run_command(eid, SCALES, "trials", opts, store=store, readings=READINGS)
@@ -202,7 +198,7 @@ def run_command(
 
 def other_readings(**readings) -> dict:
     """The readings besides the crash test that are not today's defaults
-    (:data:`sarsalab.experiments.chapter4.READINGS`): what a report names, and the options
+    (:data:`sarsalab.experiments.readings.READINGS`): what a report names, and the options
     its commands need."""
     return {k: v for k, v in readings.items() if k != "crash" and v != READINGS[k]}
 
