@@ -128,6 +128,19 @@ def _ev(table: str, what: str) -> str:  # the first row of an evaluation table, 
     return f"{{sets.table{table}.summary.rows.0.{what}.mean:.1f}}"
 
 
+def _g(eid: str, group: str, what: str, fmt: str = ".1f") -> str:  # a grid group's number
+    return f"{{sets.{eid}.summary.groups.[group={group}].{what}:{fmt}}}"
+
+
+def _t42(group: str, what: str, fmt: str = ".1f") -> str:
+    return _g("table4.2", group, what, fmt)
+
+
+def _f44(group: str, what: str) -> str:  # fig. 4.4's count after a million updates
+    path = "above_095_after_updates" + (what or ".mean")
+    return _g("fig4.4", group, path)
+
+
 def _pol(row: int) -> str:  # fig. 4.10's policy rows: 6, 12, 18 are the damaged robots 0-2
     return f"{{sets.fig4.10.summary.policy_by_angle.{row}.goal}}"
 
@@ -199,6 +212,32 @@ CLAIMS = [
      f"{_ev('4.9', 'crash')} times (thesis 37)", "chapter4-5.json"),
     ("docs/reproduction.md", f"reach {_ev('4.7', 'goal')} goals\n  of 1,000 in 100 steps (thesis "
      f"962) and time out {_ev('4.7', 'timeout')} times (thesis 23)", "chapter4-5.json"),
+    ("docs/reproduction.md", f"standard Q {_t42('standard', 'successful.mean')} and Q(λ) "
+     f"{_t42('q-lambda', 'successful.mean')} successful robots\n  of 36", "chapter4-5.json"),
+    ("docs/reproduction.md", f"Modified Q\n  {_t42('modified', 'successful.mean')} against 28, "
+     f"below it ([{_t42('modified', 'successful_interval.pi95.0')}, "
+     f"{_t42('modified', 'successful_interval.pi95.1')}])", "chapter4-5.json"),
+    ("docs/reproduction.md", f"({_t42('standard', 'updates_millions', '.2f')} / "
+     f"{_t42('q-lambda', 'updates_millions', '.2f')} / "
+     f"{_t42('modified', 'updates_millions', '.2f')} million\n  against 3.1 / 2.1 / 1.1), and "
+     f"their trials are longer ({_t42('standard', 'trial_length')} / "
+     f"{_t42('q-lambda', 'trial_length')} / {_t42('modified', 'trial_length')} steps against\n"
+     "  45.9 / 36.1 / 30.5)", "chapter4-5.json"),
+    ("docs/reproduction.md", f"standard {_f44('standard', '')} (thesis 0), Q(λ)\n  "
+     f"{_f44('q-lambda', '')} against 14, just outside its interval "
+     f"([{_f44('q-lambda', '_interval.pi95.0')}, {_f44('q-lambda', '_interval.pi95.1')}]); "
+     f"Modified Q {_f44('modified', '')}", "chapter4-5.json"),
+    ("README.md", f"table 4.2 has {_t42('standard', 'successful.mean')} / "
+     f"{_t42('q-lambda', 'successful.mean')} / {_t42('modified', 'successful.mean')} successful "
+     "robots", "chapter4-5.json"),
+    ("README.md", f"the updates they take, {_t42('standard', 'updates_millions', '.2f')} / "
+     f"{_t42('q-lambda', 'updates_millions', '.2f')} / "
+     f"{_t42('modified', 'updates_millions', '.2f')} million", "chapter4-5.json"),
+    ("README.md", f"the task, as §4.4.1 says: {_f3(0, '4.4', 0, '.1f')} / {_f3(0, '4.4', 1, '.1f')}"
+     f" / {_f3(0, '4.4', 2, '.1f')} successful robots against 7 / 9 / 11, and\n"
+     f"{_f3(0, '4.5', 1, '.1f')} with corrected gradients", "readings-final-3.json"),
+    ("README.md", f"reaches the goal in {_ev('4.6', 'goal')}\nof 1,000 new rooms greedily (mean "
+     f"of 3 robots; thesis 991); the damaged one in {_ev('4.7', 'goal')}", "chapter4-5.json"),
     ("docs/reproduction.md", f"reach {_pol(6)}, {_pol(12)} and {_pol(18)} goals",
      "chapter4-5.json"),
 ]  # fmt: skip

@@ -4,6 +4,7 @@
     python docs/scripts/results.py collect STORE OUT.json [--readings "--crash rays ..."]
                                    [--only table4.2,fig4.4]
     python docs/scripts/results.py tables OUT.json
+    python docs/scripts/results.py splice OUT.json docs/reproduction.md
 
 ``collect`` runs ``sarsalab report EID --runs K --json`` for every table and figure of
 :data:`SETS` (K seeds per cell) with the given readings (today's defaults if none), and
@@ -13,6 +14,7 @@ core-seconds) and the date, machine and package version it was made with.  ``--o
 makes the sets named and keeps the file's others (the sets can be made on different
 machines, one store each).  ``tables``
 prints the markdown tables of docs/reproduction.md from that file alone;
+``splice`` writes them into a page in place of the blocks of the same names;
 ``tests/test_docs_results.py`` checks that the page holds them, character for character,
 and that the README's and the docs' numbers are the file's.
 """
@@ -262,6 +264,20 @@ def tables(results: dict) -> str:
                        for name, fn in TABLES.items())  # fmt: skip
 
 
+def splice(results: dict, page: str) -> str:
+    """``page`` with each ``<!-- results:NAME -->`` ... ``<!-- /results -->`` block replaced
+    by the block :func:`tables` makes from ``results``; a block the page lacks is refused."""
+    import re
+
+    for name, fn in TABLES.items():
+        block = f"<!-- results:{name} -->\n{fn(results)}\n<!-- /results -->"
+        pat = re.compile(rf"<!-- results:{re.escape(name)} -->\n.*?<!-- /results -->", re.S)
+        if not pat.search(page):
+            raise SystemExit(f"the page has no results:{name} block")
+        page = pat.sub(lambda _m, b=block: b, page, count=1)
+    return page
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     if len(args) >= 3 and args[0] == "collect":
@@ -278,5 +294,12 @@ if __name__ == "__main__":
         print(f"wrote {args[2]}")
     elif len(args) == 2 and args[0] == "tables":
         print(tables(json.loads(Path(args[1]).read_text())))
+    elif len(args) == 3 and args[0] == "splice":
+        page = Path(args[2])
+        text = splice(json.loads(Path(args[1]).read_text()), page.read_text())
+        tmp = page.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(page)
+        print(f"wrote {page}")
     else:
         sys.exit(__doc__)
