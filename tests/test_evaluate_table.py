@@ -76,10 +76,10 @@ def test_other_files_options_are_refused_in_one_line(optimal, tmp_path, capsys):
 
 
 def test_save_table_writes_what_load_table_reads(tmp_path):
-    """`train --save`'s file (report.replay.save_table) is a table file that load_table reads
+    """`train --save`'s file (report.track_replay.save_table) is a table file that load_table reads
     back whole, its track named."""
     from sarsalab.envs.racetrack import load_track
-    from sarsalab.report.replay import is_table_file, load_table, save_table
+    from sarsalab.report.track_replay import is_table_file, load_table, save_table
 
     q = value_iteration("small").q
     params = {"rule": "modified", "lam": 0.75}

@@ -75,7 +75,7 @@ def _evaluate_table(args) -> int:
     floor, value iteration's expected trial length from the start line."""
     import numpy as np
 
-    from sarsalab.report import replay
+    from sarsalab.report import track_replay
     from sarsalab.solvers import optimal_expected_steps
 
     p = Path(args.file)
@@ -89,7 +89,7 @@ def _evaluate_table(args) -> int:
     )
     if max_steps < 1:
         raise ConfigError(f"--max-steps must be at least 1, got {max_steps}")
-    track, q, params = replay.load_table(p, args.track)
+    track, q, params = track_replay.load_table(p, args.track)
     t0 = time.perf_counter()
     ev = evaluate_greedy(track, q, n_trials=trials, seed=args.seed, max_steps=max_steps)
     seconds = time.perf_counter() - t0

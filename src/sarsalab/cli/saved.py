@@ -61,10 +61,10 @@ def controller_and_world(args):
 def is_table(args) -> bool:
     """True if ``args.file`` is a race-track table (`sarsalab train --save`); otherwise
     refuse --track, which only a table takes."""
-    from sarsalab.report import replay
+    from sarsalab.report import track_replay
 
     p = Path(args.file)
-    if p.is_file() and replay.is_table_file(p):
+    if p.is_file() and track_replay.is_table_file(p):
         return True
     if args.track is not None:
         raise ConfigError(f"--track applies to a race-track table (`sarsalab train --save`); "

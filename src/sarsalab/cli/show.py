@@ -117,7 +117,7 @@ def format_show(o: dict) -> str:
 def _show_table(args) -> int:
     """`sarsalab show TABLE --html REPLAY.html`: greedy runs of a race-track table (saved
     by `sarsalab train --save`) from the start cells, as a replay page."""
-    from sarsalab.report import replay
+    from sarsalab.report import replay, track_replay
 
     p = Path(args.file)
     # show's options that do not apply to a table (max-steps and starts do), and "not given"
@@ -127,14 +127,14 @@ def _show_table(args) -> int:
     if args.html is None:
         raise ConfigError(f"{p} is a race-track table: `sarsalab show` replays it with "
                           "--html REPLAY.html")  # fmt: skip
-    track, q, params = replay.load_table(p, args.track)
+    track, q, params = track_replay.load_table(p, args.track)
     max_steps = 500 if args.max_steps is None else args.max_steps
     about = (
         f"{params.get('rule', '?')}, lambda = {params.get('lam')}, alpha0 = "
         f"{params.get('alpha0')}; greedy runs (ties at random), slip {track.slip:g}, seed "
         f"{args.seed}; at most {max_steps:,} steps"
     )
-    data = replay.racetrack_replay(track, q, seed=args.seed, starts=args.starts,
+    data = track_replay.racetrack_replay(track, q, seed=args.seed, starts=args.starts,
                                    max_steps=max_steps, title=f"{p.name}: race-track replay",
                                    about=about)  # fmt: skip
     out = {

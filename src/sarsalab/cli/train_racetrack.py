@@ -40,7 +40,7 @@ def cmd_train_racetrack(args) -> int:
         "seconds": time.perf_counter() - t0,
     }
     if args.save:
-        from sarsalab.report.replay import save_table
+        from sarsalab.report.track_replay import save_table
 
         save_table(args.save, track, res.q, res.steps, res.params)
         out["saved"] = str(args.save)
