@@ -167,3 +167,33 @@ def test_an_mlp_agent_saves_loads_and_trains_from_the_command_line(tmp_path, cap
     out = json.loads(capsys.readouterr().out)
     assert out["episodes"] == 5 and out["features"]["kind"] == "scaled"
     assert out["engine"] == "gymnasium"  # the fused loop takes the linear agents
+
+
+def test_the_boltzmann_start_is_t_max_and_the_old_name_still_loads(tmp_path):
+    """The agents name the Boltzmann schedule's start eq. A.2's T_max (``t_max``), as the
+    race track's TableParams does; ``temperature=`` still works with a warning, and a file
+    written with the old key loads with the same schedule."""
+    import json
+
+    from sarsalab.agents import Agent, MLPAgent
+    from sarsalab.agents.mlp import ScaledInputs
+    from sarsalab.agents.spaces import features_for
+
+    env = gymnasium.make("MountainCar-v0")
+    feats = features_for(env.observation_space, "tiles")
+    new = Agent(3, feats, policy="boltzmann", t_max=0.3)
+    with pytest.warns(DeprecationWarning, match="t_max"):
+        old = Agent(3, feats, policy="boltzmann", temperature=0.3)
+    assert new.config["t_max"] == old.config["t_max"] == 0.3 and "temperature" not in new.config
+    with pytest.warns(DeprecationWarning):
+        mlp = MLPAgent(3, ScaledInputs([0.0, 0.0], [1.0, 1.0]), temperature=0.2)
+    assert mlp.config["t_max"] == 0.2
+    path = save_agent(tmp_path / "a.npz", new, env_id="MountainCar-v0")
+    with np.load(path, allow_pickle=False) as z:
+        files = {k: z[k] for k in z.files}
+    cfg = json.loads(str(files["config"]))
+    cfg["agent"]["temperature"] = cfg["agent"].pop("t_max")
+    files["config"] = np.array(json.dumps(cfg))
+    np.savez(tmp_path / "old.npz", **files)
+    back, _ = load_agent(tmp_path / "old.npz")
+    assert back.config["t_max"] == 0.3

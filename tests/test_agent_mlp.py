@@ -99,7 +99,7 @@ def test_weights_equal_the_numpy_twin(rule, architecture, corrected):
     # summation rules read; every action has a fair chance, so standard Q's cut happens
     temp = 0.3
     agent = _agent(rule=rule, architecture=architecture, corrected=corrected,
-                   policy="boltzmann", temperature=temp, beta=1.0)  # fmt: skip
+                   policy="boltzmann", t_max=temp, beta=1.0)  # fmt: skip
     w0 = agent.weights.copy()
     seq = _drive(agent)
     assert len(set(seq["A"].tolist())) == N_ACT and seq["TERM"].sum() >= 3
@@ -121,7 +121,7 @@ def test_weights_equal_the_connectionist_online_update(rule, architecture, corre
 
     temp = 0.3
     agent = _agent(rule=rule, architecture=architecture, corrected=corrected,
-                   policy="boltzmann", temperature=temp, beta=1.0)  # fmt: skip
+                   policy="boltzmann", t_max=temp, beta=1.0)  # fmt: skip
     w0 = agent.weights.copy()
     seq = _drive(agent)
     params = MLPParams(rule=rule, eta=1.0, lam=0.7, gamma=0.9, hidden=3,
@@ -331,7 +331,7 @@ def test_non_finite_reward_diverges():
         ("hidden", 0),
         ("corrected", "yes"),
         ("epsilon", 2.0),
-        ("temperature", 0.0),
+        ("t_max", 0.0),
         ("t_min", -1.0),
         ("beta", 1.1),
         ("init_scale", -0.1),

@@ -68,6 +68,20 @@ def _kernels(family: int) -> tuple:
     return _KERNELS[family]
 
 
+def renamed_t_max(t_max: float, temperature: float | None) -> float:
+    """The Boltzmann schedule's start: ``t_max``, eq. A.2's T_max, the name the race track's
+    :class:`~sarsalab.learners.tabular.TableParams` gives it too; ``temperature`` is the
+    name it had before (agent files and callers of before still work; a warning says the
+    new name)."""
+    if temperature is None:
+        return t_max
+    import warnings
+
+    warnings.warn("the agents' 'temperature' is now 't_max' (eq. A.2's T_max, as the race "
+                  "track's TableParams names it)", DeprecationWarning, stacklevel=3)  # fmt: skip
+    return temperature
+
+
 class StepIO:
     """What every step-wise agent does around its compiled call: copy the observation into
     its float64 buffer ``self._obs`` and turn the kernels' status codes into errors."""
@@ -101,7 +115,7 @@ class Agent(StepIO):
     """A rule (:data:`sarsalab.rules.RULES`, by the thesis's names; ``"modified"`` is
     SARSA(lambda)), linear action values over ``features``, a trace (accumulating,
     replacing, dutch, true-online) and a policy (``"boltzmann"`` with eq. A.2's schedule
-    from ``temperature`` to ``t_min`` by ``beta`` per step, ``"epsilon-greedy"``,
+    from ``t_max`` to ``t_min`` by ``beta`` per step, ``"epsilon-greedy"``,
     ``"greedy"``); ``eta`` is the step size per feature, ``trace_floor`` the magnitude at
     or below which a trace entry is dropped (0: exact).  ``hold_updates`` keeps the
     weights fixed within an episode and applies its increments at the end (the off-line
@@ -119,7 +133,7 @@ class Agent(StepIO):
         lam: float = 0.9,
         gamma: float = 1.0,
         epsilon: float = 0.1,
-        temperature: float = 0.05,
+        t_max: float = 0.05,
         t_min: float = 0.01,
         beta: float = 0.9999,
         clear_others: bool = False,
@@ -127,7 +141,9 @@ class Agent(StepIO):
         initial_value: float = 0.0,
         hold_updates: bool = False,
         seed: int = 0,
+        temperature: float | None = None,
     ) -> None:
+        t_max = renamed_t_max(t_max, temperature)
         check_choice("rule", rule, RULES, "rules")
         check_choice("trace", trace, L.TRACES, "traces")
         check_choice("policy", policy, L.POLICIES, "policies")
@@ -137,7 +153,7 @@ class Agent(StepIO):
         check_range("lam", lam, 0.0, 1.0)
         check_range("gamma", gamma, 0.0, 1.0)
         check_range("epsilon", epsilon, 0.0, 1.0)
-        check_range("temperature", temperature, 0.0, math.inf, lo_open=True)
+        check_range("t_max", t_max, 0.0, math.inf, lo_open=True)
         check_range("t_min", t_min, 0.0, math.inf, lo_open=True)
         check_range("beta", beta, 0.0, 1.0)
         check_range("trace_floor", trace_floor, 0.0, math.inf)
@@ -168,7 +184,7 @@ class Agent(StepIO):
         self.config = {
             "rule": rule, "trace": trace, "policy": policy, "eta": float(eta),
             "lam": float(lam), "gamma": float(gamma), "epsilon": float(epsilon),
-            "temperature": float(temperature), "t_min": float(t_min), "beta": float(beta),
+            "t_max": float(t_max), "t_min": float(t_min), "beta": float(beta),
             "clear_others": bool(clear_others), "trace_floor": float(trace_floor),
             "initial_value": float(initial_value), "hold_updates": bool(hold_updates),
             "seed": int(seed),
@@ -176,7 +192,7 @@ class Agent(StepIO):
         nf, k, n = features.size, features.max_active, self.n_actions
         f = np.zeros(8)
         f[[L.H_ETA, L.H_GAMMA, L.H_LAM, L.H_T0, L.H_TMIN, L.H_BETA, L.H_EPS, L.H_FLOOR]] = (
-            eta, gamma, lam, temperature, t_min, beta, epsilon, trace_floor,
+            eta, gamma, lam, t_max, t_min, beta, epsilon, trace_floor,
         )  # fmt: skip
         i = np.zeros(8, dtype=np.int64)
         i[[L.H_RULE, L.H_TRACE, L.H_POLICY, L.H_NACT, L.H_NFEAT, L.H_CLEAR, L.H_HOLD,
@@ -193,7 +209,7 @@ class Agent(StepIO):
             np.full(n * nf, -1, dtype=np.int64), np.zeros(n * nf),
         )  # fmt: skip
         floats = np.zeros(2)
-        floats[L.S_TEMP] = temperature
+        floats[L.S_TEMP] = t_max
         ints = np.zeros(5, dtype=np.int64)
         ints[L.S_DIVERGED] = -1
         self._st = L.State(

@@ -128,6 +128,9 @@ def load_agent(path: str | os.PathLike[str]) -> tuple[Agent, dict[str, Any]]:
         if key not in config:
             raise ConfigError(f"{path}: the config lacks {key!r}")
     kind = config.get("learner", "linear")
+    if kind != "ac" and "temperature" in config["agent"]:
+        # files written before the Boltzmann schedule's start took eq. A.2's name t_max
+        config["agent"]["t_max"] = config["agent"].pop("temperature")
     if kind == "ac":
         try:
             lo, hi = config["action_low"], config["action_high"]

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from sarsalab import _rng
 from sarsalab.agents import linear as L
 from sarsalab.agents import mlp as M
-from sarsalab.agents.agent import Direct, StepIO
+from sarsalab.agents.agent import Direct, StepIO, renamed_t_max
 from sarsalab.approx.mlp import Layout, init_weights
 from sarsalab.learners.connectionist import MLPParams
 from sarsalab.rules import RULES
@@ -46,7 +46,7 @@ class MLPAgent(StepIO):
     :class:`~sarsalab.agents.mlp.CoarseCoding`), with one accumulating trace per weight;
     ``corrected`` recomputes ``Q(x_{t+1}, a_{t+1})`` and its gradient after each update
     (fig. 3.2 step 5b), else they are those read when the action was chosen.  The policy:
-    ``"boltzmann"`` with eq. A.2's schedule from ``temperature`` to ``t_min`` by ``beta``
+    ``"boltzmann"`` with eq. A.2's schedule from ``t_max`` to ``t_min`` by ``beta``
     per step, ``"epsilon-greedy"`` or ``"greedy"``.  Defaults are the thesis's robot
     controller (section 4.3-4.4: eta = 2, lambda = 0.25, gamma = 0.99, 3 hidden units,
     separate networks, Boltzmann)."""
@@ -65,12 +65,14 @@ class MLPAgent(StepIO):
         architecture: str = _ROBOT.architecture,
         corrected: bool = _ROBOT.corrected,
         epsilon: float = 0.1,
-        temperature: float = _ROBOT.t_start,
+        t_max: float = _ROBOT.t_start,
         t_min: float = _ROBOT.t_end,
         beta: float = 0.9999,
         init_scale: float = _ROBOT.init_scale,
         seed: int = 0,
+        temperature: float | None = None,
     ) -> None:
+        t_max = renamed_t_max(t_max, temperature)
         # the robot controller's fields are checked by its record (names, ranges, messages)
         MLPParams(
             rule=rule, eta=eta, lam=lam, gamma=gamma, hidden=hidden,
@@ -86,7 +88,7 @@ class MLPAgent(StepIO):
                 f"{type(inputs).__name__}"
             )
         check_range("epsilon", epsilon, 0.0, 1.0)
-        check_range("temperature", temperature, 0.0, math.inf, lo_open=True)
+        check_range("t_max", t_max, 0.0, math.inf, lo_open=True)
         check_range("t_min", t_min, 0.0, math.inf, lo_open=True)
         check_range("beta", beta, 0.0, 1.0)
         check_int("seed", seed, 0)
@@ -97,12 +99,12 @@ class MLPAgent(StepIO):
             "rule": rule, "policy": policy, "eta": float(eta), "lam": float(lam),
             "gamma": float(gamma), "hidden": int(hidden), "architecture": architecture,
             "corrected": bool(corrected), "epsilon": float(epsilon),
-            "temperature": float(temperature), "t_min": float(t_min), "beta": float(beta),
+            "t_max": float(t_max), "t_min": float(t_min), "beta": float(beta),
             "init_scale": float(init_scale), "seed": int(seed),
         }  # fmt: skip
         f = np.zeros(M.N_HYPER_F)
         f[[M.H_ETA, M.H_GAMMA, M.H_LAM, M.H_T0, M.H_TMIN, M.H_BETA, M.H_EPS]] = (
-            eta, gamma, lam, temperature, t_min, beta, epsilon,
+            eta, gamma, lam, t_max, t_min, beta, epsilon,
         )  # fmt: skip
         i = np.zeros(M.N_HYPER_I, dtype=np.int64)
         i[[M.H_RULE, M.H_POLICY, M.H_NACT, M.H_CORRECTED, M.H_NIN, M.H_NHID]] = (
@@ -118,7 +120,7 @@ class MLPAgent(StepIO):
         ints = np.zeros(5, dtype=np.int64)
         ints[M.S_DIVERGED] = -1
         floats = np.zeros(1)
-        floats[M.S_TEMP] = temperature
+        floats[M.S_TEMP] = t_max
         self._st = M.State(
             np.zeros((2, lay.n_in)), np.zeros((2, n * lay.n_hid)), np.zeros((2, n)),
             np.zeros((2, n)), np.zeros((2, n_w)), ints, floats,
