@@ -136,6 +136,10 @@ def _t42(group: str, what: str, fmt: str = ".1f") -> str:
     return _g("table4.2", group, what, fmt)
 
 
+def _t45(group: str, what: str, fmt: str = ".1f") -> str:
+    return _g("table4.5", group, what, fmt)
+
+
 def _f44(group: str, what: str) -> str:  # fig. 4.4's count after a million updates
     path = "above_095_after_updates" + (what or ".mean")
     return _g("fig4.4", group, path)
@@ -234,8 +238,17 @@ CLAIMS = [
      f"{_t42('q-lambda', 'updates_millions', '.2f')} / "
      f"{_t42('modified', 'updates_millions', '.2f')} million", "chapter4-5.json"),
     ("README.md", f"the task, as §4.4.1 says: {_f3(0, '4.4', 0, '.1f')} / {_f3(0, '4.4', 1, '.1f')}"
-     f" / {_f3(0, '4.4', 2, '.1f')} successful robots against 7 / 9 / 11, and\n"
-     f"{_f3(0, '4.5', 1, '.1f')} with corrected gradients", "readings-final-3.json"),
+     f" / {_f3(0, '4.4', 2, '.1f')} successful robots against 7 / 9 / 11;",
+     "readings-final-3.json"),
+    ("README.md", f"corrected gradients (10 robots per cell) {_t45('damaged', 'successful.mean')} "
+     "against 16.", "chapter4-5.json"),
+    ("docs/reproduction.md", f"with the damaged sensor {_t45('damaged', 'successful.mean')}\n  "
+     f"successful robots, the thesis's 16 exactly, and inside its interval "
+     f"([{_t45('damaged', 'successful_interval.pi95.0')}, "
+     f"{_t45('damaged', 'successful_interval.pi95.1')}])", "chapter4-5.json"),
+    ("docs/reproduction.md", f"with the normal sensor {_t45('normal', 'successful.mean')} against "
+     f"27, just below its interval ([{_t45('normal', 'successful_interval.pi95.0')},\n  "
+     f"{_t45('normal', 'successful_interval.pi95.1')}])", "chapter4-5.json"),
     ("README.md", f"reaches the goal in {_ev('4.6', 'goal')}\nof 1,000 new rooms greedily (mean "
      f"of 3 robots; thesis 991); the damaged one in {_ev('4.7', 'goal')}", "chapter4-5.json"),
     ("docs/reproduction.md", f"reach {_pol(6)}, {_pol(12)} and {_pol(18)} goals",
