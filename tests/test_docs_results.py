@@ -368,3 +368,14 @@ def test_chapter_4_5_claims_pick_what_they_name():
     picked = [(pol[k]["controller"], pol[k]["robot"], pol[k]["readings"], pol[k]["goal_side"])
               for k in (6, 12, 18)]  # fmt: skip
     assert picked == [("damaged", r, "all", "any") for r in range(3)]
+
+
+def test_splice_replaces_each_block_and_refuses_a_page_without_one():
+    mod = _script()
+    res = {"sets": {}}
+    blocks = "\n\n".join(f"<!-- results:{n} -->\nold\n<!-- /results -->" for n in mod.TABLES)
+    page = mod.splice(res, "intro\n\n" + blocks + "\n\nend\n")
+    assert "old" not in page and page.startswith("intro\n\n") and page.endswith("\n\nend\n")
+    assert mod.tables(res) in page
+    with pytest.raises(SystemExit, match="results:costs"):
+        mod.splice(res, blocks.replace("results:costs", "results:other"))
