@@ -258,7 +258,7 @@ def test_the_step_wise_agents_take_their_defaults_from_the_robot_records(monkeyp
     for name in ("rule", "eta", "lam", "gamma", "hidden", "architecture", "corrected",
                  "init_scale"):  # fmt: skip
         assert sig[name].default == getattr(robot, name), name
-    assert (sig["temperature"].default, sig["t_min"].default) == (robot.t_start, robot.t_end)
+    assert (sig["t_max"].default, sig["t_min"].default) == (robot.t_start, robot.t_end)
 
 
 def test_bench_passes_on_only_what_was_given(monkeypatch):
