@@ -39,6 +39,9 @@ from sarsalab.reference.mlp import online_reference
 from sarsalab.validation import ConfigError
 
 STEERING = RobotWorld(task="steering")
+#: the steering world at A.2's crash radius of 1, the world test_restart's scenario (an
+#: element never selected before its restart) was placed in
+STEERING_R1 = RobotWorld(task="steering", crash_radius=1.0)
 VECTOR = RobotWorld(task="vector")
 
 
@@ -175,7 +178,7 @@ def test_restart_revives_an_unselected_element():
     nb = params.layout().n_weights // 9
     w = initial_weights(params, 3)
     w[2 * nb + nb - 1] = -10.0
-    r = train_ac(STEERING, params, n_trials=300, seed=3, weights=w)
+    r = train_ac(STEERING_R1, params, n_trials=300, seed=3, weights=w)
     first = int(np.flatnonzero(r.restarts[:, 2])[0])
     assert first > 0
     assert r.selected[:first, 2].sum() == 0
