@@ -20,10 +20,9 @@ from sarsalab.learners.connectionist import evaluate_robot
 from sarsalab.learners.tabular import evaluate_greedy
 from sarsalab.validation import ConfigError
 
-#: ``evaluate TABLE``'s greedy trials: as many as a robot controller's evaluation rooms
-#: (:func:`evaluate_robot`), ten times :func:`evaluate_greedy`'s quick look, so the mean
-#: trial length beside the optimal floor is good to about 1 %
-TABLE_TRIALS = default_arg(evaluate_robot, "n_rooms")
+#: ``evaluate TABLE``'s greedy trials: ten times :func:`evaluate_greedy`'s quick look, so
+#: the mean trial length beside the optimal floor is good to about 1 %
+TABLE_TRIALS = 1_000
 
 
 def cmd_evaluate(args) -> int:
