@@ -18,7 +18,7 @@ def cmd_train_gym(args) -> int:
     import numpy as np
 
     import sarsalab.envs  # noqa: F401 (registers sarsalab's own ids)
-    from sarsalab.agents import SOLVED, evaluate, fit, solved_at
+    from sarsalab.agents import SOLVED, evaluate, fit, setup, solved_at
     from sarsalab.agents.io import save_agent
     from sarsalab.agents.spaces import AC_LEARNERS, LEARNERS, agent_for
 
@@ -30,7 +30,7 @@ def cmd_train_gym(args) -> int:
         )
     ac = learner in AC_LEARNERS
     if ac:
-        for name, given in (("--rule", args.rule != "modified"), ("--trace", args.trace),
+        for name, given in (("--rule", args.rule), ("--trace", args.trace),
                             ("--policy", args.policy), ("--epsilon", args.epsilon is not None),
                             ("--initial-value", args.initial_value is not None),
                             ("--tilings", args.tilings), ("--tiles", args.tiles),
@@ -76,10 +76,7 @@ def cmd_train_gym(args) -> int:
         feature_options["tiles"] = args.tiles
     if args.hashed_size is not None:
         feature_options["hashed_size"] = args.hashed_size or None
-    discrete_obs = isinstance(env.observation_space, gymnasium.spaces.Discrete)
-    approx = approx or ("table" if discrete_obs else "tiles")
-    n_tilings = feature_options.get("n_tilings", 8) if approx == "tiles" else 1
-    eta = (0.5 / n_tilings) if args.eta is None else args.eta
+    approx = approx or setup.default_approx(env.observation_space, learner)
     if approx == "mlp":  # the MLP takes only the input bounds
         feature_options = {k: v for k, v in feature_options.items() if k in ("low", "high")}
     hidden = {} if args.hidden is None else {"hidden": args.hidden}
@@ -91,21 +88,18 @@ def cmd_train_gym(args) -> int:
     elif hidden and approx != "mlp":
         raise ConfigError("--hidden applies to --approx mlp (the networks' hidden units)")
     else:
-        agent = agent_for(
-        env, approx, feature_options=feature_options, rule=args.rule,
-        trace=args.trace or {"rbf": "accumulating", "mlp": None}.get(approx, "replacing"),
-        policy=args.policy or "epsilon-greedy", eta=eta,
-        lam=0.9 if args.lam is None else args.lam, gamma=1.0 if args.gamma is None else args.gamma,
-        epsilon=0.0 if args.epsilon is None else args.epsilon, seed=args.seed,
-        initial_value=args.initial_value or 0.0, **hidden,
-    )  # fmt: skip
+        given = {"rule": args.rule, "trace": args.trace, "policy": args.policy,
+                 "eta": args.eta, "lam": args.lam, "gamma": args.gamma,
+                 "epsilon": args.epsilon, "initial_value": args.initial_value}  # fmt: skip
+        options = setup.linear_options(approx, given, feature_options.get("n_tilings"))
+        agent = agent_for(env, approx, feature_options=feature_options, seed=args.seed,
+                          **options, **hidden)  # fmt: skip
     episodes = args.episodes if args.steps is None else None
     if episodes is None and args.steps is None:
-        episodes = 500
+        episodes = setup.TRAIN_EPISODES
     from sarsalab.envs.classic import TWINS
 
-    engine = args.engine or ("twin" if args.env_id in TWINS and args.steps is None
-                             and approx != "mlp" else "gymnasium")  # fmt: skip
+    engine = args.engine or setup.default_engine(args.env_id, approx, args.steps)
     if engine == "twin" and approx == "mlp":
         raise ConfigError("the fused twin loop takes the linear agents so far: use "
                           "--engine gymnasium with --approx mlp")  # fmt: skip
@@ -121,9 +115,9 @@ def cmd_train_gym(args) -> int:
     else:
         res = fit(env, agent, episodes=episodes, steps=args.steps, seed=args.seed)
     seconds = time.perf_counter() - t0
-    ev = (
-        evaluate(raw_env, agent, episodes=100, seed=args.seed + 1) if res.diverged is None else None
-    )
+    ev = None
+    if res.diverged is None:
+        ev = evaluate(raw_env, agent, episodes=setup.EVAL_EPISODES, seed=args.seed + 1)
     returns = res.returns if scale == 1.0 else [r / scale for r in res.returns]
     threshold = SOLVED.get(args.env_id)
     solved = solved_at(returns, threshold) if threshold is not None else None
@@ -160,7 +154,10 @@ def cmd_train_gym(args) -> int:
 
 def add_parser(worlds):
     """The ``train gym ENV_ID`` parser."""
+    from sarsalab.agents import setup
     from sarsalab.rules import ALL_METHODS
+
+    d = setup.LINEAR_DEFAULTS
 
     p = worlds.add_parser(
         "gym",
@@ -176,20 +173,22 @@ def add_parser(worlds):
         "a bounded Box one with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument(
-        "--rule", default="modified", help=f"--learner q: one of: {', '.join(ALL_METHODS)}"
-    )
+        "--rule", default=None,
+        help=f"--learner q: one of: {', '.join(ALL_METHODS)} (default {d['rule']})",
+    )  # fmt: skip
     p.add_argument(
         "--lam", "--lambda", dest="lam", type=float, default=None,
-        help="lambda in [0, 1] (default 0.9; chapter 5's with --learner ahc|srv|q-ahc)",
+        help=f"lambda in [0, 1] (default {d['lam']}; chapter 5's with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument(
         "--eta", "--alpha0", dest="eta", type=float, default=None,
-        help="learning rate > 0 (default 0.5 / the tilings with tiles, else 0.5; chapter 5's "
-        "with --learner ahc|srv|q-ahc)",
+        help=f"learning rate > 0 (default {setup.STEP_PER_ACTIVE} / the tilings with tiles, "
+        f"else {setup.STEP_PER_ACTIVE}; chapter 5's with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument(
         "--gamma", type=float, default=None,
-        help="discount in [0, 1] (default 1; chapter 5's with --learner ahc|srv|q-ahc)",
+        help=f"discount in [0, 1] (default {d['gamma']:g}; chapter 5's with --learner "
+        "ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed (default %(default)s)")
     p.add_argument(
@@ -208,26 +207,38 @@ def add_parser(worlds):
         help="tiles (default for a Box), rbf, table (default for Discrete) or mlp",
     )
     p.add_argument(
-        "--trace", default=None, help="accumulating, replacing (default), dutch or true-online"
+        "--trace", default=None,
+        help="accumulating, replacing, dutch or true-online (default: "
+        + ", ".join(f"{t} with {a}" for a, t in setup.TRACE_BY_APPROX.items() if t) + ")",
+    )  # fmt: skip
+    p.add_argument(
+        "--policy", default=None,
+        help=f"epsilon-greedy, greedy or boltzmann (default {d['policy']})",
+    )  # fmt: skip
+    p.add_argument(
+        "--epsilon", type=float, default=None, help=f"epsilon-greedy's (default {d['epsilon']:g})"
     )
-    p.add_argument("--policy", default=None, help="epsilon-greedy (default), greedy or boltzmann")
-    p.add_argument("--epsilon", type=float, default=None, help="epsilon-greedy's (default 0)")
-    p.add_argument("--episodes", type=int, default=None, help="episodes (default 500)")
+    p.add_argument(
+        "--episodes", type=int, default=None, help=f"episodes (default {setup.TRAIN_EPISODES})"
+    )
     p.add_argument("--steps", type=int, default=None, help="environment steps instead")
-    p.add_argument("--tilings", type=int, default=None, help="tilings (default 8)")
-    p.add_argument("--tiles", type=int, default=None, help="tiles per dimension (default 8)")
     p.add_argument(
-        "--hashed-size",
-        type=int,
-        default=None,
-        help="tiles3 index table size (default 4096; 0: an unhashed grid)",
-    )
+        "--tilings", type=int, default=None,
+        help=f"tilings (default {setup.feature_default('n_tilings')})",
+    )  # fmt: skip
     p.add_argument(
-        "--initial-value",
-        type=float,
-        default=None,
-        help="every action value's start (default 0; optimism explores)",
-    )
+        "--tiles", type=int, default=None,
+        help=f"tiles per dimension (default {setup.feature_default('tiles')})",
+    )  # fmt: skip
+    p.add_argument(
+        "--hashed-size", type=int, default=None,
+        help=f"tiles3 index table size (default {setup.feature_default('hashed_size')}; "
+        "0: an unhashed grid)",
+    )  # fmt: skip
+    p.add_argument(
+        "--initial-value", type=float, default=None,
+        help=f"every action value's start (default {d['initial_value']:g}; optimism explores)",
+    )  # fmt: skip
     p.add_argument(
         "--engine",
         default=None,
