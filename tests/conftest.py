@@ -83,6 +83,11 @@ _EXTENDED = {
     "test_agent_mlp.py::test_greedy_action_corrected_splits_off_q_lambda": {"separate"},
     "test_agent_mlp.py::test_lambda_0_is_one_step_sarsa": {"separate"},
     "test_actor_critic.py::test_vector_learners_learn": None,
+    # the vector task's training loop and the RBF agent's kernels are compiled by these
+    # tests alone (about 25 and 20 core-seconds of a cold run): the everyday suite keeps the
+    # steering task's loop and the table, grid and tile families
+    "test_actor_critic.py::test_vector_task_runs": None,
+    "test_agents.py::test_rbf_agent_values_are_the_lattice_sums": None,
     "test_actor_critic.py::test_restart_revives_an_unselected_element": None,
     "test_robot5_experiments.py::test_fixed_three_action_reference_runs_on_the_steering_task": None,
     "test_cli.py::test_bench_robot_takes_the_crash_test": None,
