@@ -320,3 +320,25 @@ def test_bench_robot_takes_the_crash_test(capsys):
     assert b["world"].endswith("crash test forward") and len(b["methods"]) == 5
     assert main(["bench", "racetrack", "--crash", "rays"]) == 2
     assert "--crash applies to the robot only" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("command", "library"),
+    [("evaluate", "sarsalab.learners.tabular:evaluate_greedy"),
+     ("show", "sarsalab.report.track_replay:racetrack_replay")],
+)  # fmt: skip
+def test_max_steps_help_gives_the_table_time_out_its_library_function_uses(
+    command, library, capsys
+):
+    """`evaluate TABLE` and `show TABLE --html` time out a race-track trial at their library
+    function's default, not the robot's 200: the help says which, read from that function."""
+    import importlib
+    import inspect
+
+    module, fn = library.split(":")
+    default = inspect.signature(getattr(importlib.import_module(module), fn))
+    default = default.parameters["max_steps"].default
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"a race-track table's trials {default:,})" in text

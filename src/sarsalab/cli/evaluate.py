@@ -241,7 +241,7 @@ def add_parser(sub) -> None:
         "on new rooms (payoff, goal, crash, time-out), or a race-track table's greedy trials "
         "beside the optimal floor",
     )
-    robot = robot_view_options(p)
+    robot = robot_view_options(p, default_arg(evaluate_greedy, "max_steps"))
     robot.add_argument("--rooms", type=int, default=None, help="rooms (trials) (default "
                        f"{default_arg(evaluate_robot, 'n_rooms'):,})")  # fmt: skip
     p.add_argument(

@@ -119,11 +119,13 @@ def saved_agent(args, command: str) -> bool:
     return False
 
 
-def robot_view_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+def robot_view_options(p: argparse.ArgumentParser, table_max_steps: int) -> argparse._ArgumentGroup:
     """The options `evaluate` and `show` share: the saved file (an agent, a controller or,
     for those commands, a race-track table), --seed and --json, then the group of the
     robot controllers' own (rooms, time-out, temperature, the catcher, the world's
-    readings, default the controller's); returns that group for the command's own."""
+    readings, default the controller's); returns that group for the command's own.
+    ``table_max_steps`` is the command's time-out for a race-track table's trials (its
+    library function's default), which --max-steps also sets."""
     p.add_argument(
         "file", help="an agent file written by `sarsalab train gym ENV_ID --save`, or a "
         "controller file written by `sarsalab train robot --save`",
@@ -144,7 +146,8 @@ def robot_view_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     p.add_argument(
         "--max-steps", type=int, default=None,
         help=f"steps before a time-out (default {default_of(RobotWorld, 'max_steps')}; "
-        f"{CATCHER_MAX_STEPS} with --target-speed)",
+        f"{CATCHER_MAX_STEPS} with --target-speed; a race-track table's trials "
+        f"{table_max_steps:,})",
     )  # fmt: skip
     p.add_argument(
         "--temperature", type=float, default=0.0,

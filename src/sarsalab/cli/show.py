@@ -15,6 +15,7 @@ from sarsalab.cli.saved import (
     saved_agent,
 )
 from sarsalab.report.replay import robot_replay
+from sarsalab.report.track_replay import racetrack_replay
 from sarsalab.validation import ConfigError
 
 #: the picture's and the replay's start poses and the replay's rooms: the replay's own
@@ -128,7 +129,8 @@ def _show_table(args) -> int:
         raise ConfigError(f"{p} is a race-track table: `sarsalab show` replays it with "
                           "--html REPLAY.html")  # fmt: skip
     track, q, params = track_replay.load_table(p, args.track)
-    max_steps = 500 if args.max_steps is None else args.max_steps
+    max_steps = (default_arg(track_replay.racetrack_replay, "max_steps")
+                 if args.max_steps is None else args.max_steps)  # fmt: skip
     about = (
         f"{params.get('rule', '?')}, lambda = {params.get('lam')}, alpha0 = "
         f"{params.get('alpha0')}; greedy runs (ties at random), slip {track.slip:g}, seed "
@@ -228,7 +230,7 @@ def add_parser(sub) -> None:
         "robot controller's trajectories in a room, or replay a controller or a race-track "
         "table (--html)",
     )
-    robot = robot_view_options(p)
+    robot = robot_view_options(p, default_arg(racetrack_replay, "max_steps"))
     robot.add_argument(
         "--starts", type=int, default=None,
         help=f"start poses to draw (default {STARTS}); a race-track table: start cells "
