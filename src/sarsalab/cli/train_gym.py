@@ -152,6 +152,14 @@ def cmd_train_gym(args) -> int:
     ))  # fmt: skip
 
 
+#: the tile coding's options: flag, features_for's keyword, what it is
+_TILE_OPTIONS = (
+    ("--tilings", "n_tilings", "tilings"),
+    ("--tiles", "tiles", "tiles per dimension"),
+    ("--hashed-size", "hashed_size", "tiles3 index table size"),
+)
+
+
 def add_parser(worlds):
     """The ``train gym ENV_ID`` parser."""
     from sarsalab.agents import setup
@@ -222,19 +230,11 @@ def add_parser(worlds):
         "--episodes", type=int, default=None, help=f"episodes (default {setup.TRAIN_EPISODES})"
     )
     p.add_argument("--steps", type=int, default=None, help="environment steps instead")
-    p.add_argument(
-        "--tilings", type=int, default=None,
-        help=f"tilings (default {setup.feature_default('n_tilings')})",
-    )  # fmt: skip
-    p.add_argument(
-        "--tiles", type=int, default=None,
-        help=f"tiles per dimension (default {setup.feature_default('tiles')})",
-    )  # fmt: skip
-    p.add_argument(
-        "--hashed-size", type=int, default=None,
-        help=f"tiles3 index table size (default {setup.feature_default('hashed_size')}; "
-        "0: an unhashed grid)",
-    )  # fmt: skip
+    # the tile coding's options, each with features_for's default
+    for flag, name, what in _TILE_OPTIONS:
+        note = "; 0: an unhashed grid" if name == "hashed_size" else ""
+        p.add_argument(flag, type=int, default=None,
+                       help=f"{what} (default {setup.feature_default(name)}{note})")  # fmt: skip
     p.add_argument(
         "--initial-value", type=float, default=None,
         help=f"every action value's start (default {d['initial_value']:g}; optimism explores)",
