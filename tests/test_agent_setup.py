@@ -70,3 +70,26 @@ def test_help_prints_the_library_defaults():
     assert f"(default {setup.LINEAR_DEFAULTS['lam']};" in helps["lam"]
     assert f"(default {setup.feature_default('n_tilings')})" in helps["tilings"]
     assert "replacing with tiles" in helps["trace"] and "accumulating with rbf" in helps["trace"]
+
+
+def test_the_guide_states_the_library_defaults():
+    """docs/gym.md's sentence on `train gym`'s defaults says the values of agents.setup."""
+    from pathlib import Path
+
+    page = Path(__file__).resolve().parents[1] / "docs" / "gym.md"
+    text = " ".join(page.read_text().split())
+    start = text.index("Where you give nothing")
+    said = text[start : text.index("`--low`", start)]
+    n = setup.feature_default("n_tilings")
+    d = setup.LINEAR_DEFAULTS
+    for phrase in (
+        f"a step size of {setup.STEP_PER_ACTIVE} shared among the active features, "
+        f"{setup.STEP_PER_ACTIVE} / {n} with {n} tilings",
+        f"λ = {d['lam']}", f"γ = {d['gamma']:g}", f"ε = {d['epsilon']:g}",
+        f"{n} tilings (`--tilings`) of {setup.feature_default('tiles')} tiles per dimension",
+        f"hashed into {setup.feature_default('hashed_size')}",
+        f"{setup.TRAIN_EPISODES} episodes",
+        f"{setup.TRACE_BY_APPROX['tiles']} traces over tiles and tables",
+        f"{setup.TRACE_BY_APPROX['rbf']} over RBFs",
+    ):  # fmt: skip
+        assert phrase in said, phrase
