@@ -190,17 +190,14 @@ class Agent(StepIO):
             "seed": int(seed),
         }  # fmt: skip
         nf, k, n = features.size, features.max_active, self.n_actions
-        f = np.zeros(8)
-        f[[L.H_ETA, L.H_GAMMA, L.H_LAM, L.H_T0, L.H_TMIN, L.H_BETA, L.H_EPS, L.H_FLOOR]] = (
-            eta, gamma, lam, t_max, t_min, beta, epsilon, trace_floor,
+        self._hy = L.Hyper(
+            eta=float(eta), gamma=float(gamma), lam=float(lam), t_max=float(t_max),
+            t_min=float(t_min), beta=float(beta), epsilon=float(epsilon),
+            trace_floor=float(trace_floor), rule=int(rid), trace=int(L.TRACES[trace]),
+            policy=int(L.POLICIES[policy]), n_actions=int(n), n_features=int(nf),
+            clear_others=int(bool(clear_others)), hold_updates=int(bool(hold_updates)),
+            kind=int(features.kind),
         )  # fmt: skip
-        i = np.zeros(8, dtype=np.int64)
-        i[[L.H_RULE, L.H_TRACE, L.H_POLICY, L.H_NACT, L.H_NFEAT, L.H_CLEAR, L.H_HOLD,
-           L.H_KIND]] = (
-            rid, L.TRACES[trace], L.POLICIES[policy], n, nf, int(clear_others),
-            int(hold_updates), int(features.kind),
-        )  # fmt: skip
-        self._hy = L.Hyper(f, i)
         self._feat = features.record()
         # an initial value v spread over the k active features of a binary coder
         w0 = initial_value / k if features.binary else 0.0

@@ -52,10 +52,6 @@ TRACES = {"accumulating": ACCUMULATING, "replacing": REPLACING, "dutch": DUTCH,
 BOLTZMANN, EPSILON_GREEDY = pol.BOLTZMANN, pol.EPSILON_GREEDY
 POLICIES = {name: pol.POLICIES[name] for name in pol.AGENT_POLICIES}
 
-# hyper.f
-H_ETA, H_GAMMA, H_LAM, H_T0, H_TMIN, H_BETA, H_EPS, H_FLOOR = range(8)
-# hyper.i
-H_RULE, H_TRACE, H_POLICY, H_NACT, H_NFEAT, H_CLEAR, H_HOLD, H_KIND = range(8)
 # state.ints
 S_SLOT, S_ACTION, S_STEPS, S_NLIVE, S_DIVERGED = range(5)
 # state.floats
@@ -72,17 +68,36 @@ class Features(NamedTuple):
 
 
 class Hyper(NamedTuple):
-    """The agent's constants: ``f`` (float64, ``H_ETA`` ...) and ``i`` (int64, ``H_RULE``
-    ...)."""
+    """The agent's constants, by name (the :class:`~sarsalab.agents.Agent` options they
+    come from): the step size ``eta``, ``gamma``, ``lam``, eq. A.2's Boltzmann schedule
+    ``t_max`` / ``t_min`` / ``beta``, ``epsilon``, ``trace_floor``; the ids of the
+    ``rule`` (:data:`sarsalab.rules.RULES`), ``trace`` (:data:`TRACES`) and ``policy``
+    (:data:`POLICIES`), ``n_actions``, ``n_features``, ``clear_others`` and
+    ``hold_updates`` (0 or 1) and the featuriser's ``kind``.  Every value is a run-time
+    value: one compile serves every setting."""
 
-    f: np.ndarray
-    i: np.ndarray
+    eta: float
+    gamma: float
+    lam: float
+    t_max: float
+    t_min: float
+    beta: float
+    epsilon: float
+    trace_floor: float
+    rule: int
+    trace: int
+    policy: int
+    n_actions: int
+    n_features: int
+    clear_others: int
+    hold_updates: int
+    kind: int
 
 
 class Linear(NamedTuple):
     """Weights ``w`` and trace ``z`` (flat, ``a * n_features + i``), the trace's live list
     ``live`` and each entry's place in it ``pos`` (-1 when not live), and ``dw``: the
-    increments held to the episode's end when ``H_HOLD`` is set (the off-line form, for
+    increments held to the episode's end when ``hy.hold_updates`` is set (the off-line form, for
     the tests' identity with the off-line lambda-return); ``w`` is then fixed within an
     episode."""
 
@@ -128,15 +143,15 @@ def q_row(w, idx, val, k, n_actions, n_features, q_out):
 def choose(hy, st, q, p):
     """The behaviour policy's action for the values ``q`` (probabilities into ``p``); the
     Boltzmann temperature then falls one step along eq. A.2's schedule."""
-    n = hy.i[H_NACT]
-    kind = hy.i[H_POLICY]
+    n = hy.n_actions
+    kind = hy.policy
     if kind == BOLTZMANN:
         t = st.floats[S_TEMP]
         a = pol.boltzmann(q, t, st.rng, p, n)
-        st.floats[S_TEMP] = pol.next_temperature(t, hy.f[H_TMIN], hy.f[H_BETA])
+        st.floats[S_TEMP] = pol.next_temperature(t, hy.t_min, hy.beta)
         return a
     if kind == EPSILON_GREEDY:
-        return pol.epsilon_greedy(q, hy.f[H_EPS], st.rng, p, n)
+        return pol.epsilon_greedy(q, hy.epsilon, st.rng, p, n)
     return pol.greedy(q, st.rng, p, n)
 
 
@@ -314,25 +329,25 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
     """The module docstring's update for the transition from slot ``cur`` with action
     ``a``: TD errors ``d_new``, ``d_old``, the rule's ``decay`` (gamma_{t+1}) and, for the
     true online trace, ``q_now = Q(x_t, a_t)`` with the current weights."""
-    nf = hy.i[H_NFEAT]
-    eta = hy.f[H_ETA]
-    kind = hy.i[H_TRACE]
+    nf = hy.n_features
+    eta = hy.eta
+    kind = hy.trace
     k = st.kk[cur]
     base = a * nf
     idx = st.idx[cur]
     val = st.val[cur]
-    w = lin.dw if hy.i[H_HOLD] else lin.w
+    w = lin.dw if hy.hold_updates else lin.w
     z = lin.z
     if kind == REPLACING:
-        if hy.i[H_CLEAR]:
-            for b in range(hy.i[H_NACT]):
+        if hy.clear_others:
+            for b in range(hy.n_actions):
                 for j in range(k):
                     z[b * nf + idx[j]] = 0.0
         else:
             for j in range(k):
                 z[base + idx[j]] = 0.0
         _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old,
-                          decay * hy.f[H_LAM], hy.f[H_FLOOR])  # fmt: skip
+                          decay * hy.lam, hy.trace_floor)  # fmt: skip
         return
     c = 1.0
     if kind == DUTCH or kind == TRUE_ONLINE:
@@ -362,7 +377,7 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
             w[i] += d_new * g
             z[i] += g
             _insert(lin, st, i)
-    _decay(lin, st, decay * hy.f[H_LAM], hy.f[H_FLOOR])
+    _decay(lin, st, decay * hy.lam, hy.trace_floor)
 
 
 # --------------------------------------------------------------------------------------------
@@ -372,12 +387,12 @@ def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def begin_episode(family, feat, lin, hy, st, obs):
     """The first action of an episode (traces cleared) with a featuriser of the ``family``
-    (:mod:`sarsalab.agents.featurize`; its kind is ``hy.i[H_KIND]``); -3 for a non-finite
+    (:mod:`sarsalab.agents.featurize`; its kind is ``hy.kind``); -3 for a non-finite
     observation."""
     if not finite(obs):
         return -3
     cur = st.ints[S_SLOT]
-    st.kk[cur] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
+    st.kk[cur] = featurize(family, hy.kind, obs, feat, st.idx[cur], st.val[cur])
     return begin_featurized(lin, hy, st)
 
 
@@ -389,7 +404,7 @@ def begin_featurized(lin, hy, st):
     clear_traces(lin, st)
     cur = st.ints[S_SLOT]
     q = st.q[cur]
-    q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], hy.i[H_NACT], hy.i[H_NFEAT], q)
+    q_row(lin.w, st.idx[cur], st.val[cur], st.kk[cur], hy.n_actions, hy.n_features, q)
     a = choose(hy, st, q, st.p[cur])
     st.ints[S_ACTION] = a
     st.floats[S_QOLD] = 0.0
@@ -406,7 +421,7 @@ def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
         return -3
     if not terminated:
         nxt = 1 - st.ints[S_SLOT]
-        st.kk[nxt] = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
+        st.kk[nxt] = featurize(family, hy.kind, obs, feat, st.idx[nxt], st.val[nxt])
     return step_featurized(lin, hy, st, r, terminated, truncated)
 
 
@@ -416,8 +431,8 @@ def step_featurized(lin, hy, st, r, terminated, truncated):
     the step was terminal): the part that knows no featuriser.  Featurising first changes
     no number: it writes only the next slot and ``feat``, which the current slot's values
     do not read, and draws no random number."""
-    n = hy.i[H_NACT]
-    nf = hy.i[H_NFEAT]
+    n = hy.n_actions
+    nf = hy.n_features
     cur = st.ints[S_SLOT]
     nxt = 1 - cur
     a = st.ints[S_ACTION]
@@ -443,7 +458,7 @@ def step_featurized(lin, hy, st, r, terminated, truncated):
             next_exp += st.p[nxt][i] * q_n[i]
         next_p = st.p[nxt][a2]
     d_new, d_old, decay = td_errors(
-        hy.i[H_RULE], r, hy.f[H_GAMMA], terminated, q_sel, q_max, q_exp, next_sel,
+        hy.rule, r, hy.gamma, terminated, q_sel, q_max, q_exp, next_sel,
         next_max, next_exp, next_p,
     )  # fmt: skip
     if not (math.isfinite(d_new) and math.isfinite(d_old)):
@@ -463,8 +478,8 @@ def step_featurized(lin, hy, st, r, terminated, truncated):
 def action_values(family, feat, lin, hy, st, obs, q_out):
     """``Q(obs, .)`` into ``q_out`` (uses the next slot's feature buffers)."""
     nxt = 1 - st.ints[S_SLOT]
-    k = featurize(family, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
-    q_row(lin.w, st.idx[nxt], st.val[nxt], k, hy.i[H_NACT], hy.i[H_NFEAT], q_out)
+    k = featurize(family, hy.kind, obs, feat, st.idx[nxt], st.val[nxt])
+    q_row(lin.w, st.idx[nxt], st.val[nxt], k, hy.n_actions, hy.n_features, q_out)
 
 
 def make_kernels(family: int) -> tuple:
@@ -490,7 +505,7 @@ def make_kernels(family: int) -> tuple:
         if not finite(obs):
             return -3
         cur = st.ints[S_SLOT]
-        st.kk[cur] = featurize(FAMILY, hy.i[H_KIND], obs, feat, st.idx[cur], st.val[cur])
+        st.kk[cur] = featurize(FAMILY, hy.kind, obs, feat, st.idx[cur], st.val[cur])
         return _begin_rest(lin, hy, st)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
@@ -500,7 +515,7 @@ def make_kernels(family: int) -> tuple:
             return -3
         if not terminated:
             nxt = 1 - st.ints[S_SLOT]
-            st.kk[nxt] = featurize(FAMILY, hy.i[H_KIND], obs, feat, st.idx[nxt], st.val[nxt])
+            st.kk[nxt] = featurize(FAMILY, hy.kind, obs, feat, st.idx[nxt], st.val[nxt])
         return _step_rest(lin, hy, st, r, terminated, truncated)
 
     @njit(cache=True, error_model="numpy", _nrt=False)

@@ -41,10 +41,10 @@ and only the selected one gets the new gradient (eq. 3.17), the update skipping 
 networks whose traces are exactly 0 (:func:`sarsalab.approx.mlp.update`'s live mask).
 
 Records (module level, so numba caches the kernels that take them): ``Coding`` (the
-input coding's arrays), ``Net`` (weights and traces), the linear agent's
-:class:`~sarsalab.agents.linear.Hyper` (with the same indices, since ``choose`` reads them,
-and ``H_CORRECTED``) and ``State`` (the two forward passes, of ``x_t`` and ``x_{t+1}``, in
-slots ``S_SLOT`` and ``1 - S_SLOT``, the counters and the random stream).
+input coding's arrays), ``Net`` (weights and traces), ``Hyper`` (the constants, by name;
+the linear agent's names where its ``choose`` reads them) and ``State`` (the two forward
+passes, of ``x_t`` and ``x_{t+1}``, in slots ``S_SLOT`` and ``1 - S_SLOT``, the counters
+and the random stream).
 :func:`make_kernels` compiles ``begin``, ``step`` and ``values`` per layout and coding,
 with the sizes as compile-time constants (as connectionist's loop is made per layout); the
 kernels allocate nothing and run without numba's reference counting.
@@ -72,6 +72,7 @@ __all__ = [
     "SCALED",
     "CoarseCoding",
     "Coding",
+    "Hyper",
     "Net",
     "ScaledInputs",
     "State",
@@ -91,16 +92,6 @@ INIT = 6
 #: the most actions the update's live mask (one bit per output block) can follow
 MAX_ACTIONS = 62
 
-# hyper.f: the linear agent's indices (choose reads H_TMIN, H_BETA, H_EPS)
-H_ETA, H_GAMMA, H_LAM, H_T0, H_TMIN, H_BETA, H_EPS = (
-    L.H_ETA, L.H_GAMMA, L.H_LAM, L.H_T0, L.H_TMIN, L.H_BETA, L.H_EPS,
-)  # fmt: skip
-# hyper.i: the linear agent's (choose reads H_POLICY, H_NACT), then the MLP's own
-H_RULE, H_POLICY, H_NACT = L.H_RULE, L.H_POLICY, L.H_NACT
-H_CORRECTED = 7
-#: the layout's sizes (inputs, hidden units per network; the outputs are H_NACT)
-H_NIN, H_NHID = 8, 9
-N_HYPER_F, N_HYPER_I = 8, 10
 # state.ints
 S_SLOT, S_ACTION, S_STEPS, S_LIVE, S_DIVERGED = range(5)
 # state.floats (choose reads and lowers the Boltzmann temperature there)
@@ -118,6 +109,29 @@ class Coding(NamedTuple):
     scale: np.ndarray
     units: np.ndarray
     c: np.ndarray
+
+
+class Hyper(NamedTuple):
+    """The MLP agent's constants, by name: the linear agent's that the shared action
+    selection reads (``n_actions``, ``policy``, ``t_min``, ``beta``, ``epsilon``; the names
+    of :class:`sarsalab.agents.linear.Hyper`), the update's ``rule``, ``eta``, ``gamma``,
+    ``lam`` and ``corrected`` (:func:`~sarsalab.learners.connectionist.online_step`'s
+    ``hyper``), the schedule's start ``t_max`` and the layout's sizes ``n_in`` and
+    ``n_hid`` (inputs, hidden units per network; the outputs are ``n_actions``)."""
+
+    eta: float
+    gamma: float
+    lam: float
+    t_max: float
+    t_min: float
+    beta: float
+    epsilon: float
+    rule: int
+    policy: int
+    n_actions: int
+    corrected: int
+    n_in: int
+    n_hid: int
 
 
 class Net(NamedTuple):
@@ -320,7 +334,7 @@ def online_update(dims, net, hy, st, cur, a, a2, r, finished):
     nxt = 1 - cur
     now_pass = (st.x[cur], st.hid[cur], st.q[cur], st.p[cur], st.g[cur])
     nxt_pass = (st.x[nxt], st.hid[nxt], st.q[nxt], st.p[nxt], st.g[nxt])
-    hyper = (hy.i[H_RULE], hy.f[H_ETA], hy.f[H_GAMMA], hy.f[H_LAM], hy.i[H_CORRECTED] != 0)
+    hyper = (hy.rule, hy.eta, hy.gamma, hy.lam, hy.corrected != 0)
     _, ok, live = online_step(dims, net.w, net.e, now_pass, nxt_pass, a, a2, r, finished,
                               st.ints[S_LIVE], hyper)  # fmt: skip
     st.ints[S_LIVE] = live
@@ -331,8 +345,8 @@ def make_kernels(multi: bool, coding: int) -> tuple:
     """``(begin, step, values)`` compiled for one shared hidden layer or separate networks
     (``multi``) and the input coding ``coding`` (``SCALED``, ``COARSE``), both compile-time
     constants, so numba caches four kernels on disk whatever the sizes; the sizes
-    ``n_in``, ``n_hid`` and ``n_out`` are read from the constants (``H_NIN``, ``H_NHID``,
-    ``H_NACT``), the same numbers in the same order of operations as loops with fixed trip
+    ``n_in``, ``n_hid`` and ``n_out`` are read from the constants (``hy.n_in``, ``hy.n_hid``,
+    ``hy.n_actions``), the same numbers in the same order of operations as loops with fixed trip
     counts (the robot's training loops keep theirs compile-time: they run millions of steps
     in one call, where a step-wise agent pays a Python call per step anyway)::
 
@@ -377,7 +391,7 @@ def make_kernels(multi: bool, coding: int) -> tuple:
     @njit(cache=True, error_model="numpy", _nrt=False)
     def values(cod, net, hy, st, obs, q_out):
         """``Q(obs, .)`` into ``q_out`` (uses the free slot's input and hidden buffers)."""
-        n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
+        n_in, n_hid, n_out = hy.n_in, hy.n_hid, hy.n_actions
         nxt = 1 - st.ints[S_SLOT]
         x = st.x[nxt]
         encode_inputs(CODING, obs, cod, x)
@@ -389,7 +403,7 @@ def make_kernels(multi: bool, coding: int) -> tuple:
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _begin_coded(multi, net, hy, st):
     """The rest of ``begin`` once the current slot holds the coded inputs."""
-    n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
+    n_in, n_hid, n_out = hy.n_in, hy.n_hid, hy.n_actions
     clear_traces(net, st)
     cur = st.ints[S_SLOT]
     x = st.x[cur]
@@ -397,7 +411,7 @@ def _begin_coded(multi, net, hy, st):
     q = st.q[cur]
     forward(net.w, x, n_in, n_hid, n_out, multi, hid, q)
     a = L.choose(hy, st, q, st.p[cur])
-    gradient(net.w, x, n_in, n_hid, n_out, multi, hid, q, a, hy.f[H_ETA], st.g[cur])
+    gradient(net.w, x, n_in, n_hid, n_out, multi, hid, q, a, hy.eta, st.g[cur])
     st.ints[S_ACTION] = a
     return a
 
@@ -406,7 +420,7 @@ def _begin_coded(multi, net, hy, st):
 def _step_coded(multi, net, hy, st, r, terminated, truncated):
     """The rest of ``step`` once the next slot holds the coded inputs (unless the step
     was terminal)."""
-    n_in, n_hid, n_out = hy.i[H_NIN], hy.i[H_NHID], hy.i[H_NACT]
+    n_in, n_hid, n_out = hy.n_in, hy.n_hid, hy.n_actions
     cur = st.ints[S_SLOT]
     nxt = 1 - cur
     a2 = 0

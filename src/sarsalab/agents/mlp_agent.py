@@ -102,16 +102,13 @@ class MLPAgent(StepIO):
             "t_max": float(t_max), "t_min": float(t_min), "beta": float(beta),
             "init_scale": float(init_scale), "seed": int(seed),
         }  # fmt: skip
-        f = np.zeros(M.N_HYPER_F)
-        f[[M.H_ETA, M.H_GAMMA, M.H_LAM, M.H_T0, M.H_TMIN, M.H_BETA, M.H_EPS]] = (
-            eta, gamma, lam, t_max, t_min, beta, epsilon,
+        self._hy = M.Hyper(
+            eta=float(eta), gamma=float(gamma), lam=float(lam), t_max=float(t_max),
+            t_min=float(t_min), beta=float(beta), epsilon=float(epsilon),
+            rule=int(RULES[rule][0]), policy=int(L.POLICIES[policy]),
+            n_actions=int(self.n_actions), corrected=int(bool(corrected)),
+            n_in=int(inputs.n_inputs), n_hid=int(hidden),
         )  # fmt: skip
-        i = np.zeros(M.N_HYPER_I, dtype=np.int64)
-        i[[M.H_RULE, M.H_POLICY, M.H_NACT, M.H_CORRECTED, M.H_NIN, M.H_NHID]] = (
-            RULES[rule][0], L.POLICIES[policy], self.n_actions, int(bool(corrected)),
-            inputs.n_inputs, int(hidden),
-        )  # fmt: skip
-        self._hy = L.Hyper(f, i)
         self._cod = inputs.record()
         lay = self.layout
         n, n_w = self.n_actions, lay.n_weights
