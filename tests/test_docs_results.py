@@ -140,6 +140,10 @@ def _t45(group: str, what: str, fmt: str = ".1f") -> str:
     return _g("table4.5", group, what, fmt)
 
 
+def _t51(group: str, what: str, fmt: str = ".1f") -> str:
+    return _g("table5.1", group, what, fmt)
+
+
 def _f44(group: str, what: str) -> str:  # fig. 4.4's count after a million updates
     path = "above_095_after_updates" + (what or ".mean")
     return _g("fig4.4", group, path)
@@ -253,6 +257,20 @@ CLAIMS = [
      f"of 3 robots; thesis 991); the damaged one in {_ev('4.7', 'goal')}", "chapter4-5.json"),
     ("docs/reproduction.md", f"reach {_pol(6)}, {_pol(12)} and {_pol(18)} goals",
      "chapter4-5.json"),
+    ("README.md", f"5.1 has {_t51('vector-ahc', 'successful.mean')} / "
+     f"{_t51('separate-q-ahc', 'successful.mean')} / {_t51('combined-q-ahc', 'successful.mean')} / "
+     f"{_t51('grouped-q-ahc', 'successful.mean')} successful robots", "chapter4-5.json"),
+    ("docs/reproduction.md", f"vector AHC {_t51('vector-ahc', 'successful.mean')} successful "
+     "robots\n  against the thesis's 3, inside its interval "
+     f"([{_t51('vector-ahc', 'successful_interval.pi95.0')}, "
+     f"{_t51('vector-ahc', 'successful_interval.pi95.1')}])", "chapter4-5.json"),
+    ("docs/reproduction.md", f"Q-AHC {_t51('separate-q-ahc', 'successful.mean')} / "
+     f"{_t51('combined-q-ahc', 'successful.mean')} / {_t51('grouped-q-ahc', 'successful.mean')} "
+     "against 10 / 5 / 16", "chapter4-5.json"),
+    ("docs/reproduction.md", f"updates ({_t51('vector-ahc', 'updates_millions', '.2f')} / "
+     f"{_t51('separate-q-ahc', 'updates_millions', '.2f')} / "
+     f"{_t51('combined-q-ahc', 'updates_millions', '.2f')} / "
+     f"{_t51('grouped-q-ahc', 'updates_millions', '.2f')} million", "chapter4-5.json"),
 ]  # fmt: skip
 
 
@@ -379,3 +397,16 @@ def test_splice_replaces_each_block_and_refuses_a_page_without_one():
     assert mod.tables(res) in page
     with pytest.raises(SystemExit, match="results:costs"):
         mod.splice(res, blocks.replace("results:costs", "results:other"))
+
+
+def test_table_5_1_keeps_the_order_the_docs_say():
+    """docs/reproduction.md: table 5.1's four learners in the thesis's order (grouped,
+    separate, combined, vector AHC), every Q-AHC count above its thesis count's interval."""
+    groups = {
+        g["group"]: g for g in _load("chapter4-5.json")["sets"]["table5.1"]["summary"]["groups"]
+    }
+    order = sorted(groups, key=lambda k: -groups[k]["successful"]["mean"])
+    assert order == ["grouped-q-ahc", "separate-q-ahc", "combined-q-ahc", "vector-ahc"]
+    for name in ("separate-q-ahc", "combined-q-ahc", "grouped-q-ahc"):
+        g = groups[name]
+        assert g["successful_interval"]["pi95"][0] > g["thesis"]["successful"], name

@@ -68,6 +68,9 @@ def _report(eid: str, runs: int, store: str, readings: list[str]) -> dict:
         raise SystemExit(f"{eid}: {err.getvalue().strip()}")
     summ = json.loads(out.getvalue())
     summ.pop("files", None)
+    # chapter 5's policy analysis (selection shares per block of trials and every cell's
+    # element means: half a megabyte for table 5.1) is the pictures' CSV, quoted nowhere
+    summ.pop("policy", None)
     return summ
 
 
