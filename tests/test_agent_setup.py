@@ -93,3 +93,24 @@ def test_the_guide_states_the_library_defaults():
         f"{setup.TRACE_BY_APPROX['rbf']} over RBFs",
     ):  # fmt: skip
         assert phrase in said, phrase
+
+
+def test_packed_constants_name_back_to_the_record():
+    """The agents hand their constants to the kernels as two arrays (agents.linear.Packed)
+    and the kernels name them at entry: pack then named gives back every field, in both
+    agents' records."""
+    import numba
+    import numpy as np
+
+    from sarsalab.agents import linear as L
+    from sarsalab.agents import mlp as M
+
+    for mod in (L, M):
+        fields = mod.Hyper._fields
+        values = [0.5 + k if k < len(mod.PACKED_F) else 3 + k for k in range(len(fields))]
+        hy = mod.Hyper(*values)
+        assert set(mod.PACKED_F) | set(mod.PACKED_I) == set(fields)
+        assert [f for f in fields if f in mod.PACKED_F] == list(mod.PACKED_F)  # floats first
+        back = numba.njit(lambda pk, named=mod.named: named(pk))(mod.pack(hy))
+        assert tuple(back) == tuple(hy), mod.__name__
+        assert isinstance(mod.pack(hy).f, np.ndarray) and mod.pack(hy).i.dtype == np.int64

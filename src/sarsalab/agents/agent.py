@@ -190,14 +190,14 @@ class Agent(StepIO):
             "seed": int(seed),
         }  # fmt: skip
         nf, k, n = features.size, features.max_active, self.n_actions
-        self._hy = L.Hyper(
+        self._hy = L.pack(L.Hyper(
             eta=float(eta), gamma=float(gamma), lam=float(lam), t_max=float(t_max),
             t_min=float(t_min), beta=float(beta), epsilon=float(epsilon),
             trace_floor=float(trace_floor), rule=int(rid), trace=int(L.TRACES[trace]),
             policy=int(L.POLICIES[policy]), n_actions=int(n), n_features=int(nf),
             clear_others=int(bool(clear_others)), hold_updates=int(bool(hold_updates)),
             kind=int(features.kind),
-        )  # fmt: skip
+        ))  # fmt: skip
         self._feat = features.record()
         # an initial value v spread over the k active features of a binary coder
         w0 = initial_value / k if features.binary else 0.0

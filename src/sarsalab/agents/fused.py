@@ -60,7 +60,7 @@ _FUSED: dict = {}
 
 
 def make_fused(twin: ClassicTwin, kind: int) -> Callable:
-    """The compiled loop ``run(feat, lin, hy, st, env_state, obs, env_rng,
+    """The compiled loop ``run(feat, lin, pk, st, env_state, obs, env_rng,
     max_steps_per_episode, out_lengths, out_returns) -> n`` of the agent's steps for the
     featuriser ``kind`` (:mod:`sarsalab.agents.featurize`) on ``twin`` (module docstring):
     it runs ``len(out_lengths)`` episodes, writes each one's length and return, and returns
@@ -82,9 +82,10 @@ def _make_run(twin_index: int, family: int) -> Callable:
     TWIN, FAM = twin_index, family  # noqa: N806 (compile-time constants)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def run(feat, lin, hy, st, env_state, obs, env_rng, max_steps, out_lengths, out_returns):
+    def run(feat, lin, pk, st, env_state, obs, env_rng, max_steps, out_lengths, out_returns):
         """``len(out_lengths)`` episodes of the agent on the environment (see
         :func:`make_fused`)."""
+        hy = L.named(pk)
         n_episodes = out_lengths.shape[0]
         for e in range(n_episodes):
             twin_reset(TWIN, env_state, env_rng)

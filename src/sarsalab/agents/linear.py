@@ -94,6 +94,36 @@ class Hyper(NamedTuple):
     kind: int
 
 
+#: the order of :class:`Hyper`'s float and int fields in its :class:`Packed` arrays
+PACKED_F = ("eta", "gamma", "lam", "t_max", "t_min", "beta", "epsilon", "trace_floor")
+PACKED_I = ("rule", "trace", "policy", "n_actions", "n_features", "clear_others",
+            "hold_updates", "kind")  # fmt: skip
+
+
+class Packed(NamedTuple):
+    """:class:`Hyper` as Python hands it to a kernel: its floats ``f`` and ints ``i`` in
+    the order of :data:`PACKED_F` and :data:`PACKED_I`.  Two arrays unbox in one step each
+    where sixteen scalars cost about 70 ns more a call (3-7 % of a step-wise agent's step,
+    measured); every kernel names them at entry with :func:`named`."""
+
+    f: np.ndarray
+    i: np.ndarray
+
+
+def pack(hy: Hyper) -> Packed:
+    """``hy`` as the two arrays the kernels take (:func:`named` undoes it)."""
+    return Packed(np.array([getattr(hy, k) for k in PACKED_F], dtype=np.float64),
+                  np.array([getattr(hy, k) for k in PACKED_I], dtype=np.int64))  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def named(pk):
+    """The :class:`Hyper` of a :class:`Packed` (the order of :func:`pack`)."""
+    f, i = pk.f, pk.i
+    return Hyper(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7],
+                 i[0], i[1], i[2], i[3], i[4], i[5], i[6], i[7])  # fmt: skip
+
+
 class Linear(NamedTuple):
     """Weights ``w`` and trace ``z`` (flat, ``a * n_features + i``), the trace's live list
     ``live`` and each entry's place in it ``pos`` (-1 when not live), and ``dw``: the
@@ -487,9 +517,9 @@ def make_kernels(family: int) -> tuple:
     (:data:`sarsalab.agents.featurize.FAMILY` of its kind), a compile-time constant, so numba
     compiles only that family's branch and caches the kernels on disk keyed by the number::
 
-        begin(feat, lin, hy, st, obs) -> a_0
-        step(feat, lin, hy, st, obs, r, terminated, truncated) -> a_{t+1}
-        values(feat, lin, hy, st, obs, q_out)
+        begin(feat, lin, pk, st, obs) -> a_0
+        step(feat, lin, pk, st, obs, r, terminated, truncated) -> a_{t+1}
+        values(feat, lin, pk, st, obs, q_out)
 
     (:func:`begin_episode`, :func:`learn_step`, :func:`action_values`; a loop that fuses
     the agent with a world calls those with its own constant family)."""
@@ -501,7 +531,8 @@ def make_kernels(family: int) -> tuple:
     # the closure would make the kernels miss numba's disk cache in every new process).
     # The same numbers as begin_episode / learn_step, which the fused loops inline whole.
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def begin(feat, lin, hy, st, obs):
+    def begin(feat, lin, pk, st, obs):
+        hy = named(pk)
         if not finite(obs):
             return -3
         cur = st.ints[S_SLOT]
@@ -509,7 +540,8 @@ def make_kernels(family: int) -> tuple:
         return _begin_rest(lin, hy, st)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def step(feat, lin, hy, st, obs, r, terminated, truncated):
+    def step(feat, lin, pk, st, obs, r, terminated, truncated):
+        hy = named(pk)
         if not finite(obs):
             st.ints[S_DIVERGED] = st.ints[S_STEPS]
             return -3
@@ -519,8 +551,8 @@ def make_kernels(family: int) -> tuple:
         return _step_rest(lin, hy, st, r, terminated, truncated)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def values(feat, lin, hy, st, obs, q_out):
-        action_values(FAMILY, feat, lin, hy, st, obs, q_out)
+    def values(feat, lin, pk, st, obs, q_out):
+        action_values(FAMILY, feat, lin, named(pk), st, obs, q_out)
 
     return begin, step, values
 

@@ -134,6 +134,25 @@ class Hyper(NamedTuple):
     n_hid: int
 
 
+#: the order of :class:`Hyper`'s float and int fields in its packed arrays (as the linear
+#: agent's :class:`~sarsalab.agents.linear.Packed`, for the same reason)
+PACKED_F = ("eta", "gamma", "lam", "t_max", "t_min", "beta", "epsilon")
+PACKED_I = ("rule", "policy", "n_actions", "corrected", "n_in", "n_hid")
+
+
+def pack(hy: Hyper) -> L.Packed:
+    """``hy`` as the two arrays the kernels take (:func:`named` undoes it)."""
+    return L.Packed(np.array([getattr(hy, k) for k in PACKED_F], dtype=np.float64),
+                    np.array([getattr(hy, k) for k in PACKED_I], dtype=np.int64))  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def named(pk):
+    """The :class:`Hyper` of packed arrays (the order of :func:`pack`)."""
+    f, i = pk.f, pk.i
+    return Hyper(f[0], f[1], f[2], f[3], f[4], f[5], f[6], i[0], i[1], i[2], i[3], i[4], i[5])
+
+
 class Net(NamedTuple):
     """The flat weight vector ``w`` (:mod:`sarsalab.approx.mlp`'s layout) and its
     eligibility traces ``e``, one per weight (step size included, as ``g``)."""
@@ -350,9 +369,9 @@ def make_kernels(multi: bool, coding: int) -> tuple:
     counts (the robot's training loops keep theirs compile-time: they run millions of steps
     in one call, where a step-wise agent pays a Python call per step anyway)::
 
-        begin(cod, net, hy, st, obs) -> a_0
-        step(cod, net, hy, st, obs, r, terminated, truncated) -> a_{t+1}
-        values(cod, net, hy, st, obs, q_out)
+        begin(cod, net, pk, st, obs) -> a_0
+        step(cod, net, pk, st, obs, r, terminated, truncated) -> a_{t+1}
+        values(cod, net, pk, st, obs, q_out)
 
     ``step`` returns -1 after a terminal step, -2 when a TD error is not finite (nothing
     is changed), -3 for a non-finite observation (both: the run diverged, at the step
@@ -364,9 +383,10 @@ def make_kernels(multi: bool, coding: int) -> tuple:
     # kernels still hit numba's disk cache: a dispatcher held in the closure would not).
     # Coding the inputs first changes no number: it writes only the slot's inputs.
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def begin(cod, net, hy, st, obs):
+    def begin(cod, net, pk, st, obs):
         """The first action of an episode (traces cleared); -3 for a non-finite
         observation."""
+        hy = named(pk)
         if not L.finite(obs):
             return -3
         encode_inputs(CODING, obs, cod, st.x[st.ints[S_SLOT]])
@@ -375,10 +395,11 @@ def make_kernels(multi: bool, coding: int) -> tuple:
         return _begin_rest_separate(net, hy, st)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def step(cod, net, hy, st, obs, r, terminated, truncated):
+    def step(cod, net, pk, st, obs, r, terminated, truncated):
         """Learn from ``(x_t, a_t) -> r -> obs`` and return ``a_{t+1}`` (-1 after a
         terminal step; -2 when a TD error stops being finite, -3 for a non-finite
         observation: the run then diverged)."""
+        hy = named(pk)
         if not L.finite(obs):
             st.ints[S_DIVERGED] = st.ints[S_STEPS]
             return -3
@@ -389,8 +410,9 @@ def make_kernels(multi: bool, coding: int) -> tuple:
         return _step_rest_separate(net, hy, st, r, terminated, truncated)
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def values(cod, net, hy, st, obs, q_out):
+    def values(cod, net, pk, st, obs, q_out):
         """``Q(obs, .)`` into ``q_out`` (uses the free slot's input and hidden buffers)."""
+        hy = named(pk)
         n_in, n_hid, n_out = hy.n_in, hy.n_hid, hy.n_actions
         nxt = 1 - st.ints[S_SLOT]
         x = st.x[nxt]

@@ -102,13 +102,13 @@ class MLPAgent(StepIO):
             "t_max": float(t_max), "t_min": float(t_min), "beta": float(beta),
             "init_scale": float(init_scale), "seed": int(seed),
         }  # fmt: skip
-        self._hy = M.Hyper(
+        self._hy = M.pack(M.Hyper(
             eta=float(eta), gamma=float(gamma), lam=float(lam), t_max=float(t_max),
             t_min=float(t_min), beta=float(beta), epsilon=float(epsilon),
             rule=int(RULES[rule][0]), policy=int(L.POLICIES[policy]),
             n_actions=int(self.n_actions), corrected=int(bool(corrected)),
             n_in=int(inputs.n_inputs), n_hid=int(hidden),
-        )  # fmt: skip
+        ))  # fmt: skip
         self._cod = inputs.record()
         lay = self.layout
         n, n_w = self.n_actions, lay.n_weights
