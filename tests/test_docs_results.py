@@ -144,6 +144,10 @@ def _t51(group: str, what: str, fmt: str = ".1f") -> str:
     return _g("table5.1", group, what, fmt)
 
 
+def _f54(group: str) -> str:  # fig. 5.4's best cell's mean final payoff
+    return _g("fig5.4", group, "best_payoff", ".3f")
+
+
 def _f44(group: str, what: str) -> str:  # fig. 4.4's count after a million updates
     path = "above_095_after_updates" + (what or ".mean")
     return _g("fig4.4", group, path)
@@ -257,6 +261,11 @@ CLAIMS = [
      f"of 3 robots; thesis 991); the damaged one in {_ev('4.7', 'goal')}", "chapter4-5.json"),
     ("docs/reproduction.md", f"reach {_pol(6)}, {_pol(12)} and {_pol(18)} goals",
      "chapter4-5.json"),
+    ("README.md", f"cell's mean final payoff is {_f54('modified-q3')} for fixed-action Modified "
+     f"Q, {_f54('q-ahc')} for Q-AHC and {_f54('ahc')}\nfor AHC", "chapter4-5.json"),
+    ("docs/reproduction.md", f"final payoff is\n  {_f54('modified-q3')} for fixed-action "
+     f"Modified Q (thesis about 0.95), {_f54('q-ahc')} for Q-AHC and {_f54('ahc')} for\n  AHC "
+     "(thesis about 0.88)", "chapter4-5.json"),
     ("README.md", f"5.1 has {_t51('vector-ahc', 'successful.mean')} / "
      f"{_t51('separate-q-ahc', 'successful.mean')} / {_t51('combined-q-ahc', 'successful.mean')} / "
      f"{_t51('grouped-q-ahc', 'successful.mean')} successful robots", "chapter4-5.json"),
@@ -397,6 +406,16 @@ def test_splice_replaces_each_block_and_refuses_a_page_without_one():
     assert mod.tables(res) in page
     with pytest.raises(SystemExit, match="results:costs"):
         mod.splice(res, blocks.replace("results:costs", "results:other"))
+
+
+def test_fig_5_4_has_no_successful_robot_and_the_thesis_s_order():
+    """docs/reproduction.md: no fig. 5.4 robot passes 0.98; Modified Q > Q-AHC > AHC."""
+    groups = {
+        g["group"]: g for g in _load("chapter4-5.json")["sets"]["fig5.4"]["summary"]["groups"]
+    }
+    assert all(g["successful_per_seed"] == [0, 0, 0] for g in groups.values())
+    best = {k: g["best_payoff"] for k, g in groups.items()}
+    assert best["modified-q3"] > best["q-ahc"] > best["ahc"]
 
 
 def test_table_5_1_keeps_the_order_the_docs_say():
