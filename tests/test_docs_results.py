@@ -144,6 +144,10 @@ def _t51(group: str, what: str, fmt: str = ".1f") -> str:
     return _g("table5.1", group, what, fmt)
 
 
+def _t41(group: str, what: str, fmt: str = ".1f") -> str:
+    return _g("table4.1", group, what, fmt)
+
+
 def _f54(group: str) -> str:  # fig. 5.4's best cell's mean final payoff
     return _g("fig5.4", group, "best_payoff", ".3f")
 
@@ -261,6 +265,12 @@ CLAIMS = [
      f"of 3 robots; thesis 991); the damaged one in {_ev('4.7', 'goal')}", "chapter4-5.json"),
     ("docs/reproduction.md", f"reach {_pol(6)}, {_pol(12)} and {_pol(18)} goals",
      "chapter4-5.json"),
+    ("docs/reproduction.md", f"standard Q {_t41('standard', 'successful.mean')} and Q(λ) "
+     f"{_t41('q-lambda', 'successful.mean')}\n  successful robots against the thesis's 22 "
+     "and 24", "chapter4-5.json"),
+    ("docs/reproduction.md", f"replay Modified Q {_t41('modified', 'successful.mean')} against"
+     f"\n  26, inside its wide interval ([{_t41('modified', 'successful_interval.pi95.0')}, "
+     f"{_t41('modified', 'successful_interval.pi95.1')}])", "chapter4-5.json"),
     ("README.md", f"cell's mean final payoff is {_f54('modified-q3')} for fixed-action Modified "
      f"Q, {_f54('q-ahc')} for Q-AHC and {_f54('ahc')}\nfor AHC", "chapter4-5.json"),
     ("docs/reproduction.md", f"final payoff is\n  {_f54('modified-q3')} for fixed-action "
@@ -416,6 +426,22 @@ def test_fig_5_4_has_no_successful_robot_and_the_thesis_s_order():
     assert all(g["successful_per_seed"] == [0, 0, 0] for g in groups.values())
     best = {k: g["best_payoff"] for k, g in groups.items()}
     assert best["modified-q3"] > best["q-ahc"] > best["ahc"]
+
+
+def test_table_4_1_says_what_the_docs_say():
+    """docs/reproduction.md: standard and Q(lambda) above their intervals, Q(lambda)'s three
+    counts equal, Modified Q inside and the fewest."""
+    groups = {
+        g["group"]: g for g in _load("chapter4-5.json")["sets"]["table4.1"]["summary"]["groups"]
+    }
+    for name in ("standard", "q-lambda"):
+        g = groups[name]
+        assert g["successful_interval"]["pi95"][0] > g["thesis"]["successful"], name
+    assert len(set(groups["q-lambda"]["successful_per_seed"])) == 1
+    m = groups["modified"]
+    lo, hi = m["successful_interval"]["pi95"]
+    assert lo <= m["thesis"]["successful"] <= hi
+    assert min(groups, key=lambda k: groups[k]["successful"]["mean"]) == "modified"
 
 
 def test_table_5_1_keeps_the_order_the_docs_say():
