@@ -271,6 +271,13 @@ CLAIMS = [
     ("docs/reproduction.md", f"replay Modified Q {_t41('modified', 'successful.mean')} against"
      f"\n  26, inside its wide interval ([{_t41('modified', 'successful_interval.pi95.0')}, "
      f"{_t41('modified', 'successful_interval.pi95.1')}])", "chapter4-5.json"),
+    ("docs/reproduction.md", "with γ = 1 ends at a mean payoff of "
+     "{sets.fig4.15.summary.runs.1.mean_payoff.mean:.3f} and "
+     "{sets.fig4.15.summary.runs.1.mean_steps.mean:.1f} steps per trial (no robot"
+     "\n  successful) against γ = 0.99's "
+     "{sets.fig4.15.summary.runs.0.mean_payoff.mean:.3f} and "
+     "{sets.fig4.15.summary.runs.0.mean_steps.mean:.1f} (all 3)",
+     "chapter4-5.json"),
     ("README.md", f"cell's mean final payoff is {_f54('modified-q3')} for fixed-action Modified "
      f"Q, {_f54('q-ahc')} for Q-AHC and {_f54('ahc')}\nfor AHC", "chapter4-5.json"),
     ("docs/reproduction.md", f"final payoff is\n  {_f54('modified-q3')} for fixed-action "
@@ -426,6 +433,15 @@ def test_fig_5_4_has_no_successful_robot_and_the_thesis_s_order():
     assert all(g["successful_per_seed"] == [0, 0, 0] for g in groups.values())
     best = {k: g["best_payoff"] for k, g in groups.items()}
     assert best["modified-q3"] > best["q-ahc"] > best["ahc"]
+
+
+def test_fig_4_15_counts_the_docs_give():
+    """docs/reproduction.md: no gamma = 1 robot successful, all 3 of gamma = 0.99's."""
+    runs = {r["label"]: r for r in _load("chapter4-5.json")["sets"]["fig4.15"]["summary"]["runs"]}
+    assert (runs["gamma=1"]["successful"], runs["gamma=0.99"]["successful"]) == (0, 3)
+    assert runs["gamma=0.99"]["runs"] == runs["gamma=1"]["runs"] == 3
+    # the claims read runs.0 as gamma = 0.99 and runs.1 as gamma = 1
+    assert list(runs) == ["gamma=0.99", "gamma=1"]
 
 
 def test_table_4_1_says_what_the_docs_say():

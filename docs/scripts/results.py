@@ -37,7 +37,7 @@ from pathlib import Path
 SETS = {
     "table4.1": 3, "table4.2": 10, "fig4.4": 10, "table4.3": 3, "table4.4": 10,
     "table4.5": 10, "table4.6": 3, "table4.7": 3, "table4.8": 3, "table4.9": 3,
-    "fig4.10": 3, "fig5.4": 3, "table5.1": 10,
+    "fig4.10": 3, "fig4.15": 3, "fig5.4": 3, "table5.1": 10,
 }  # fmt: skip
 GRIDS = ("table4.1", "table4.2", "table4.3", "table4.4", "table4.5", "table5.1")
 EVALUATIONS = ("table4.6", "table4.7", "table4.8", "table4.9")
