@@ -203,7 +203,7 @@ def _greedy(dims, tables, hyper, kind, cod, w, ps, shared, rng, restart, obs, ac
     learning; ``ps`` is scratch, ties of the greedy option drawn from ``rng``)."""
     M.encode_inputs(kind, obs, cod, ps.x)
     draw = AC.Draw(0.0, rng, False, False, ps.opt, ps.u)
-    AC.act_kernel(dims, tables, hyper, w, ps, shared, draw, False, restart)
+    AC.act_kernel(dims, tables, hyper, w, ps, shared, draw, AC.never_restarts(dims), restart)
     _to_action(hyper, ps.u, action)
 
 

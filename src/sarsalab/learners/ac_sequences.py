@@ -33,6 +33,7 @@ from sarsalab.learners.actor_critic import (
     act_kernel,
     element_means,
     initial_weights,
+    never_restarts,
     restart_elements,
     td_update_kernel,
 )
@@ -191,7 +192,7 @@ def _bandit(dims, tables, hyper, w, x, a_star, width, draw, out):
                       np.zeros(n_el), np.zeros((1, n_el), dtype=np.int32))  # fmt: skip
     for i in range(out.payoff.shape[0]):
         element_means(dims, tables, hyper, w, x, ps.hid, ps.out, out.mu[i], out.sigma[i])
-        active = act_kernel(dims, tables, hyper, w, ps, shared, draw, False, restart)
+        active = act_kernel(dims, tables, hyper, w, ps, shared, draw, never_restarts(dims), restart)
         r = 1.0
         for c in range(n_comp):
             dz = (ps.u[c] - a_star[c]) / width

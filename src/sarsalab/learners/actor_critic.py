@@ -389,12 +389,21 @@ def td_update(dims, tables, hyper, net, now, nxt, d, r, finished, active, live):
 # The training kernel inlines act and td_update with its sizes as compile-time constants
 # (fixed-trip loops).  The kernels whose sizes are runtime values (the sequence and bandit
 # checks, evaluation, the step-wise agent) call them through these two instead: each is then
-# compiled once for all of those callers (once more where a caller passes a constant, which
-# numba types as a literal), not inlined into every one.  The same numbers either way.
+# compiled once for all of those callers, not inlined into every one (a caller that passes
+# a constant would get a compile of its own, numba typing it as a literal: the callers that
+# never restart pass never_restarts(dims) for that).  The same numbers either way.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def act_kernel(dims, tables, hyper, w, ps, shared, draw, rs_on, restart):
     """:func:`act`, compiled once for every caller whose sizes are runtime values."""
     return act(dims, tables, hyper, w, ps, shared, draw, rs_on, restart)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def never_restarts(dims):
+    """False, as a run-time bool (a layout has at least one input): :func:`act_kernel`'s
+    ``rs_on`` for callers that never restart, which a literal ``False`` would give a
+    compile of act_kernel of their own."""
+    return dims[0] < 1
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -644,7 +653,8 @@ def _choose(world, body, policy, scratch, rng, ratio):
     ps, shared = scratch
     observe(world, body, ps.x)
     draw = Draw(policy.temp, rng, policy.noise, False, ps.opt, ps.u)
-    act_kernel(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw, False,
+    act_kernel(policy.dims, policy.tables, policy.hyper, policy.w, ps, shared, draw,
+               never_restarts(policy.dims),
                policy.restart)  # fmt: skip
     return _world_action(world, policy.hyper, ps.u, policy.steering, ratio)
 
