@@ -278,6 +278,10 @@ CLAIMS = [
      "{sets.fig4.15.summary.runs.0.mean_payoff.mean:.3f} and "
      "{sets.fig4.15.summary.runs.0.mean_steps.mean:.1f} (all 3)",
      "chapter4-5.json"),
+    ("docs/reproduction.md", f"standard Q {_g('table4.3', 'standard', 'successful.mean')},\n  "
+     f"Q(λ) {_g('table4.3', 'q-lambda', 'successful.mean')} and Modified Q "
+     f"{_g('table4.3', 'modified', 'successful.mean')} successful robots against the thesis's "
+     "0, 4 and 1", "chapter4-5.json"),
     ("README.md", f"cell's mean final payoff is {_f54('modified-q3')} for fixed-action Modified "
      f"Q, {_f54('q-ahc')} for Q-AHC and {_f54('ahc')}\nfor AHC", "chapter4-5.json"),
     ("docs/reproduction.md", f"final payoff is\n  {_f54('modified-q3')} for fixed-action "
@@ -442,6 +446,17 @@ def test_fig_4_15_counts_the_docs_give():
     assert runs["gamma=0.99"]["runs"] == runs["gamma=1"]["runs"] == 3
     # the claims read runs.0 as gamma = 0.99 and runs.1 as gamma = 1
     assert list(runs) == ["gamma=0.99", "gamma=1"]
+
+
+def test_table_4_3_is_inside_as_the_docs_say():
+    """docs/reproduction.md: every table 4.3 count inside, Modified Q 1 in each seed."""
+    groups = {
+        g["group"]: g for g in _load("chapter4-5.json")["sets"]["table4.3"]["summary"]["groups"]
+    }
+    for g in groups.values():
+        lo, hi = g["successful_interval"]["pi95"]
+        assert lo <= g["thesis"]["successful"] <= hi, g["group"]
+    assert groups["modified"]["successful_per_seed"] == [1, 1, 1]
 
 
 def test_table_4_1_says_what_the_docs_say():
