@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import sqlite3
 import sys
+from pathlib import Path
 
 from sarsalab.chapters import resolve
 from sarsalab.experiments.store import config_key
@@ -42,9 +43,12 @@ def costs(store: str) -> list[dict]:
 
 
 def main(argv: list[str]) -> None:
-    if not argv:
+    if not argv or argv[0] in ("-h", "--help"):
         sys.exit(__doc__)
     store = argv[0]
+    if not Path(store).is_file():  # sqlite would create an empty file of that name
+        sys.exit(f"run_costs.py: no store {store!r} (a sarsalab results file, e.g. "
+                 "sarsalab-results.db)")  # fmt: skip
     nodes = [4, 16]
     cores = 2
     if "--nodes" in argv:
