@@ -148,8 +148,44 @@ def pytest_collection_modifyitems(config, items):
 _CPU_SECONDS: dict[str, float] = {}
 
 
+# With SARSALAB_TEST_COMPILE=PREFIX each process also writes PREFIX.<worker>.json: per test,
+# the seconds numba spent compiling each function (its own share, callees' compiles left
+# out; wall seconds, so two workers on one core count double), from numba's compile
+# events.  A kernel family that only one everyday test compiles is what moving that test
+# to `extended` saves (issue 25: the cold suite's five minutes).
+_COMPILE_SECONDS: dict[str, dict[str, float]] = {}
+_TEST_NOW = {"id": "collection"}
+
+
+def _listen_to_compiles() -> None:
+    from numba.core import event
+
+    stack: list[list[float]] = []
+
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            stack.append([time.perf_counter(), 0.0])
+
+        def on_end(self, ev):
+            t0, inner = stack.pop()
+            dt = time.perf_counter() - t0
+            fn = getattr(ev.data.get("dispatcher"), "py_func", None)
+            name = f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', '?')}"
+            mine = _COMPILE_SECONDS.setdefault(_TEST_NOW["id"], {})
+            mine[name] = mine.get(name, 0.0) + dt - inner
+            if stack:
+                stack[-1][1] += dt
+
+    event.register("numba:compile", Listener())
+
+
+if os.environ.get("SARSALAB_TEST_COMPILE"):
+    _listen_to_compiles()
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item, nextitem):
+    _TEST_NOW["id"] = item.nodeid
     if not os.environ.get("SARSALAB_TEST_CPU"):
         yield
         return
@@ -159,11 +195,13 @@ def pytest_runtest_protocol(item, nextitem):
 
 
 def pytest_sessionfinish(session):
-    prefix = os.environ.get("SARSALAB_TEST_CPU")
-    if prefix and _CPU_SECONDS:
-        worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
-        with open(f"{prefix}.{worker}.json", "w") as f:
-            json.dump(_CPU_SECONDS, f, indent=0, sort_keys=True)
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+    for var, seconds in (("SARSALAB_TEST_CPU", _CPU_SECONDS),
+                         ("SARSALAB_TEST_COMPILE", _COMPILE_SECONDS)):  # fmt: skip
+        prefix = os.environ.get(var)
+        if prefix and seconds:
+            with open(f"{prefix}.{worker}.json", "w") as f:
+                json.dump(seconds, f, indent=0, sort_keys=True)
 
 
 # The property tests must not depend on the machine's speed either: no deadline per example
