@@ -107,10 +107,12 @@ def test_packed_constants_name_back_to_the_record():
 
     for mod in (L, M):
         fields = mod.Hyper._fields
-        values = [0.5 + k if k < len(mod.PACKED_F) else 3 + k for k in range(len(fields))]
+        values = [
+            0.5 + k if k < len(L.packed_fields(mod.Hyper)[0]) else 3 + k for k in range(len(fields))
+        ]
         hy = mod.Hyper(*values)
-        assert set(mod.PACKED_F) | set(mod.PACKED_I) == set(fields)
-        assert [f for f in fields if f in mod.PACKED_F] == list(mod.PACKED_F)  # floats first
+        f_names, i_names = L.packed_fields(mod.Hyper)
+        assert f_names + i_names == fields  # floats first, as named() reads them
         back = numba.njit(lambda pk, named=mod.named: named(pk))(mod.pack(hy))
         assert tuple(back) == tuple(hy), mod.__name__
         assert isinstance(mod.pack(hy).f, np.ndarray) and mod.pack(hy).i.dtype == np.int64

@@ -36,6 +36,7 @@ and cached on disk.
 from __future__ import annotations
 
 import math
+import typing
 from typing import NamedTuple
 
 import numpy as np
@@ -94,15 +95,9 @@ class Hyper(NamedTuple):
     kind: int
 
 
-#: the order of :class:`Hyper`'s float and int fields in its :class:`Packed` arrays
-PACKED_F = ("eta", "gamma", "lam", "t_max", "t_min", "beta", "epsilon", "trace_floor")
-PACKED_I = ("rule", "trace", "policy", "n_actions", "n_features", "clear_others",
-            "hold_updates", "kind")  # fmt: skip
-
-
 class Packed(NamedTuple):
     """:class:`Hyper` as Python hands it to a kernel: its floats ``f`` and ints ``i`` in
-    the order of :data:`PACKED_F` and :data:`PACKED_I`.  Two arrays unbox in one step each
+    the order of :func:`packed_fields`.  Two arrays unbox in one step each
     where sixteen scalars cost about 70 ns more a call (3-7 % of a step-wise agent's step,
     measured); every kernel names them at entry with :func:`named`."""
 
@@ -110,10 +105,20 @@ class Packed(NamedTuple):
     i: np.ndarray
 
 
-def pack(hy: Hyper) -> Packed:
-    """``hy`` as the two arrays the kernels take (:func:`named` undoes it)."""
-    return Packed(np.array([getattr(hy, k) for k in PACKED_F], dtype=np.float64),
-                  np.array([getattr(hy, k) for k in PACKED_I], dtype=np.int64))  # fmt: skip
+def packed_fields(record: type) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A constants record's float fields and int fields, in its order: the order of the
+    :class:`Packed` arrays (from its annotations, so a new field needs no second list)."""
+    kinds = typing.get_type_hints(record)
+    return (tuple(k for k in record._fields if kinds[k] is float),
+            tuple(k for k in record._fields if kinds[k] is int))  # fmt: skip
+
+
+def pack(hy) -> Packed:
+    """A constants record (this module's :class:`Hyper` or the MLP agent's) as the two
+    arrays the kernels take (its module's ``named`` undoes it)."""
+    f_names, i_names = packed_fields(type(hy))
+    return Packed(np.array([getattr(hy, k) for k in f_names], dtype=np.float64),
+                  np.array([getattr(hy, k) for k in i_names], dtype=np.int64))  # fmt: skip
 
 
 @njit(cache=True, inline="always", error_model="numpy")

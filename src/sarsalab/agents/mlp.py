@@ -134,16 +134,9 @@ class Hyper(NamedTuple):
     n_hid: int
 
 
-#: the order of :class:`Hyper`'s float and int fields in its packed arrays (as the linear
-#: agent's :class:`~sarsalab.agents.linear.Packed`, for the same reason)
-PACKED_F = ("eta", "gamma", "lam", "t_max", "t_min", "beta", "epsilon")
-PACKED_I = ("rule", "policy", "n_actions", "corrected", "n_in", "n_hid")
-
-
-def pack(hy: Hyper) -> L.Packed:
-    """``hy`` as the two arrays the kernels take (:func:`named` undoes it)."""
-    return L.Packed(np.array([getattr(hy, k) for k in PACKED_F], dtype=np.float64),
-                    np.array([getattr(hy, k) for k in PACKED_I], dtype=np.int64))  # fmt: skip
+#: :class:`Hyper` crosses into the kernels as the linear agent's
+#: :class:`~sarsalab.agents.linear.Packed`, for the same reason (``L.pack``)
+pack = L.pack
 
 
 @njit(cache=True, inline="always", error_model="numpy")
