@@ -194,7 +194,7 @@ def rule_id(name: str) -> int:
         ) from None
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def td_errors(rule, r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max, next_exp, next_p):
     """Dispatch to the rule with id ``rule``; returns ``(delta_new, delta_old, decay)``.
 
@@ -233,7 +233,7 @@ def td_errors(rule, r, gamma, terminal, q_sel, q_max, q_exp, next_sel, next_max,
     )
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def row_errors(rule, r, gamma, terminal, q_t, p_t, a, q_n, p_n, a2, n):
     """:func:`td_errors` of the transition ``(x_t, a) -> r -> (x_{t+1}, a2)`` from the rows
     of ``n`` action values and selection probabilities at both states (``q_t, p_t`` and

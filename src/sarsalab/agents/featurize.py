@@ -31,7 +31,7 @@ KINDS = {"table": DISCRETE, "grid": GRID, "tiles": TILES, "rbf": RBF_PLAIN,
          "rbf-normalized": RBF_NORMALIZED, "rows": ROWS}  # fmt: skip
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def discrete(obs, feat, idx_out, val_out):
     """A Discrete observation: the one feature ``obs[0]``."""
     idx_out[0] = int(obs[0])
@@ -39,7 +39,7 @@ def discrete(obs, feat, idx_out, val_out):
     return 1
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def grid(obs, feat, idx_out, val_out):
     """A Box cut into equal cells: the one cell of ``obs`` (``feat.fp = [low_0, width_0,
     low_1, width_1, ...]``, ``feat.ip`` the bins per dimension; outside the box, the edge
@@ -55,7 +55,7 @@ def grid(obs, feat, idx_out, val_out):
     return 1
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def rows(obs, feat, idx_out, val_out):
     """A Discrete state ``s`` with given features: row ``s`` of a matrix (``feat.fp`` the
     matrix row by row, ``feat.ip[0]`` its width), every feature active."""
@@ -68,7 +68,7 @@ def rows(obs, feat, idx_out, val_out):
     return k
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def tiles(obs, coder, idx_out, val_out):
     """Tile coding: one tile of each tiling, each of value 1."""
     active_tiles(coder, obs, idx_out)
@@ -78,7 +78,7 @@ def tiles(obs, coder, idx_out, val_out):
     return k
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def rbf(obs, lat, normalized, idx_out, val_out):
     """An RBF lattice: every centre with its Gaussian value (summing to 1 if
     ``normalized``)."""

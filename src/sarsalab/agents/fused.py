@@ -5,17 +5,18 @@ call (issue 13 §2).
 Gymnasium's environment costs a Python round trip (and Gymnasium's ``env.step``) a step.
 Over a compiled twin of :mod:`sarsalab.envs.classic` the whole loop can be compiled
 instead: :func:`make_fused` builds it from the twin's ``reset`` / ``observe`` / ``step``
-and the agent's ``begin`` / ``step`` (:func:`sarsalab.agents.linear.begin_episode`,
-:func:`~sarsalab.agents.linear.learn_step`), so one loop serves every twin and every
-featuriser, each pair compiled once and cached on disk::
+and the agent's compiled ``begin`` / ``step`` for the featuriser's family (the step-wise
+agent's own, :func:`sarsalab.agents.linear.make_kernels`, called through
+:func:`~sarsalab.agents.linear.begin_of` / :func:`~sarsalab.agents.linear.step_of`), so one
+loop serves every twin and every featuriser, each pair compiled once and cached on disk::
 
     for each episode:
         twin.reset(env_state, env_rng); twin.observe(env_state, obs)
-        a = begin(feat, lin, hy, st, obs)
+        a = begin(feat, lin, pk, st, obs)
         until terminated or truncated:
             r, terminated = twin.step(env_state, a, obs); t += 1
             truncated = t >= max_steps_per_episode        (Gymnasium's TimeLimit)
-            a = step(feat, lin, hy, st, obs, r, terminated, truncated)
+            a = step(feat, lin, pk, st, obs, r, terminated, truncated)
 
 It makes the same calls, in the same order, with the same numbers, as a Python loop that
 calls the twin's kernels and :meth:`Agent.begin` / :meth:`Agent.step` one at a time, so
@@ -69,8 +70,8 @@ def make_fused(twin: ClassicTwin, kind: int) -> Callable:
 
     The twin's number and the kind's family are compile-time constants of the loop, which calls the
     twin's kernels (:func:`sarsalab.envs.classic.twin_step` ...) and the agent's
-    (:func:`sarsalab.agents.linear.learn_step` ...), the same ones the step-wise agent
-    calls; numba caches it on disk keyed by the two numbers.  Loops are kept per
+    (:func:`sarsalab.agents.linear.step_of` ...), the same compiled ones the step-wise
+    agent calls; numba caches it on disk keyed by the two numbers.  Loops are kept per
     ``(twin.index, family of kind)``."""
     key = (int(twin.index), FAMILY[int(kind)])
     if key not in _FUSED:
@@ -85,12 +86,11 @@ def _make_run(twin_index: int, family: int) -> Callable:
     def run(feat, lin, pk, st, env_state, obs, env_rng, max_steps, out_lengths, out_returns):
         """``len(out_lengths)`` episodes of the agent on the environment (see
         :func:`make_fused`)."""
-        hy = L.named(pk)
         n_episodes = out_lengths.shape[0]
         for e in range(n_episodes):
             twin_reset(TWIN, env_state, env_rng)
             twin_observe(TWIN, env_state, obs)
-            a = L.begin_episode(FAM, feat, lin, hy, st, obs)
+            a = L.begin_of(FAM, feat, lin, pk, st, obs)
             t = 0
             ret = 0.0
             while True:
@@ -98,7 +98,7 @@ def _make_run(twin_index: int, family: int) -> Callable:
                 t += 1
                 ret += r
                 truncated = time_limit_truncated(t, max_steps)
-                a = L.learn_step(FAM, feat, lin, hy, st, obs, r, terminated, truncated)
+                a = L.step_of(FAM, feat, lin, pk, st, obs, r, terminated, truncated)
                 if a <= -2:  # diverged (a TD error or the state not finite): cut here
                     out_lengths[e] = t
                     out_returns[e] = ret

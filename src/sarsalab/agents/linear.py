@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from sarsalab import policy as pol
-from sarsalab.agents.featurize import featurize
+from sarsalab.agents.featurize import FEATURES, RBF_LATTICE, TILE_CODING, featurize
 from sarsalab.rules import td_errors
 
 ACCUMULATING, REPLACING, DUTCH, TRUE_ONLINE = 0, 1, 2, 3
@@ -163,7 +163,7 @@ class State(NamedTuple):
 # values, selection, traces
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def q_row(w, idx, val, k, n_actions, n_features, q_out):
     """``q_out[a] = sum_j val_j w[a * n_features + idx_j]`` for every action."""
     for a in range(n_actions):
@@ -174,7 +174,7 @@ def q_row(w, idx, val, k, n_actions, n_features, q_out):
         q_out[a] = s
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def choose(hy, st, q, p):
     """The behaviour policy's action for the values ``q`` (probabilities into ``p``); the
     Boltzmann temperature then falls one step along eq. A.2's schedule."""
@@ -199,7 +199,7 @@ def finite(x):
     return True
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _insert(lin, st, i):
     if lin.pos[i] < 0:
         n = st.ints[S_NLIVE]
@@ -208,7 +208,7 @@ def _insert(lin, st, i):
         st.ints[S_NLIVE] = n + 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _decay(lin, st, factor, floor):
     """``z *= factor`` over the live entries, dropping those at or below ``floor``."""
     m = 0
@@ -226,7 +226,7 @@ def _decay(lin, st, factor, floor):
     st.ints[S_NLIVE] = m
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def clear_traces(lin, st):
     """Every trace to 0 (the end of an episode); held increments are applied."""
     for j in range(st.ints[S_NLIVE]):
@@ -240,7 +240,7 @@ def clear_traces(lin, st):
             lin.dw[i] = 0.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _replacing_update_no_floor(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor):
     """:func:`_replacing_update` with no floor (the default) and a non-zero decay, the
     same numbers with less work per live entry: nothing falls to the floor then but an
@@ -296,7 +296,7 @@ def _replacing_update_no_floor(lin, w, st, k, base, idx, val, eta, d_new, d_old,
     st.ints[S_NLIVE] = m
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor, floor):
     """The update with replacing traces (the active features' traces already set to 0)
     in one pass over the live entries instead of two: each gets ``w += d_old z`` and its
@@ -359,7 +359,7 @@ def _replacing_update(lin, w, st, k, base, idx, val, eta, d_new, d_old, factor, 
     st.ints[S_NLIVE] = m
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def update(lin, hy, st, cur, a, d_new, d_old, decay, q_now):
     """The module docstring's update for the transition from slot ``cur`` with action
     ``a``: TD errors ``d_new``, ``d_old``, the rule's ``decay`` (gamma_{t+1}) and, for the
@@ -428,7 +428,7 @@ def begin_episode(family, feat, lin, hy, st, obs):
         return -3
     cur = st.ints[S_SLOT]
     st.kk[cur] = featurize(family, hy.kind, obs, feat, st.idx[cur], st.val[cur])
-    return begin_featurized(lin, hy, st)
+    return _begin_rest(lin, hy, st)
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
@@ -457,7 +457,7 @@ def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
     if not terminated:
         nxt = 1 - st.ints[S_SLOT]
         st.kk[nxt] = featurize(family, hy.kind, obs, feat, st.idx[nxt], st.val[nxt])
-    return step_featurized(lin, hy, st, r, terminated, truncated)
+    return _step_rest(lin, hy, st, r, terminated, truncated)
 
 
 @njit(cache=True, inline="always", error_model="numpy", _nrt=False)
@@ -519,54 +519,102 @@ def action_values(family, feat, lin, hy, st, obs, q_out):
 
 def make_kernels(family: int) -> tuple:
     """``(begin, step, values)`` for a featuriser ``family``
-    (:data:`sarsalab.agents.featurize.FAMILY` of its kind), a compile-time constant, so numba
-    compiles only that family's branch and caches the kernels on disk keyed by the number::
+    (:data:`sarsalab.agents.featurize.FAMILY` of its kind)::
 
         begin(feat, lin, pk, st, obs) -> a_0
         step(feat, lin, pk, st, obs, r, terminated, truncated) -> a_{t+1}
         values(feat, lin, pk, st, obs, q_out)
 
-    (:func:`begin_episode`, :func:`learn_step`, :func:`action_values`; a loop that fuses
-    the agent with a world calls those with its own constant family)."""
-    FAMILY = int(family)  # noqa: N806 (a compile-time constant)
+    (:func:`begin_episode`, :func:`learn_step`, :func:`action_values` for that family,
+    compiled once and cached on disk; a loop that fuses the agent with a world calls them
+    through :func:`begin_of` / :func:`step_of` with its own constant family)."""
+    return _KERNELS[int(family)]
 
-    # Only featurising depends on the family: the rest (values, selection, TD errors,
-    # traces) is compiled once for every family, in _begin_rest and _step_rest, and these
-    # three only featurise and call it (featurize is inlined in each: a dispatcher held in
-    # the closure would make the kernels miss numba's disk cache in every new process).
-    # The same numbers as begin_episode / learn_step, which the fused loops inline whole.
-    @njit(cache=True, error_model="numpy", _nrt=False)
-    def begin(feat, lin, pk, st, obs):
-        hy = named(pk)
-        if not finite(obs):
-            return -3
-        cur = st.ints[S_SLOT]
-        st.kk[cur] = featurize(FAMILY, hy.kind, obs, feat, st.idx[cur], st.val[cur])
-        return _begin_rest(lin, hy, st)
 
-    @njit(cache=True, error_model="numpy", _nrt=False)
-    def step(feat, lin, pk, st, obs, r, terminated, truncated):
-        hy = named(pk)
-        if not finite(obs):
-            st.ints[S_DIVERGED] = st.ints[S_STEPS]
-            return -3
-        if not terminated:
-            nxt = 1 - st.ints[S_SLOT]
-            st.kk[nxt] = featurize(FAMILY, hy.kind, obs, feat, st.idx[nxt], st.val[nxt])
-        return _step_rest(lin, hy, st, r, terminated, truncated)
+# One compiled begin / step / values per featuriser family, at module level so that numba
+# caches them on disk and every caller (the step-wise agent, each fused loop) shares them.
+# They are not inline="always": numba inlines by copying the callee's IR into the caller at a
+# cost that grows with the caller, and a fused loop that inlined the whole step took a
+# minute to compile (issue 25).  Below them, the part that knows no featuriser is compiled
+# once for every family (_begin_rest, _step_rest).
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
+def _begin_features(feat, lin, pk, st, obs):
+    return begin_episode(FEATURES, feat, lin, named(pk), st, obs)
 
-    @njit(cache=True, error_model="numpy", _nrt=False)
-    def values(feat, lin, pk, st, obs, q_out):
-        action_values(FAMILY, feat, lin, named(pk), st, obs, q_out)
 
-    return begin, step, values
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
+def _begin_tiles(feat, lin, pk, st, obs):
+    return begin_episode(TILE_CODING, feat, lin, named(pk), st, obs)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
+def _begin_rbf(feat, lin, pk, st, obs):
+    return begin_episode(RBF_LATTICE, feat, lin, named(pk), st, obs)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
+def _step_features(feat, lin, pk, st, obs, r, terminated, truncated):
+    return learn_step(FEATURES, feat, lin, named(pk), st, obs, r, terminated, truncated)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
+def _step_tiles(feat, lin, pk, st, obs, r, terminated, truncated):
+    return learn_step(TILE_CODING, feat, lin, named(pk), st, obs, r, terminated, truncated)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
+def _step_rbf(feat, lin, pk, st, obs, r, terminated, truncated):
+    return learn_step(RBF_LATTICE, feat, lin, named(pk), st, obs, r, terminated, truncated)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def _values_features(feat, lin, pk, st, obs, q_out):
+    action_values(FEATURES, feat, lin, named(pk), st, obs, q_out)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _values_tiles(feat, lin, pk, st, obs, q_out):
+    action_values(TILE_CODING, feat, lin, named(pk), st, obs, q_out)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _values_rbf(feat, lin, pk, st, obs, q_out):
+    action_values(RBF_LATTICE, feat, lin, named(pk), st, obs, q_out)
+
+
+_KERNELS = {
+    FEATURES: (_begin_features, _step_features, _values_features),
+    TILE_CODING: (_begin_tiles, _step_tiles, _values_tiles),
+    RBF_LATTICE: (_begin_rbf, _step_rbf, _values_rbf),
+}
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def begin_of(family, feat, lin, pk, st, obs):
+    """The family's compiled ``begin`` (:func:`make_kernels`), for a loop that holds the
+    family as a compile-time constant (only its branch is compiled)."""
+    if family == TILE_CODING:
+        return _begin_tiles(feat, lin, pk, st, obs)
+    if family == RBF_LATTICE:
+        return _begin_rbf(feat, lin, pk, st, obs)
+    return _begin_features(feat, lin, pk, st, obs)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def step_of(family, feat, lin, pk, st, obs, r, terminated, truncated):
+    """The family's compiled ``step`` (:func:`make_kernels`), as :func:`begin_of`."""
+    if family == TILE_CODING:
+        return _step_tiles(feat, lin, pk, st, obs, r, terminated, truncated)
+    if family == RBF_LATTICE:
+        return _step_rbf(feat, lin, pk, st, obs, r, terminated, truncated)
+    return _step_features(feat, lin, pk, st, obs, r, terminated, truncated)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _begin_rest(lin, hy, st):
     return begin_featurized(lin, hy, st)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _step_rest(lin, hy, st, r, terminated, truncated):
     return step_featurized(lin, hy, st, r, terminated, truncated)

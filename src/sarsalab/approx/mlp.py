@@ -178,7 +178,7 @@ def _output(w, obase, hid, hoff, n_hid):
     return sigmoid(s + w[obase + n_hid])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def forward(w, x, n_in, n_hid, n_out, multi, hid, q):
     """All ``K`` outputs ``q[k] = Q(x, k)``; hidden activations kept in ``hid``."""
     hb = n_hid * (n_in + 1)
@@ -194,7 +194,7 @@ def forward(w, x, n_in, n_hid, n_out, multi, hid, q):
             q[k] = _output(w, k * nb + hb, hid, k * n_hid, n_hid)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def forward_one(w, x, n_in, n_hid, n_out, multi, hid, q, k):
     """Only output ``k`` (into ``q[k]``; for the multi network the shared hidden layer is
     recomputed too).  The same arithmetic as :func:`forward` for that output."""
@@ -213,7 +213,7 @@ def forward_one(w, x, n_in, n_hid, n_out, multi, hid, q, k):
 # gradient of the selected output (eqs. B.3-B.4)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def gradient(w, x, n_in, n_hid, n_out, multi, hid, q, k, eta, g):
     """``g = eta * dQ(x, k)/dw`` on the ranges output ``k`` touches, from the activations
     kept by the forward pass (``hid``, ``q``) and the current output weights.
@@ -269,7 +269,7 @@ def update_block(w, e, g, lo, hi, d_new, d_old, factor):
         e[j] = factor * (ej + gj)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live):
     """``w += d_new g + d_old e;  e = factor (e + g)`` over every weight, ``g`` being the
     gradient buffer of output ``k`` (zero outside the ranges that output touches).
@@ -308,7 +308,7 @@ def update(w, e, g, k, n_in, n_hid, n_out, multi, d_new, d_old, factor, live):
     return live | (1 << k)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def apply_gradient(w, g, k, n_in, n_hid, n_out, multi, delta):
     """``w += delta g`` on the ranges of output ``k`` (plain back-propagation, eq. 3.15:
     backward replay has no traces)."""
