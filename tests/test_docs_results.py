@@ -136,6 +136,10 @@ def _t42(group: str, what: str, fmt: str = ".1f") -> str:
     return _g("table4.2", group, what, fmt)
 
 
+def _t44(group: str, what: str, fmt: str = ".1f") -> str:
+    return _g("table4.4", group, what, fmt)
+
+
 def _t45(group: str, what: str, fmt: str = ".1f") -> str:
     return _g("table4.5", group, what, fmt)
 
@@ -249,11 +253,25 @@ CLAIMS = [
     ("README.md", f"the updates they take, {_t42('standard', 'updates_millions', '.2f')} / "
      f"{_t42('q-lambda', 'updates_millions', '.2f')} / "
      f"{_t42('modified', 'updates_millions', '.2f')} million", "chapter4-5.json"),
-    ("README.md", f"the task, as §4.4.1 says: {_f3(0, '4.4', 0, '.1f')} / {_f3(0, '4.4', 1, '.1f')}"
-     f" / {_f3(0, '4.4', 2, '.1f')} successful robots against 7 / 9 / 11;",
-     "readings-final-3.json"),
-    ("README.md", f"corrected gradients (10 robots per cell) {_t45('damaged', 'successful.mean')} "
-     "against 16.", "chapter4-5.json"),
+    ("README.md", f"the task, as §4.4.1 says: {_t44('standard', 'successful.mean')} / "
+     f"{_t44('q-lambda', 'successful.mean')} / {_t44('modified', 'successful.mean')} successful "
+     "robots against 7 / 9 / 11,", "chapter4-5.json"),
+    ("README.md", f"corrected gradients {_t45('damaged', 'successful.mean')} against\n16.",
+     "chapter4-5.json"),
+    ("docs/reproduction.md", f"standard Q {_t44('standard', 'successful.mean')}, Q(λ) "
+     f"{_t44('q-lambda', 'successful.mean')}\n  and Modified Q "
+     f"{_t44('modified', 'successful.mean')} successful robots against the thesis's 7, 9 and "
+     f"11, all three inside\n  the one-robot interval ("
+     + ", ".join(f"[{_t44(g, 'successful_interval.pi95.0')}, "
+                 f"{_t44(g, 'successful_interval.pi95.1')}]"
+                 for g in ("standard", "q-lambda", "modified")) + ")", "chapter4-5.json"),
+    ("docs/reproduction.md", "successful robots take more updates than on the normal sensor ("
+     + " / ".join(_t44(g, "updates_millions", ".2f") for g in ("standard", "q-lambda"))
+     + f" / {_t44('modified', 'updates_millions', '.2f')}\n  million against table 4.2's "
+     + " / ".join(_t42(g, "updates_millions", ".2f") for g in ("standard", "q-lambda", "modified"))
+     + ") and longer trials ("
+     + " / ".join(_t44(g, "trial_length") for g in ("standard", "q-lambda", "modified"))
+     + "\n  steps)", "chapter4-5.json"),
     ("docs/reproduction.md", f"with the damaged sensor {_t45('damaged', 'successful.mean')}\n  "
      f"successful robots, the thesis's 16 exactly, and inside its interval "
      f"([{_t45('damaged', 'successful_interval.pi95.0')}, "
@@ -486,3 +504,19 @@ def test_table_5_1_keeps_the_order_the_docs_say():
     for name in ("separate-q-ahc", "combined-q-ahc", "grouped-q-ahc"):
         g = groups[name]
         assert g["successful_interval"]["pi95"][0] > g["thesis"]["successful"], name
+
+
+def test_table_4_4_is_inside_and_in_the_thesis_s_order_as_the_docs_say():
+    """README and docs/reproduction.md: every table 4.4 count inside its interval, standard
+    < Q(lambda) < Modified Q as in the thesis, and more updates than table 4.2's robots."""
+    sets = _load("chapter4-5.json")["sets"]
+    groups = {g["group"]: g for g in sets["table4.4"]["summary"]["groups"]}
+    assert sets["table4.4"]["runs"] == 10
+    for g in groups.values():
+        lo, hi = g["successful_interval"]["pi95"]
+        assert lo <= g["thesis"]["successful"] <= hi, g["group"]
+    means = [groups[k]["successful"]["mean"] for k in ("standard", "q-lambda", "modified")]
+    assert means == sorted(means) and len(set(means)) == 3
+    normal = {g["group"]: g for g in sets["table4.2"]["summary"]["groups"]}
+    for k, g in groups.items():
+        assert g["updates_millions"] > normal[k]["updates_millions"], k
