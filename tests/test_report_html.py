@@ -260,9 +260,12 @@ def test_the_difference_is_coloured_by_the_interval():
                               report_command="sarsalab report x",
                               cost={"runs": 324, "wall_time": 7200.0, "first": None,
                                     "last": None},
-                              tables=CHAPTERS["chapter4"].report.html_tables(GRID))  # fmt: skip
+                              tables=CHAPTERS["chapter4"].report.html_tables(GRID),
+                              statement=CHAPTERS["chapter4"].report.statement(GRID))  # fmt: skip
     meta = report_html.page_meta("r.db", "sarsalab report all --html")
     text = report_html.build_page([entry], meta, ".", titles=TITLES)
+    # the line the family's report module heads the numbers with (no guessing from keys)
+    assert f'<p class="thesis"><strong>Thesis:</strong> {html.escape(GRID["thesis"])}</p>' in text
     assert '<td class="out">-3.9 (outside)</td>' in text
     assert '<td class="in">-1.0 (inside)</td>' in text
     assert "<td>[15.7, 22.5]</td>" in text and "<td>23</td>" in text
@@ -347,11 +350,12 @@ def test_beyond_the_thesis_the_page_shows_our_tables(group, summ, expect):
     """Beyond the thesis there is no thesis number to compare: our tables alone, made by
     the report module of the summary's family."""
     assert report_html.comparisons(summ) == []
-    tables = CHAPTERS[group].report.html_tables(summ)
+    rep = CHAPTERS[group].report
+    tables = rep.html_tables(summ)
     assert tables and all(isinstance(t, Table) for t in tables)
     text = report_html.build_page(
         [report_html.Entry(summ["experiment"], group, "t", summary=summ, made_by="m",
-                           report_command="r", tables=tables)],
+                           report_command="r", tables=tables, statement=rep.statement(summ))],
         report_html.page_meta("r.db", "c"), ".", titles=TITLES,
     )  # fmt: skip
     for s in expect:

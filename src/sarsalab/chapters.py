@@ -71,10 +71,12 @@ EXPERIMENTS_INTERFACE = ("EXPERIMENTS", "SCALES", "get_experiment", "resolve_sca
 #: what a family's report module provides: ``collect(exp, store, base_seed=, **scale)``
 #: (the stored runs of a set, or MissingRuns naming the command that makes them),
 #: ``summary(exp, data)`` (its numbers, a JSON-able dict), ``write_report(exp, data, out)``
-#: (its files), ``format_table(summary)`` (the text ``sarsalab report`` prints) and
+#: (its files), ``format_table(summary)`` (the text ``sarsalab report`` prints),
 #: ``html_tables(summary)`` (its numbers as the HTML page's tables,
-#: :class:`sarsalab.report.tables.Table`)
-REPORT_INTERFACE = ("collect", "summary", "write_report", "format_table", "html_tables")
+#: :class:`sarsalab.report.tables.Table`) and ``statement(summary)`` (the ``(label, text)``
+#: line the page heads them with: the thesis's words, the book's figure, the protocol)
+REPORT_INTERFACE = ("collect", "summary", "write_report", "format_table", "html_tables",
+                    "statement")  # fmt: skip
 
 
 @dataclass(frozen=True)

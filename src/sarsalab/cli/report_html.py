@@ -145,6 +145,7 @@ def report_html(args) -> int:
                 entry.summary = rep.summary(exp, data)
                 entry.text = rep.format_table(entry.summary)
                 entry.tables = rep.html_tables(entry.summary)
+                entry.statement = rep.statement(entry.summary)
                 entry.options = set_options(chapter, chosen)
                 entry.made_by = f"sarsalab run {i} {entry.options}{store_opt}"
                 entry.report_command = f"sarsalab report {i} {entry.options}{store_opt}{out_opt}"

@@ -37,6 +37,7 @@ __all__ = [
     "floor",
     "format_table",
     "html_tables",
+    "statement",
     "summary",
     "trajectory_figure",
     "write_report",
@@ -349,3 +350,9 @@ def html_tables(summ: dict) -> list[Table]:
         f"trials after training. Optimal expected steps from the start line: {floors}. "
         f"Ranking by mean steps over all epochs (fewest first): {ranks}.",
     )]  # fmt: skip
+
+
+def statement(summ: dict) -> tuple[str, str]:
+    """The ``(label, text)`` line the HTML page heads the numbers with: what the thesis says of
+    the experiment."""
+    return "Thesis", summ["thesis"]

@@ -67,6 +67,7 @@ __all__ = [
     "collect",
     "format_table",
     "html_tables",
+    "statement",
     "payoff_after_updates",
     "summary",
     "write_report",
@@ -787,3 +788,9 @@ def html_tables(summ: dict) -> list[Table]:
         "evaluation": _html_evaluation,
         "pictures": _html_pictures,
     }[summ["kind"]](summ)
+
+
+def statement(summ: dict) -> tuple[str, str]:
+    """The ``(label, text)`` line the HTML page heads the numbers with: what the thesis says of
+    the experiment."""
+    return "Thesis", summ["thesis"]

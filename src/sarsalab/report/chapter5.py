@@ -65,6 +65,7 @@ __all__ = [
     "collect",
     "format_table",
     "html_tables",
+    "statement",
     "summary",
     "write_report",
 ]
@@ -499,3 +500,9 @@ def html_tables(summ: dict) -> list[Table]:
     """Our numbers of a summary as the HTML page's tables: chapter 4's grid tables with
     each group's best cell's payoff."""
     return grid_tables(summ, best_payoff=True)
+
+
+def statement(summ: dict) -> tuple[str, str]:
+    """The ``(label, text)`` line the HTML page heads the numbers with: what the thesis says of
+    the experiment."""
+    return "Thesis", summ["thesis"]

@@ -45,6 +45,7 @@ __all__ = [
     "figure",
     "format_table",
     "html_tables",
+    "statement",
     "summary",
     "write_report",
 ]
@@ -368,3 +369,9 @@ def html_tables(summ: dict) -> list[Table]:
         return [Table("The settings search", [*_HTML_HEAD, "picked"], rows)]
     return [Table(f"Steps to solved and final greedy return, {summ['runs']} seeds",
                   _HTML_HEAD, [_html_row(r) for r in summ["rows"]])]  # fmt: skip
+
+
+def statement(summ: dict) -> tuple[str, str]:
+    """The ``(label, text)`` line the HTML page heads the numbers with: how the runs are made
+    (the thesis has no such table)."""
+    return "Protocol", summ["protocol"]

@@ -86,6 +86,9 @@ class Entry:
     #: our numbers as tables: the ``html_tables(summary)`` of the report module of its
     #: experiment's family (:mod:`sarsalab.report.tables`)
     tables: list[Table] = field(default_factory=list)
+    #: ``(label, text)`` heading its numbers: the ``statement(summary)`` of the same module
+    #: (the thesis's words, the book's figure, or how the runs were made)
+    statement: tuple[str, str] | None = None
 
     @property
     def reported(self) -> bool:
@@ -367,16 +370,6 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.2f} h ({seconds:,.0f} s)"
 
 
-def _statement(summ: dict) -> tuple[str, str] | None:
-    if isinstance(summ.get("thesis"), str):
-        return "Thesis", summ["thesis"]
-    if isinstance(summ.get("book"), dict):
-        return "Book", summ["book"].get("figure", "")
-    if summ.get("protocol"):
-        return "Protocol", summ["protocol"]
-    return None
-
-
 def _rel(path: Path, base: Path) -> str:
     try:
         return os.path.relpath(path, base).replace(os.sep, "/")
@@ -413,7 +406,7 @@ def _entry_html(e: Entry, base: Path) -> str:
         )
         return "\n".join(parts)
     summ = e.summary
-    st = _statement(summ)
+    st = e.statement
     if st:
         parts.append(f'<p class="thesis"><strong>{_e(st[0])}:</strong> {_e(st[1])}</p>')
     cost = e.cost or {}

@@ -40,6 +40,7 @@ __all__ = [
     "figure",
     "format_table",
     "html_tables",
+    "statement",
     "summary",
     "write_report",
 ]
@@ -481,3 +482,9 @@ def html_tables(summ: dict) -> list[Table]:
         return [Table("The tuned settings' search", [*_HTML_HEAD, "picked"], rows, note)]
     return [Table(f"Steps and wall time to the thesis's criterion, {summ['runs']} seeds",
                   _HTML_HEAD, [_html_row(r) for r in summ["rows"]], note)]  # fmt: skip
+
+
+def statement(summ: dict) -> tuple[str, str]:
+    """The ``(label, text)`` line the HTML page heads the numbers with: how the runs are made
+    (the thesis has no such experiment)."""
+    return "Protocol", summ["protocol"]

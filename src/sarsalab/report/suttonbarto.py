@@ -52,6 +52,7 @@ __all__ = [
     "cost_to_go_figure",
     "format_table",
     "html_tables",
+    "statement",
     "mean_se",
     "summary",
     "sweep_figure",
@@ -690,3 +691,9 @@ def html_tables(summ: dict) -> list[Table]:
         "alpha-sweep": _html_sweep,
         "cost-to-go": _html_grid,
     }[summ["kind"]](summ)
+
+
+def statement(summ: dict) -> tuple[str, str]:
+    """The ``(label, text)`` line the HTML page heads the numbers with: the figure of Sutton &
+    Barto's book the experiment reproduces."""
+    return "Book", summ["book"]["figure"]
