@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import statistics
 import textwrap
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +27,13 @@ from matplotlib.figure import Figure
 
 from sarsalab import criteria
 from sarsalab.experiments import gymclassic as G
-from sarsalab.experiments import scales
 from sarsalab.experiments.store import (
     MissingRuns,
     ResultStore,
     StoredRun,
 )
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.cells import CellData, collect_cells
 from sarsalab.report.tables import Table, num
 
 __all__ = [
@@ -51,28 +50,15 @@ __all__ = [
 ]
 
 
-@dataclass
-class GymData:
-    """The stored runs of an experiment: ``cells[(env, learner)][(alpha, lam)]`` is the
-    list of its runs over the seeds, in seed order."""
-
-    exp: G.Experiment
-    runs: int
-    trials: int
-    base_seed: int
-    cells: dict
+#: the stored runs of an experiment (:class:`sarsalab.report.cells.CellData`)
+GymData = CellData
 
 
-def collect(
-    exp: G.Experiment, store: ResultStore, *, runs: int, trials: int, base_seed: int = 0
-) -> GymData:
-    """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
-    if any is absent: :func:`sarsalab.experiments.scales.stored_cells`)."""
-    cells = G.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+def collect(exp: G.Experiment, store: ResultStore, *, runs: int, trials: int,
+            base_seed: int = 0) -> CellData:  # fmt: skip
+    """Every stored run of the set (:func:`sarsalab.report.cells.collect_cells`)."""
     words = f"{runs} seeds, at most {trials:,} steps a run"
-    out = scales.stored_cells(store, cells, exp.id, G.SCALES, "trials", opts, words=words)
-    return GymData(exp, runs, trials, base_seed, out)
+    return collect_cells(G, exp, store, runs=runs, trials=trials, base_seed=base_seed, words=words)
 
 
 # --------------------------------------------------------------------------------------------

@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 import statistics
 import textwrap
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +26,9 @@ from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
 
 from sarsalab import criteria
 from sarsalab.experiments import sb3 as M
-from sarsalab.experiments import scales
 from sarsalab.experiments.store import MissingRuns, ResultStore
 from sarsalab.io import save_figure, write_csv, write_json
+from sarsalab.report.cells import CellData, collect_cells
 from sarsalab.report.tables import Table, num
 
 __all__ = [
@@ -55,28 +54,15 @@ COLOURS = {
 }
 
 
-@dataclass
-class ModernData:
-    """The stored runs: ``cells[(env, learner)][setting]`` is the list of its runs over
-    the seeds, in seed order."""
-
-    exp: M.Experiment
-    runs: int
-    trials: int
-    base_seed: int
-    cells: dict
+#: the stored runs of an experiment (:class:`sarsalab.report.cells.CellData`)
+ModernData = CellData
 
 
-def collect(
-    exp: M.Experiment, store: ResultStore, *, runs: int, trials: int, base_seed: int = 0
-) -> ModernData:
-    """Read every run of the experiment (MissingRuns naming the ``sarsalab run`` command
-    if any is absent: :func:`sarsalab.experiments.scales.stored_cells`)."""
-    cells = M.cell_configs(exp, runs=runs, trials=trials, base_seed=base_seed)
-    opts = {"runs": runs, "trials": trials, "seed": base_seed}
+def collect(exp: M.Experiment, store: ResultStore, *, runs: int, trials: int,
+            base_seed: int = 0) -> CellData:  # fmt: skip
+    """Every stored run of the comparison's set (:func:`sarsalab.report.cells.collect_cells`)."""
     words = f"{runs} seeds, {trials:,} trials for a 30,000-trial run"
-    out = scales.stored_cells(store, cells, exp.id, M.SCALES, "trials", opts, words=words)
-    return ModernData(exp, runs, trials, base_seed, out)
+    return collect_cells(M, exp, store, runs=runs, trials=trials, base_seed=base_seed, words=words)
 
 
 # --------------------------------------------------------------------------------------------
