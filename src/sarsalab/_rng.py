@@ -41,7 +41,7 @@ def _rotl(x, k):
     return (x << np.uint64(k)) | (x >> np.uint64(64 - k))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def next_u64(s):
     """Advance the stream ``s`` (uint64[2]) and return 64 random bits."""
     s0 = s[0]
@@ -53,7 +53,7 @@ def next_u64(s):
     return result
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def uniform(s):
     """A double uniform in [0, 1) from the top 53 bits of the next output."""
     # through int64: the 53-bit value fits, and a signed conversion is one instruction
@@ -61,7 +61,7 @@ def uniform(s):
     return float(np.int64(next_u64(s) >> np.uint64(11))) * _U53
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def randint(s, n):
     """An integer uniform in [0, n) (n small: the bias of the float method is < 2**-40)."""
     return int(uniform(s) * n)

@@ -32,7 +32,7 @@ AGENT_POLICIES = ("boltzmann", "epsilon-greedy", "greedy")
 _NEGLIGIBLE = -37.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def boltzmann(q, temperature, rng, p_out, n):
     """Sample from ``P(a) ∝ exp((q_a - max q) / T)``; probabilities go to ``p_out``.
 
@@ -65,7 +65,7 @@ def boltzmann(q, temperature, rng, p_out, n):
     return a
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def greedy(q, rng, p_out, n):
     """An action of maximal value, ties broken uniformly at random; ``p_out`` is the greedy
     distribution (``1/k`` on each of the ``k`` tied maxima)."""
@@ -91,7 +91,7 @@ def greedy(q, rng, p_out, n):
     return a
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def uniform(q, rng, p_out, n):
     """A uniformly random action (a fixed behaviour policy, for policy-evaluation checks)."""
     for i in range(n):
@@ -99,7 +99,7 @@ def uniform(q, rng, p_out, n):
     return _rng.randint(rng, n)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def epsilon_greedy(q, epsilon, rng, p_out, n):
     """With probability ``epsilon`` a uniformly random action, else a greedy one (ties
     broken at random); ``p_out`` the resulting distribution."""

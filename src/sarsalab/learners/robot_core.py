@@ -203,7 +203,7 @@ def temperature(trial, t_start, t_end, t_trials):
     return t_start + (t_end - t_start) * (trial / t_trials)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def select(temp, q, rng, p, n):
     """Boltzmann at ``temp > 0`` (P ∝ exp(+Q/T)), else greedy with ties at random."""
     if temp > 0.0:

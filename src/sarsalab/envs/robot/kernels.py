@@ -195,7 +195,7 @@ def _point_segment(px, py, ax, ay, bx, by):
     return math.sqrt(qx * qx + qy * qy)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _nearest_obstacle(meta, segs, circs, x, y, best):
     """The smaller of ``best`` and the distance from ``(x, y)`` to the nearest polygon edge
     or circle (negative inside a circle); polygons whose bounding circle lies farther than
@@ -242,7 +242,7 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
     """True if the segments ``a-b`` and ``c-d`` meet (touching included)."""
     d1 = _cross(bx - ax, by - ay, cx - ax, cy - ay)
@@ -596,7 +596,7 @@ def observe(world, body, inputs):
 # compiled dynamics and payoffs
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _rays_under(world, x, y, heading, radius):
     """True if one of the five range rays at pose ``(x, y, heading)`` reads less than
     ``radius`` (the same rays as :func:`sense`)."""
@@ -614,7 +614,7 @@ def _rays_under(world, x, y, heading, radius):
     return False
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _land(world, pose, x, y, nx, ny, ahead, mh):
     """The end of a step from ``(x, y)`` to ``(nx, ny)`` along the heading ``mh``, the new
     heading ``pose[2]`` already set: the goal test, then the crash test of ``wp[W_CRASH]``
@@ -668,7 +668,7 @@ def _land(world, pose, x, y, nx, ny, ahead, mh):
     return CRASH if crashed else RUNNING
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _turn_and_go(world, pose, turn, speed):
     """Turn by ``turn`` and move ``speed`` (both already in range): the move goes along the
     new heading (``wp[W_ORDER]`` turn-first) or the old one (move-first)."""
