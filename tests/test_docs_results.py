@@ -364,7 +364,38 @@ def test_claims_pick_what_they_name():
 
 def test_the_results_script_renders_every_table_it_names():
     mod = _script()
-    assert set(mod.TABLES) == {"grid", "after-updates", "evaluations", "damaged-policy", "costs"}
+    assert set(mod.TABLES) == {"grid", "after-updates", "evaluations", "damaged-policy",
+                               "remedies", "costs"}  # fmt: skip
+
+
+def test_the_remedies_table_puts_each_remedy_beside_its_learner_and_modified_q():
+    """A remedy's row: steering Q-AHC's best / mean payoff with it, without it (the
+    comparison against plain Q-AHC's reference side) and Modified Q's (3 actions); grouped
+    and combined Q-AHC's successful robots with the interval, without it, and chapter 4's
+    Modified Q; the remedies not in the summary are named."""
+    mod = _script()
+
+    def grp(name, mean, lo=None, hi=None):
+        iv = {"pi95": [lo, hi]} if lo is not None else None
+        return {"group": name, "successful": {"mean": mean}, "successful_interval": iv}
+
+    def cmp(g, ref, best, mean, rbest, rmean):
+        return {"group": g, "reference": ref, "best_payoff": best, "mean_payoff": mean,
+                "reference_best_payoff": rbest, "reference_mean_payoff": rmean}  # fmt: skip
+
+    summ = {
+        "groups": [grp("grouped-q-ahc partition", 19.0, 17.0, 21.0), grp("grouped-q-ahc", 18.0),
+                   grp("combined-q-ahc partition", 21.5, 20.0, 23.0), grp("combined-q-ahc", 15.0),
+                   grp("modified-q", 26.0)],
+        "comparisons": [cmp("q-ahc partition", "modified-q3", 0.951, 0.8, 0.962, 0.86),
+                        cmp("q-ahc partition", "q-ahc", 0.951, 0.8, 0.949, 0.7)],
+    }  # fmt: skip
+    res = {"sets": {"rem5.partition": {"runs": 3, "summary": summ}}}
+    rows = mod.remedies_table(res).splitlines()
+    assert rows[2] == ("| partition | 3 | 0.951 / 0.800 | 0.949 / 0.700 | 0.962 / 0.860 | "
+                       "19.0 [17.0, 21.0] | 18.0 | 21.5 [20.0, 23.0] | 15.0 | 26.0 |")  # fmt: skip
+    assert rows[-1] == ("Not yet in the summary: rem5.spread (3 robots per cell), rem5.restart "
+                        "(3 robots per cell).")  # fmt: skip
 
 
 def test_collect_makes_the_sets_named_and_keeps_the_others(monkeypatch):

@@ -38,9 +38,12 @@ SETS = {
     "table4.1": 3, "table4.2": 10, "fig4.4": 10, "table4.3": 3, "table4.4": 10,
     "table4.5": 10, "table4.6": 3, "table4.7": 3, "table4.8": 3, "table4.9": 3,
     "fig4.10": 3, "fig4.15": 3, "fig5.4": 3, "table5.1": 10,
+    "rem5.spread": 3, "rem5.restart": 3, "rem5.partition": 3,
 }  # fmt: skip
 GRIDS = ("table4.1", "table4.2", "table4.3", "table4.4", "table4.5", "table5.1")
 EVALUATIONS = ("table4.6", "table4.7", "table4.8", "table4.9")
+#: the remedies of section 5.5.1 (chapter 5's experiments rem5.*)
+REMEDIES = ("rem5.spread", "rem5.restart", "rem5.partition")
 
 
 def _machine() -> str:
@@ -256,10 +259,41 @@ def policy_table(results: dict) -> str:
     return "\n".join(lines)
 
 
+def remedies_table(results: dict) -> str:
+    """Each remedy of section 5.5.1 against its learner without it and against the
+    fixed-action Modified Q of the same task: steering Q-AHC by its best cell's and its mean
+    final payoff over the 36 cells; grouped and combined Q-AHC (vector task) by successful
+    robots, with the one-robot interval."""
+    lines = [
+        "| remedy | robots per cell | steering Q-AHC: best / mean payoff | without | "
+        "Modified Q (3 actions) | grouped: successful [95 % for one robot] | without | "
+        "combined: successful [95 % for one robot] | without | Modified Q (6 actions) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for eid in (e for e in REMEDIES if e in results["sets"]):
+        s = results["sets"][eid]
+        name = eid.split(".", 1)[1]
+        groups = {g["group"]: g for g in s["summary"]["groups"]}
+        comp = {(c["group"], c["reference"]): c for c in s["summary"]["comparisons"]}
+        steer = comp[(f"q-ahc {name}", "modified-q3")]
+        plain = comp[(f"q-ahc {name}", "q-ahc")]
+        cells = [f"{steer['best_payoff']:.3f} / {steer['mean_payoff']:.3f}",
+                 f"{plain['reference_best_payoff']:.3f} / {plain['reference_mean_payoff']:.3f}",
+                 f"{steer['reference_best_payoff']:.3f} / "
+                 f"{steer['reference_mean_payoff']:.3f}"]  # fmt: skip
+        for learner in ("grouped-q-ahc", "combined-q-ahc"):
+            g = groups[f"{learner} {name}"]
+            cells += [f"{g['successful']['mean']:.1f} {_iv(g['successful_interval'], 'pi95')}",
+                      f"{groups[learner]['successful']['mean']:.1f}"]  # fmt: skip
+        cells.append(f"{groups['modified-q']['successful']['mean']:.1f}")
+        lines.append(f"| {name} | {s['runs']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + _not_yet(results, REMEDIES)
+
+
 #: the blocks of docs/reproduction.md made from the file, by name
 TABLES = {"grid": grid_table, "after-updates": after_updates_table,
           "evaluations": evaluation_table, "damaged-policy": policy_table,
-          "costs": cost_table}  # fmt: skip
+          "remedies": remedies_table, "costs": cost_table}  # fmt: skip
 
 
 def tables(results: dict) -> str:
