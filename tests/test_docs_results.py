@@ -33,14 +33,15 @@ def _script():
 
 
 def _get(obj, path: str):
-    """``a.b.0.c`` into nested dicts and lists; ``[k=v]`` picks the list item whose k is v;
-    a dict key with a dot in it (``table4.2``) is matched whole."""
+    """``a.b.0.c`` into nested dicts and lists; ``[k=v]`` picks the list item whose k is v
+    (``[k=v][j=u]`` the one with both); a dict key with a dot in it (``table4.2``) is
+    matched whole."""
     parts = path.split(".")
     while parts:
         part = parts.pop(0)
-        m = re.fullmatch(r"\[(\w+)=([^\]]+)\]", part)
-        if m:
-            obj = next(x for x in obj if str(x[m[1]]) == m[2])
+        if re.fullmatch(r"(\[\w+=[^\]]+\])+", part):
+            pairs = re.findall(r"\[(\w+)=([^\]]+)\]", part)
+            obj = next(x for x in obj if all(str(x[k]) == v for k, v in pairs))
         elif isinstance(obj, list):
             obj = obj[int(part)]
         else:
@@ -159,6 +160,16 @@ def _f54(group: str) -> str:  # fig. 5.4's best cell's mean final payoff
 def _f44(group: str, what: str) -> str:  # fig. 4.4's count after a million updates
     path = "above_095_after_updates" + (what or ".mean")
     return _g("fig4.4", group, path)
+
+
+def _rg(remedy: str, group: str, what: str = "successful.mean", fmt: str = ".1f") -> str:
+    """A remedy set's group number (``group`` "" for the remedied learner's own name)."""
+    return _g(f"rem5.{remedy}", group, what, fmt)
+
+
+def _rc(remedy: str, ref: str, what: str) -> str:  # steering Q-AHC against a reference
+    return (f"{{sets.rem5.{remedy}.summary.comparisons.[group=q-ahc {remedy}]"
+            f"[reference={ref}].{what}:.3f}}")  # fmt: skip
 
 
 def _pol(row: int) -> str:  # fig. 4.10's policy rows: 6, 12, 18 are the damaged robots 0-2
@@ -315,6 +326,36 @@ CLAIMS = [
     ("docs/reproduction.md", f"Q-AHC {_t51('separate-q-ahc', 'successful.mean')} / "
      f"{_t51('combined-q-ahc', 'successful.mean')} / {_t51('grouped-q-ahc', 'successful.mean')} "
      "against 10 / 5 / 16", "chapter4-5.json"),
+    ("README.md", "on the vector task the best remedied learner has "
+     f"{_rg('spread', 'combined-q-ahc spread')} successful robots against\nchapter 4's Modified "
+     f"Q's {_rg('spread', 'modified-q')} at the same seeds, though spreading the initial "
+     f"actions\nlifts combined Q-AHC from {_rg('spread', 'combined-q-ahc')} to "
+     f"{_rg('spread', 'combined-q-ahc spread')}", "chapter4-5.json"),
+    ("docs/reproduction.md", "Steering\n  Q-AHC's best cell is "
+     + " / ".join(_rc(r, "modified-q3", "best_payoff") for r in ("spread", "restart", "partition"))
+     + f" (spread, restart, partition) against\n  Modified Q's "
+     f"{_rc('spread', 'modified-q3', 'reference_best_payoff')}, and its mean over the 36 cells "
+     + " / ".join(_rc(r, "modified-q3", "mean_payoff") for r in ("spread", "restart", "partition"))
+     + f" against {_rc('spread', 'modified-q3', 'reference_mean_payoff')}", "chapter4-5.json"),
+    ("docs/reproduction.md", f"has {_rg('spread', 'combined-q-ahc spread')} successful robots "
+     f"against chapter\n  4's Modified Q's {_rg('spread', 'modified-q')} at the same seeds",
+     "chapter4-5.json"),
+    ("docs/reproduction.md", f"combined\n  Q-AHC {_rg('spread', 'combined-q-ahc spread')} "
+     f"successful robots against {_rg('spread', 'combined-q-ahc')} without (above the plain "
+     f"learner's count in\n  every seed), grouped {_rg('spread', 'grouped-q-ahc spread')} "
+     f"against {_rg('spread', 'grouped-q-ahc')}, and steering Q-AHC's mean payoff "
+     f"{_rc('spread', 'q-ahc', 'mean_payoff')} against\n  "
+     f"{_rc('spread', 'q-ahc', 'reference_mean_payoff')}", "chapter4-5.json"),
+    ("docs/reproduction.md", "helps combined Q-AHC as much as spreading "
+     f"({_rg('partition', 'combined-q-ahc partition')} against "
+     f"{_rg('partition', 'combined-q-ahc')})\n  but not grouped "
+     f"({_rg('partition', 'grouped-q-ahc partition')} against "
+     f"{_rg('partition', 'grouped-q-ahc')}, inside its wide interval)", "chapter4-5.json"),
+    ("docs/reproduction.md", f"grouped {_rg('restart', 'grouped-q-ahc restart')} against "
+     f"{_rg('restart', 'grouped-q-ahc')} without, combined\n  "
+     f"{_rg('restart', 'combined-q-ahc restart')} against {_rg('restart', 'combined-q-ahc')}, "
+     f"steering mean payoff {_rc('restart', 'q-ahc', 'mean_payoff')} against "
+     f"{_rc('restart', 'q-ahc', 'reference_mean_payoff')}", "chapter4-5.json"),
     ("docs/reproduction.md", f"updates ({_t51('vector-ahc', 'updates_millions', '.2f')} / "
      f"{_t51('separate-q-ahc', 'updates_millions', '.2f')} / "
      f"{_t51('combined-q-ahc', 'updates_millions', '.2f')} / "
@@ -551,3 +592,27 @@ def test_table_4_4_is_inside_and_in_the_thesis_s_order_as_the_docs_say():
     normal = {g["group"]: g for g in sets["table4.2"]["summary"]["groups"]}
     for k, g in groups.items():
         assert g["updates_millions"] > normal[k]["updates_millions"], k
+
+
+def test_no_remedy_reaches_the_fixed_action_set_as_the_docs_say():
+    """README and docs/reproduction.md: every remedied learner below Modified Q (steering:
+    best cell and mean payoff; vector: successful robots); spread's combined Q-AHC above the
+    plain one in every seed; restart's counts within 1.5 robots of the plain learner's."""
+    sets = _load("chapter4-5.json")["sets"]
+    for name in ("spread", "restart", "partition"):
+        summ = sets[f"rem5.{name}"]["summary"]
+        assert sets[f"rem5.{name}"]["runs"] == 3
+        groups = {g["group"]: g for g in summ["groups"]}
+        comp = {(c["group"], c["reference"]): c for c in summ["comparisons"]}
+        steer = comp[(f"q-ahc {name}", "modified-q3")]
+        assert steer["best_payoff"] < steer["reference_best_payoff"], name
+        assert steer["mean_payoff"] < steer["reference_mean_payoff"], name
+        for learner in ("grouped-q-ahc", "combined-q-ahc"):
+            mine = groups[f"{learner} {name}"]["successful"]["mean"]
+            assert mine < groups["modified-q"]["successful"]["mean"], (name, learner)
+            if name == "restart":
+                assert abs(mine - groups[learner]["successful"]["mean"]) <= 1.5, learner
+    spread = {g["group"]: g for g in sets["rem5.spread"]["summary"]["groups"]}
+    with_it = spread["combined-q-ahc spread"]["successful_per_seed"]
+    without = spread["combined-q-ahc"]["successful_per_seed"]
+    assert all(a > b for a, b in zip(with_it, without, strict=True))
