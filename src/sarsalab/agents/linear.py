@@ -428,10 +428,10 @@ def begin_episode(family, feat, lin, hy, st, obs):
         return -3
     cur = st.ints[S_SLOT]
     st.kk[cur] = featurize(family, hy.kind, obs, feat, st.idx[cur], st.val[cur])
-    return _begin_rest(lin, hy, st)
+    return begin_featurized(lin, hy, st)
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def begin_featurized(lin, hy, st):
     """:func:`begin_episode` once the current slot holds the observation's features: the
     part that knows no featuriser (featurising touches only the slot and ``feat``, so it
@@ -457,10 +457,10 @@ def learn_step(family, feat, lin, hy, st, obs, r, terminated, truncated):
     if not terminated:
         nxt = 1 - st.ints[S_SLOT]
         st.kk[nxt] = featurize(family, hy.kind, obs, feat, st.idx[nxt], st.val[nxt])
-    return _step_rest(lin, hy, st, r, terminated, truncated)
+    return step_featurized(lin, hy, st, r, terminated, truncated)
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def step_featurized(lin, hy, st, r, terminated, truncated):
     """:func:`learn_step` once the next slot holds the next observation's features (unless
     the step was terminal): the part that knows no featuriser.  Featurising first changes
@@ -536,7 +536,7 @@ def make_kernels(family: int) -> tuple:
 # They are not inline="always": numba inlines by copying the callee's IR into the caller at a
 # cost that grows with the caller, and a fused loop that inlined the whole step took a
 # minute to compile (issue 25).  Below them, the part that knows no featuriser is compiled
-# once for every family (_begin_rest, _step_rest).
+# once for every family (begin_featurized, step_featurized).
 @njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
 def _begin_features(feat, lin, pk, st, obs):
     return begin_episode(FEATURES, feat, lin, named(pk), st, obs)
@@ -608,13 +608,3 @@ def step_of(family, feat, lin, pk, st, obs, r, terminated, truncated):
     if family == RBF_LATTICE:
         return _step_rbf(feat, lin, pk, st, obs, r, terminated, truncated)
     return _step_features(feat, lin, pk, st, obs, r, terminated, truncated)
-
-
-@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
-def _begin_rest(lin, hy, st):
-    return begin_featurized(lin, hy, st)
-
-
-@njit(cache=True, forceinline=True, error_model="numpy", _nrt=False)
-def _step_rest(lin, hy, st, r, terminated, truncated):
-    return step_featurized(lin, hy, st, r, terminated, truncated)
