@@ -83,6 +83,10 @@ _EXTENDED = {
     "test_agent_mlp.py::test_greedy_action_corrected_splits_off_q_lambda": {"separate"},
     "test_agent_mlp.py::test_lambda_0_is_one_step_sarsa": {"separate"},
     "test_actor_critic.py::test_vector_learners_learn": None,
+    # the robot world against its plain-Python twins: a fifth to a third of the rooms
+    "test_robot_env.py::test_ranges_match_brute_force_ray_marching": {"everyday"},
+    "test_robot_env.py::test_room_generator_guarantees": {"everyday"},
+    "test_robot_env.py::test_move_matches_numpy_twin": {"everyday"},
     # the vector task's training loop and the RBF agent's kernels are compiled by these
     # tests alone (about 25 and 20 core-seconds of a cold run): the everyday suite keeps the
     # steering task's loop and the table, grid and tile families

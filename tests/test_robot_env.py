@@ -81,19 +81,26 @@ def _random_poses(wp, meta, bounds, seed, n):
     return poses
 
 
-def test_ranges_match_brute_force_ray_marching():
+# The plain-Python twins below are slow: the everyday suite checks a fifth to a third of the
+# rooms, the extended one (tests/conftest.py) all of them.
+_EVERYDAY, _FULL = "everyday", "full"
+
+
+@pytest.mark.parametrize("size", [_EVERYDAY, _FULL])
+def test_ranges_match_brute_force_ray_marching(size):
     """Each of the five ranges, on 40 random training rooms, 8 circle-world rooms and 8 big
-    rooms (5 poses each), is the first solid hit along the ray: no sample of a 1e-3-step
-    march before it is inside a polygon, circle or outside the room (range <= march), the
-    hit point lies on an edge, circle or wall (clearance 0), and the march enters a solid
-    within one step of it."""
+    rooms (5 poses each; everyday: 12, 3 and 3), is the first solid hit along the ray: no
+    sample of a 1e-3-step march before it is inside a polygon, circle or outside the room
+    (range <= march), the hit point lies on an edge, circle or wall (clearance 0), and the
+    march enters a solid within one step of it."""
     step = 1e-3
     late = 0
     n_rays = 0
+    full = size == _FULL
     worlds = [
-        (R.RobotWorld(), 40),
-        (R.RobotWorld(kind="circles"), 8),
-        (R.RobotWorld(kind="big"), 8),
+        (R.RobotWorld(), 40 if full else 12),
+        (R.RobotWorld(kind="circles"), 8 if full else 3),
+        (R.RobotWorld(kind="big"), 8 if full else 3),
     ]
     for world, n_rooms in worlds:
         for seed in range(n_rooms):
@@ -297,14 +304,16 @@ def _check_room(wp, meta, segs, circs, bounds, pose, polygons: bool):
         np.testing.assert_array_equal(ends[:, 2:], np.roll(ends[:, :2], -1, axis=0))
 
 
-def test_room_generator_guarantees():
-    """3,000 training rooms, 300 circle-world rooms and 200 big rooms keep every rule of
-    A.2.1: spacing, radii, convex polygons on their circles, an uncovered goal, a free
-    start, and no attempts cap hit."""
+@pytest.mark.parametrize("size", [_EVERYDAY, _FULL])
+def test_room_generator_guarantees(size):
+    """3,000 training rooms, 300 circle-world rooms and 200 big rooms (everyday: 600, 60 and
+    40) keep every rule of A.2.1: spacing, radii, convex polygons on their circles, an
+    uncovered goal, a free start, and no attempts cap hit."""
+    k = 1 if size == _FULL else 5
     for world, n, poly in (
-        (R.RobotWorld(), 3000, True),
-        (R.RobotWorld(kind="circles"), 300, False),
-        (R.RobotWorld(kind="big"), 200, True),
+        (R.RobotWorld(), 3000 // k, True),
+        (R.RobotWorld(kind="circles"), 300 // k, False),
+        (R.RobotWorld(kind="big"), 200 // k, True),
     ):
         wp = world.params_array()
         meta, segs, circs, bounds = world.new_room()
@@ -478,9 +487,12 @@ def test_turning_on_the_spot_never_crashes_in_forward_mode():
     assert crashes > 100
 
 
-def test_move_matches_numpy_twin():
-    """Random trajectories (every action, the jump, both crash modes, damaged sensor) give
-    the same outcomes and poses as the plain-NumPy move (same streams)."""
+@pytest.mark.parametrize("size", [_EVERYDAY, _FULL])
+def test_move_matches_numpy_twin(size):
+    """Random trajectories in 150 rooms (everyday: 50) of each crash mode (every action, the
+    jump, both crash modes, damaged sensor) give the same outcomes and poses as the
+    plain-NumPy move (same streams)."""
+    n_rooms = 150 if size == _FULL else 50
     for crash in ("forward", "proximity"):
         world = R.RobotWorld(crash=crash, jump=True, damaged=crash == "proximity")
         wp = world.params_array()
@@ -491,7 +503,7 @@ def test_move_matches_numpy_twin():
         agent = np.random.default_rng(1)
         pose = np.zeros(3)
         n_out = np.zeros(3, dtype=int)
-        for _ in range(150):
+        for _ in range(n_rooms):
             R.generate_room(R.World(wp, meta, segs, circs, bounds), rooms, _body(pose))
             ref = pose.copy()
             for _t in range(200):
@@ -503,7 +515,7 @@ def test_move_matches_numpy_twin():
                 if out != R.RUNNING:
                     n_out[out] += 1
                     break
-        assert n_out[R.CRASH] > 50 and n_out[R.GOAL] > 0
+        assert n_out[R.CRASH] > n_rooms // 3 and n_out[R.GOAL] > 0
 
 
 def test_jump_lands_on_a_free_place():

@@ -646,7 +646,9 @@ def bench_steps_q_ahc(
 # evaluation and trajectories
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+# Copied into the controller step (its one caller, twice with the catcher): a kernel of its
+# own would be compiled, then re-optimised inside the step again (robot_core.episode).
+@njit(cache=True, inline="always", error_model="numpy")
 def _choose(world, body, policy, scratch, rng, ratio):
     """The controller's ``(turn, speed)`` at ``body``'s pose (no learning; ``ratio`` the
     speed factor of the catcher's target, else 1)."""

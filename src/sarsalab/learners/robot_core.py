@@ -364,7 +364,10 @@ def controller_step(world, body, target, streams, policy, scratch, catcher):
     raise NotImplementedError("controller_step runs only inside compiled code")
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+# Copied into its two callers (evaluate_rooms, record_episode) rather than compiled on its
+# own: numba re-optimises and re-emits every compiled callee inside each caller's module,
+# so a kernel of its own here was a third compile of the whole controller step.
+@njit(cache=True, inline="always", error_model="numpy")
 def episode(world, body, target, streams, policy, scratch, max_steps, catcher, record, rec):
     """One trial without learning from ``body``'s pose; returns ``(outcome, steps)``.
     ``catcher``: the goal is the target robot's position (module docstring).  With
