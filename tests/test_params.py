@@ -298,3 +298,24 @@ def test_the_experiments_pin_the_thesis_set_up_that_the_records_default_to():
     assert {k: getattr(robot, k) for k in NETWORK} == NETWORK
     assert {k: getattr(robot, k) for k in EXPLORATION} == EXPLORATION
     assert robot.t_trials == THESIS_T_TRIALS
+
+
+def test_the_agents_write_the_linear_agent_s_exploration_defaults_once():
+    """MLPAgent's epsilon and beta and train gym's defaults (but its epsilon, none) are the
+    linear Agent's, read from its signature: no number written again in MLPAgent's."""
+    import ast
+    import inspect
+    import textwrap
+
+    from sarsalab.agents import Agent, MLPAgent, setup
+    from sarsalab.agents.agent import agent_default
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(MLPAgent.__init__)))
+    args = tree.body[0].args
+    given = dict(zip((a.arg for a in args.kwonlyargs), args.kw_defaults, strict=True))
+    for name in ("epsilon", "beta"):
+        assert not isinstance(given[name], ast.Constant), name
+        assert inspect.signature(MLPAgent).parameters[name].default == agent_default(name)
+    ours = inspect.signature(Agent).parameters
+    for name, value in setup.LINEAR_DEFAULTS.items():
+        assert value == (0.0 if name == "epsilon" else ours[name].default), name

@@ -11,6 +11,7 @@ kind and a policy, one compiled call per ``begin`` / ``step`` (issue 13 §1).
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 
@@ -109,6 +110,13 @@ class StepIO:
         if a == -3:
             raise FloatingPointError(f"diverged: a non-finite observation at step {self.steps}")
         return a
+
+
+def agent_default(name: str):
+    """The default of :class:`Agent`'s keyword ``name``: the one home of the linear agent's
+    defaults is its signature, which the other agents (``MLPAgent``'s exploration) and
+    :mod:`sarsalab.agents.setup` read instead of writing the numbers again."""
+    return inspect.signature(Agent).parameters[name].default
 
 
 class Agent(StepIO):

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from sarsalab import _rng
 from sarsalab.agents import linear as L
 from sarsalab.agents import mlp as M
-from sarsalab.agents.agent import Direct, StepIO, renamed_t_max
+from sarsalab.agents.agent import Direct, StepIO, agent_default, renamed_t_max
 from sarsalab.approx.mlp import Layout, init_weights
 from sarsalab.learners.connectionist import MLPParams
 from sarsalab.rules import RULES
@@ -64,10 +64,10 @@ class MLPAgent(StepIO):
         hidden: int = _ROBOT.hidden,
         architecture: str = _ROBOT.architecture,
         corrected: bool = _ROBOT.corrected,
-        epsilon: float = 0.1,
+        epsilon: float = agent_default("epsilon"),
         t_max: float = _ROBOT.t_start,
         t_min: float = _ROBOT.t_end,
-        beta: float = 0.9999,
+        beta: float = agent_default("beta"),
         init_scale: float = _ROBOT.init_scale,
         seed: int = 0,
         temperature: float | None = None,

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import inspect
 
+from sarsalab.agents.agent import agent_default
+
 #: episodes of training when neither episodes nor steps are given
 TRAIN_EPISODES = 500
 #: greedy episodes of the evaluation after training (a seed apart from training's)
@@ -32,13 +34,11 @@ STEP_PER_ACTIVE = 0.5
 
 #: the linear agent's options that `train gym` sets where the user gives none, beside the
 #: step size and the trace (chosen per approximator below)
+#: (the Agent's own defaults, read from its signature, their one home, but for epsilon:
+#: none here, see the module docstring)
 LINEAR_DEFAULTS: dict[str, object] = {
-    "rule": "modified",
-    "policy": "epsilon-greedy",
-    "lam": 0.9,
-    "gamma": 1.0,
+    **{k: agent_default(k) for k in ("rule", "policy", "lam", "gamma", "initial_value")},
     "epsilon": 0.0,
-    "initial_value": 0.0,
 }
 
 #: the trace each approximator gets (None: the agent's own, for the MLP one per weight)
