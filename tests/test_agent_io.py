@@ -197,3 +197,23 @@ def test_the_boltzmann_start_is_t_max_and_the_old_name_still_loads(tmp_path):
     np.savez(tmp_path / "old.npz", **files)
     back, _ = load_agent(tmp_path / "old.npz")
     assert back.config["t_max"] == 0.3
+
+
+def test_an_agent_file_is_described_by_its_own_fields():
+    """The words `evaluate` prints for an agent file: a Q-agent's rule, features, trace and
+    lambda; an actor-critic's learner and networks (it has no rule, architecture or trace)."""
+    from sarsalab.report.agents import describe_agent
+
+    tiles = {"kind": "tiles", "n_tilings": 8, "tiles": [8, 8], "hashed_size": 4096}
+    q = {"rule": "modified", "trace": "replacing", "lam": 0.9}
+    assert describe_agent({"agent": q, "features": tiles}) == (
+        "modified, 8 tilings of 8x8 tiles (hashed 4096), replacing traces, λ 0.9"
+    )
+    mlp = {"rule": "modified", "hidden": 3, "architecture": "separate", "lam": 0.9}
+    assert describe_agent({"learner": "mlp", "agent": mlp, "features": {"kind": "scaled"}}) == (
+        "modified, MLP, 3 hidden (separate), scaled inputs, accumulating traces, λ 0.9"
+    )
+    ac = {"learner": "ahc", "hidden": 3, "lam": 0.25}
+    assert describe_agent({"learner": "ac", "agent": ac, "features": {"kind": "scaled"}}) == (
+        "ahc, MLP, 3 hidden, scaled inputs, λ 0.25"
+    )

@@ -60,14 +60,17 @@ def describe_agent(config: dict) -> str:
     elif kind == "rbf":
         approx = "RBF " + "x".join(str(c) for c in f.get("centers", []))
     elif kind in ("scaled", "coarse"):
+        # a Q-agent's networks are separate or one shared (architecture); chapter 5's
+        # actor-critic has its own (the learner says which), with no such field
+        arch = f" ({a['architecture']})" if "architecture" in a else ""
         approx = (
-            f"MLP, {a.get('hidden')} hidden ({a.get('architecture')}), "
+            f"MLP, {a.get('hidden')} hidden{arch}, "
             f"{'scaled' if kind == 'scaled' else 'coarse-coded'} inputs"
         )
     else:
         approx = str(kind)
     trace = a.get("trace") or ("accumulating" if config.get("learner") == "mlp" else None)
-    parts = [str(a.get("rule", "?")), approx]
+    parts = [str(a.get("rule", a.get("learner", "?"))), approx]
     if trace:
         parts.append(f"{trace} traces")
     if "lam" in a:
