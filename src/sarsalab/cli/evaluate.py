@@ -15,10 +15,14 @@ from sarsalab.cli.saved import (
     robot_view_options,
     saved_agent,
 )
-from sarsalab.experiments.readings import ANGLE_DEFAULT
+from sarsalab.experiments.readings import ANGLE_DEFAULT, LEGACY
 from sarsalab.learners.connectionist import evaluate_robot
 from sarsalab.learners.tabular import evaluate_greedy
 from sarsalab.validation import ConfigError
+
+#: a world without a crash radius (a file from before it was a reading) has the legacy one;
+#: the radius is printed only when it is another
+_R1 = LEGACY["crash_radius"]
 
 #: ``evaluate TABLE``'s greedy trials: ten times :func:`evaluate_greedy`'s quick look, so
 #: the mean trial length beside the optimal floor is good to about 1 %
@@ -137,7 +141,7 @@ def format_evaluation(o: dict) -> str:
     head = (
         f"{o['controller']}: {o['n_rooms']} new {w['kind']} rooms, max {w['max_steps']} steps, "
         f"T = {o['temperature']}, crash test {w['crash']}"
-        + (f" (radius {w['crash_radius']:g})" if w.get("crash_radius", 1.0) != 1.0 else "")
+        + (f" (radius {w['crash_radius']:g})" if w.get("crash_radius", _R1) != _R1 else "")
         + (
             f", angle coding {w['angle_coding']}"
             if w.get("angle_coding", ANGLE_DEFAULT) != ANGLE_DEFAULT

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sarsalab.cli.common import BASE_SEED, DEFAULT_OUT, base_seed, emit, store_suffix
-from sarsalab.experiments.readings import CRASH_DEFAULT, CRASH_MODES, READINGS
+from sarsalab.experiments.readings import CRASH_DEFAULT, CRASH_MODES, LEGACY, READINGS
 from sarsalab.experiments.store import DEFAULT_STORE
 
 
@@ -49,7 +49,7 @@ def cmd_readings(args) -> int:
         res = score_readings(
             args.which, store, runs=scale["runs"], trials=scale["trials"],
             base_seed=base_seed(args), crash=scale["crash"],
-            crash_radius=scale.get("crash_radius", 1.0),
+            crash_radius=scale.get("crash_radius", LEGACY["crash_radius"]),
         )  # fmt: skip
     out = Path(args.out) / f"readings-{args.which}"
     res["files"] = [str(write_json(out / f"readings-{args.which}.json", res))]

@@ -64,7 +64,9 @@ class Reading:
     @property
     def name(self) -> str:
         parts = [
-            self.crash if self.crash_radius == 1.0 else f"{self.crash} r={self.crash_radius:g}"
+            self.crash
+            if self.crash_radius == LEGACY["crash_radius"]
+            else f"{self.crash} r={self.crash_radius:g}"
         ]
         if self.angle_coding != READINGS["angle_coding"]:
             parts.append(f"angle {self.angle_coding}")
@@ -472,7 +474,11 @@ def candidate_name(readings: dict) -> str:
     """A candidate's readings in a few words: the crash test (with its radius if not 1),
     the coding, then every other reading that is not the legacy value."""
     r = {**READINGS, **readings}
-    crash = r["crash"] if r["crash_radius"] == 1.0 else f"{r['crash']} r={r['crash_radius']:g}"
+    crash = (
+        r["crash"]
+        if r["crash_radius"] == LEGACY["crash_radius"]
+        else f"{r['crash']} r={r['crash_radius']:g}"
+    )
     parts = [crash, r["angle_coding"]]
     for k in ("turn_order", "range_r", "centres", "gradient"):
         if r[k] != LEGACY[k]:
