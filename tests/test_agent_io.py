@@ -61,6 +61,17 @@ def test_a_saved_agent_loads_without_pickle_and_acts_the_same(tmp_path):
     for _ in range(20):
         x = rng.uniform(env.observation_space.low, env.observation_space.high)
         np.testing.assert_array_equal(before.values(x), agent.values(x))
+    # the held increments exist only when held (an episode's end would otherwise pass over
+    # the whole table); a file of before, with a table-sized dw of zeros, still loads, and
+    # one whose dw holds an increment is refused rather than losing it
+    assert agent._lin.dw.shape == (0,) and "state.lin.dw" in old
+    old["state.lin.dw"] = np.zeros(agent.weights.size)
+    np.savez(tmp_path / "old_dw.npz", **old)
+    np.testing.assert_array_equal(load_agent(tmp_path / "old_dw.npz")[0].weights, agent.weights)
+    old["state.lin.dw"][7] = 0.5
+    np.savez(tmp_path / "old_dw_held.npz", **old)
+    with pytest.raises(ConfigError, match="state.lin.dw"):
+        load_agent(tmp_path / "old_dw_held.npz")
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
     with pytest.raises(ConfigError, match="not an agent file"):

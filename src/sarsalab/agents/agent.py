@@ -209,9 +209,12 @@ class Agent(StepIO):
         self._feat = features.record()
         # an initial value v spread over the k active features of a binary coder
         w0 = initial_value / k if features.binary else 0.0
+        # the held increments exist only when they are held: the end of an episode applies
+        # them in one pass over dw, which would otherwise cost a pass over the whole table
+        # (2**20 entries a tiling's worth of actions) per episode for nothing
         self._lin = L.Linear(
             np.full(n * nf, w0), np.zeros(n * nf), np.zeros(n * nf, dtype=np.int64),
-            np.full(n * nf, -1, dtype=np.int64), np.zeros(n * nf),
+            np.full(n * nf, -1, dtype=np.int64), np.zeros(n * nf if hold_updates else 0),
         )  # fmt: skip
         floats = np.zeros(2)
         floats[L.S_TEMP] = t_max

@@ -169,6 +169,8 @@ def load_agent(path: str | os.PathLike[str]) -> tuple[Agent, dict[str, Any]]:
         raise ConfigError(f"{path}: the learning state lacks {', '.join(missing)}")
     for name, arr in state if present else ():
         saved = files[name]
+        if name == "state.lin.dw" and arr.size == 0 and not np.any(saved):
+            continue  # a file of before: a table-sized dw of zeros, which no longer exists
         if saved.shape != arr.shape or saved.dtype != arr.dtype:
             raise ConfigError(
                 f"{path}: the learning state's array {name!r} is shaped {saved.shape} "

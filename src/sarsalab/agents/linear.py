@@ -133,8 +133,8 @@ class Linear(NamedTuple):
     """Weights ``w`` and trace ``z`` (flat, ``a * n_features + i``), the trace's live list
     ``live`` and each entry's place in it ``pos`` (-1 when not live), and ``dw``: the
     increments held to the episode's end when ``hy.hold_updates`` is set (the off-line form, for
-    the tests' identity with the off-line lambda-return); ``w`` is then fixed within an
-    episode."""
+    the tests' identity with the off-line lambda-return; ``w`` is then fixed within an
+    episode), else empty, so that no step or episode end costs a pass over the table."""
 
     w: np.ndarray
     z: np.ndarray
