@@ -173,6 +173,12 @@ def test_bench_gym_runs_and_its_reference_does_the_same_work():
     assert all(r["steps"] == b["methods"][0]["steps"] >= 600 for r in b["methods"])
     assert b["speedup_fused_vs_numpy"] > 0
     assert "fused" in format_bench_gym(b)
+    # the table-size rows: the same walk, so the same steps, for a 4,096- and a 2**20-entry
+    # table (the times are the bench's to print, not a test's to judge)
+    sizes = b["table_sizes"]
+    assert [r["method"].split(", ")[-1] for r in sizes] == ["4,096 entries", "1,048,576 entries"]
+    assert sizes[0]["steps"] == sizes[1]["steps"] == 600 - 600 // 200
+    assert b["small_over_large_table"] > 0 and "1,048,576 entries" in format_bench_gym(b)
     # the plain twin of the bench's agent and car: the fused run's episodes, bit for bit
     ref = py_sarsa_mountain_car(3 * 200, seed=0)
     fused = _agent("MountainCar-v0", 0.0, seed=0)

@@ -273,6 +273,42 @@ def _gym_steps_alone(env, record: list) -> int:
     return total
 
 
+#: the table-size rows of `bench gym` (issue 26 item 5): the step-wise agent's cost must not
+#: grow with its hashed table, which must hold every tile a larger problem visits
+TABLE_SIZES = (4096, 2**20)
+#: their box: 7 dimensions, the robot's raw sensors' count, in 6 tiles each
+_TABLE_DIMS, _TABLE_TILES, _TABLE_EPISODE = 7, 6, 200
+
+
+def _table_agent(size: int, seed: int):
+    from sarsalab.agents import Agent, Tiles
+
+    box = (0.0,) * _TABLE_DIMS, (1.0,) * _TABLE_DIMS
+    return Agent(6, Tiles(8, (_TABLE_TILES,) * _TABLE_DIMS, *box, hashed_size=size),
+                 rule="modified", trace="replacing", eta=0.5 / 8, lam=0.9, epsilon=0.01,
+                 seed=seed)  # fmt: skip
+
+
+def _walk(steps: int, seed: int) -> np.ndarray:
+    """``steps`` observations of a random walk reflected into the unit box (made before the
+    clock starts, so the rows time the agent alone)."""
+    x = np.cumsum(np.random.default_rng(seed).normal(0.0, 0.05, (steps, _TABLE_DIMS)), axis=0)
+    return np.abs(x % 2.0 - 1.0)
+
+
+def _stepwise_walk(agent, obs: np.ndarray) -> int:
+    """The agent over ``obs`` in episodes of 200 steps (reward -1, each ended by its time
+    limit, so every episode's end clears the traces); returns the steps taken."""
+    total = 0
+    for lo in range(0, len(obs), _TABLE_EPISODE):
+        end = min(lo + _TABLE_EPISODE, len(obs))
+        agent.begin(obs[lo])  # the walk ignores the actions: the same work for each size
+        for t in range(lo + 1, end):
+            agent.step(-1.0, obs[t], False, t + 1 == end)
+            total += 1
+    return total
+
+
 def _best_of(label: str, setup, run, repeats: int) -> dict:
     """Time ``run(setup())`` (which returns the steps it took) ``repeats`` times, the setup
     (a fresh agent) untimed; keep the best."""
@@ -336,6 +372,13 @@ def bench_gym(
     dt = time.perf_counter() - t0
     np_rate = done / dt
     fused, twin, gym_, alone = (r["steps_per_second"] for r in rows)
+    walk = _walk(steps, seed)
+    _stepwise_walk(_table_agent(TABLE_SIZES[0], seed), walk[: 2 * _TABLE_EPISODE])  # warm-up
+    tables = [
+        _best_of(f"step-wise, {_TABLE_DIMS} dims, {size:,} entries",
+                 partial(_table_agent, size, seed), partial(_stepwise_walk, obs=walk), repeats)
+        for size in TABLE_SIZES
+    ]  # fmt: skip
     return {
         "env": f"{_GYM_ID} (200-step limit)",
         "agent": "SARSA(lambda), replacing traces, 8 tilings of 8 x 8 hashed into 4096, "
@@ -356,24 +399,36 @@ def bench_gym(
         "speedup_fused_vs_stepwise_gym": fused / gym_,
         "speedup_stepwise_gym_vs_numpy": gym_ / np_rate,
         "gym_step_share": gym_ / alone,
+        "table_agent": f"SARSA(lambda), replacing traces, 8 tilings of {_TABLE_TILES} tiles "
+        f"in each of {_TABLE_DIMS} dimensions, eta 0.5/8, lambda 0.9, epsilon 0.01, over a "
+        f"random walk in the unit box, episodes of {_TABLE_EPISODE} steps",
+        "table_sizes": tables,
+        "small_over_large_table": tables[0]["steps_per_second"] / tables[-1]["steps_per_second"],
     }
 
 
 def format_bench_gym(b: dict) -> str:
-    return _rate_table(
+    ratios = [
+        f"fused / plain NumPy: {b['speedup_fused_vs_numpy']:,.0f} x",
+        f"fused / step-wise over the twin: {b['speedup_fused_vs_stepwise_twin']:,.1f} x",
+        f"fused / step-wise over Gymnasium: {b['speedup_fused_vs_stepwise_gym']:,.1f} x",
+        f"step-wise over Gymnasium / plain NumPy: {b['speedup_stepwise_gym_vs_numpy']:,.1f} x",
+        f"Gymnasium's env.step, share of the step-wise Gymnasium run's time: "
+        f"{b['gym_step_share']:.0%}",
+    ]
+    main = _rate_table(
         f"gym bench: {b['env']}; {b['agent']}; the first {b['episodes']} episodes from scratch "
         f"per method, best of {b['repeats']}, one core ({b['machine']})",
         [*b["methods"], b["numpy_reference"]],
-        "\n".join(
-            [
-                f"fused / plain NumPy: {b['speedup_fused_vs_numpy']:,.0f} x",
-                f"fused / step-wise over the twin: {b['speedup_fused_vs_stepwise_twin']:,.1f} x",
-                f"fused / step-wise over Gymnasium: {b['speedup_fused_vs_stepwise_gym']:,.1f} x",
-                "step-wise over Gymnasium / plain NumPy: "
-                f"{b['speedup_stepwise_gym_vs_numpy']:,.1f} x",
-                f"Gymnasium's env.step, share of the step-wise Gymnasium run's time: "
-                f"{b['gym_step_share']:.0%}",
-            ]
-        ),  # fmt: skip
+        "\n".join(ratios),
         width=30,
     )
+    small, large = b["table_sizes"][0], b["table_sizes"][-1]
+    sizes = _rate_table(
+        f"the hashed table's size: {b['table_agent']}",
+        b["table_sizes"],
+        f"{small['method']} / {large['method'].split(', ')[-1]}: "
+        f"{b['small_over_large_table']:.2f} x",
+        width=38,
+    )
+    return main + "\n\n" + sizes
