@@ -17,13 +17,17 @@ import numpy as np
 
 from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import Agent
+from sarsalab.agents.bounds import observed_bounds, unbounded_dims
 from sarsalab.agents.features import RBF, DiscreteTable, GridTable, Tiles
 from sarsalab.agents.mlp import ScaledInputs
 from sarsalab.agents.mlp_agent import MLPAgent
 from sarsalab.learners.actor_critic import STEERING_LEARNERS
 from sarsalab.validation import ConfigError
 
-__all__ = ["AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "features_for", "agent_for"]
+__all__ = [
+    "AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "agent_for", "features_for",
+    "with_found_bounds",
+]  # fmt: skip
 
 APPROXIMATORS = ("tiles", "rbf", "table", "mlp")
 #: the linear agent's options that an MLPAgent does not take (one trace per weight, the
@@ -53,6 +57,22 @@ def _box_bounds(space, low, high, approx: str) -> tuple[np.ndarray, np.ndarray]:
             "approximator needs finite bounds: give --low and --high (or low=, high=)"
         )
     return lo, hi
+
+
+def with_found_bounds(env, feature_options: dict | None, seed: int = 0) -> dict:
+    """``feature_options`` with ``low`` and ``high`` found by
+    :func:`sarsalab.agents.bounds.observed_bounds` (a uniform-random policy of ``seed``
+    on ``env``) when neither is given and ``env``'s observation is a flat Box with an
+    unbounded dimension; else as they are (a Discrete space, bounds given, or a finite
+    box)."""
+    from gymnasium import spaces
+
+    opts = dict(feature_options or {})
+    space = env.observation_space
+    if (isinstance(space, spaces.Box) and len(space.shape) == 1 and opts.get("low") is None
+            and opts.get("high") is None and unbounded_dims(space)):  # fmt: skip
+        opts["low"], opts["high"], _ = observed_bounds(env, seed=int(seed))
+    return opts
 
 
 def features_for(
@@ -125,7 +145,11 @@ def agent_for(env, approx: str = "tiles", *, learner: str = "q",
         )
     if act.start != 0:
         raise ConfigError(f"action space {act} must start at 0")
-    feats = features_for(env.observation_space, approx, **(feature_options or {}))
+    feats = features_for(
+        env.observation_space,
+        approx,
+        **with_found_bounds(env, feature_options, agent_options.get("seed", 0)),
+    )
     if approx == "mlp":
         given = [k for k in _LINEAR_ONLY if agent_options.get(k) not in (None, False, 0.0)
                  and not (k == "trace" and agent_options[k] == "accumulating")]  # fmt: skip
@@ -169,7 +193,7 @@ def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAge
             f"observation space {obs} is not supported by learner {learner!r}: it takes a "
             "flat Box observation"
         )
-    fo = dict(feature_options or {})
+    fo = with_found_bounds(env, feature_options, agent_options.get("seed", 0))
     extra = sorted(set(fo) - {"low", "high"})
     if extra:
         raise ConfigError(f"{', '.join(extra)}: the scaled inputs take only low and high")

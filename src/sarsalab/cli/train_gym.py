@@ -77,6 +77,21 @@ def cmd_train_gym(args) -> int:
     if args.hashed_size is not None:
         feature_options["hashed_size"] = args.hashed_size or None
     approx = approx or setup.default_approx(env.observation_space, learner)
+    found = None  # the bounds the library found, said in the output (issue 26)
+    if "low" not in feature_options and "high" not in feature_options:
+        from sarsalab.agents.bounds import BOUNDS_MARGIN, BOUNDS_STEPS, unbounded_dims
+        from sarsalab.agents.spaces import with_found_bounds
+
+        feature_options = with_found_bounds(env, feature_options, args.seed)
+        if "low" in feature_options:
+            dims = unbounded_dims(env.observation_space)
+            lo, hi = feature_options["low"], feature_options["high"]
+            found = (
+                f"dimension(s) {dims} unbounded: {BOUNDS_STEPS:,} uniform-random steps, widened "
+                f"by {BOUNDS_MARGIN:g} of their range on each side, give low "
+                f"{[round(float(lo[i]), 3) for i in dims]} high "
+                f"{[round(float(hi[i]), 3) for i in dims]} (--low / --high to give them)"
+            )
     if approx == "mlp":  # the MLP takes only the input bounds
         feature_options = {k: v for k, v in feature_options.items() if k in ("low", "high")}
     hidden = {} if args.hidden is None else {"hidden": args.hidden}
@@ -141,6 +156,7 @@ def cmd_train_gym(args) -> int:
         "seconds": seconds,
         "steps_per_second": sum(res.lengths) / seconds if seconds > 0 else None,
         "saved": None,
+        "bounds_found": found,
     }
     if args.save:
         summary = {k: out[k] for k in ("episodes", "steps", "diverged", "mean_return_last_100",

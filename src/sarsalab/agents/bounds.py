@@ -1,0 +1,67 @@
+"""Bounds for the unbounded dimensions of a Box observation, found by the library where the
+user gives none (issue 26): a tile coder, an RBF lattice, a grid or the MLP's scaled inputs
+need a finite box, and Gymnasium leaves some unbounded (CartPole-v1's velocities).  The
+range a uniform-random policy's observations cover, widened; :func:`agent_for
+<sarsalab.agents.spaces.agent_for>` uses them, ``train gym`` prints them with the options
+that change them (``--low``, ``--high``), and a saved agent's features record them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: uniform-random steps that find bounds for the unbounded dimensions of a Box observation
+BOUNDS_STEPS = 2_000
+#: how far those bounds are widened beyond what the random steps saw, as a share of the
+#: range they saw, on each side: a learning agent goes where a random one does not (a
+#: balanced pole moves slower than a falling one, a car driven up a hill faster)
+BOUNDS_MARGIN = 0.5
+
+
+def unbounded_dims(space) -> list[int]:
+    """The dimensions of a flat Box where a bound is infinite."""
+    lo = np.asarray(space.low, dtype=np.float64).reshape(-1)
+    hi = np.asarray(space.high, dtype=np.float64).reshape(-1)
+    return [i for i in range(lo.shape[0]) if not (np.isfinite(lo[i]) and np.isfinite(hi[i]))]
+
+
+def observed_bounds(env, *, steps: int = BOUNDS_STEPS, margin: float = BOUNDS_MARGIN,
+                    seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[int]]:  # fmt: skip
+    """``(low, high, found)`` for ``env``'s flat Box observation: the space's bounds where
+    they are finite; in each dimension ``found`` where one is not, the range of ``steps``
+    observations of a uniform-random policy (episodes reset with seeds ``seed``,
+    ``seed + 1``, ...; actions from a generator of ``seed``, neither the space's nor the
+    environment's own), widened by ``margin`` of it on each side (a dimension that never
+    moved: +-1 around its value).  ``env`` is stepped: a caller that trains on it after
+    resets it with its own seed (as :func:`~sarsalab.agents.fit` does)."""
+    from gymnasium import spaces
+
+    obs_space, act = env.observation_space, env.action_space
+    lo = np.asarray(obs_space.low, dtype=np.float64).reshape(-1).copy()
+    hi = np.asarray(obs_space.high, dtype=np.float64).reshape(-1).copy()
+    found = unbounded_dims(obs_space)
+    if not found:
+        return lo, hi, found
+    rng = np.random.default_rng(seed)
+    episode = seed
+    obs, _ = env.reset(seed=episode)
+    seen = [np.asarray(obs, dtype=np.float64).reshape(-1)]
+    for _ in range(steps):
+        if isinstance(act, spaces.Discrete):
+            a = int(act.start + rng.integers(act.n))
+        else:
+            a = rng.uniform(act.low, act.high).astype(act.dtype)
+        obs, _, terminated, truncated, _ = env.step(a)
+        seen.append(np.asarray(obs, dtype=np.float64).reshape(-1))
+        if terminated or truncated:
+            episode += 1
+            obs, _ = env.reset(seed=episode)
+            seen.append(np.asarray(obs, dtype=np.float64).reshape(-1))
+    x = np.array(seen)
+    for i in found:
+        a, b = float(x[:, i].min()), float(x[:, i].max())
+        pad = margin * (b - a) if b > a else 1.0
+        if not np.isfinite(lo[i]):
+            lo[i] = a - pad
+        if not np.isfinite(hi[i]):
+            hi[i] = b + pad
+    return lo, hi, found
