@@ -80,3 +80,20 @@ def test_train_gym_says_the_bounds_it_found_and_saves_them(tmp_path, capsys):
     assert main(["train", "gym", "CartPole-v1", "--episodes", "2", "--low=-5,-5,-1,-5",
                  "--high=5,5,1,5", "--json"]) == 0  # fmt: skip
     assert json.loads(capsys.readouterr().out)["bounds_found"] is None
+
+
+def test_the_docs_state_the_bounds_rule_of_the_library():
+    """README and docs/gym.md say the number of random steps and the widening that
+    sarsalab.agents.bounds uses (its constants are the rule's one home)."""
+    from pathlib import Path
+
+    from sarsalab.agents.bounds import BOUNDS_STEPS
+
+    root = Path(__file__).resolve().parents[1]
+    words = {0.5: "half"}  # the prose's word for the margin: a new margin needs new prose
+    assert BOUNDS_MARGIN in words, BOUNDS_MARGIN
+    readme = " ".join((root / "README.md").read_text().split())
+    guide = " ".join((root / "docs" / "gym.md").read_text().split())
+    assert f"bounds found from {BOUNDS_STEPS:,} random steps" in readme
+    assert (f"the range {BOUNDS_STEPS:,} uniform-random steps cover, widened by "
+            f"{words[BOUNDS_MARGIN]} of it on each side") in guide  # fmt: skip

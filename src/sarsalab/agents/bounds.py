@@ -65,3 +65,14 @@ def observed_bounds(env, *, steps: int = BOUNDS_STEPS, margin: float = BOUNDS_MA
         if not np.isfinite(hi[i]):
             hi[i] = b + pad
     return lo, hi, found
+
+
+def found_text(low, high, found: list[int]) -> str:
+    """The found bounds in one line, with the options that give others (``train gym``'s
+    ``bounds_found``)."""
+    return (
+        f"dimension(s) {found} unbounded: {BOUNDS_STEPS:,} uniform-random steps, widened by "
+        f"{BOUNDS_MARGIN:g} of their range on each side, give low "
+        f"{[round(float(low[i]), 3) for i in found]} high "
+        f"{[round(float(high[i]), 3) for i in found]} (--low / --high to give them)"
+    )

@@ -79,19 +79,13 @@ def cmd_train_gym(args) -> int:
     approx = approx or setup.default_approx(env.observation_space, learner)
     found = None  # the bounds the library found, said in the output (issue 26)
     if "low" not in feature_options and "high" not in feature_options:
-        from sarsalab.agents.bounds import BOUNDS_MARGIN, BOUNDS_STEPS, unbounded_dims
+        from sarsalab.agents.bounds import found_text, unbounded_dims
         from sarsalab.agents.spaces import with_found_bounds
 
         feature_options = with_found_bounds(env, feature_options, args.seed)
         if "low" in feature_options:
-            dims = unbounded_dims(env.observation_space)
-            lo, hi = feature_options["low"], feature_options["high"]
-            found = (
-                f"dimension(s) {dims} unbounded: {BOUNDS_STEPS:,} uniform-random steps, widened "
-                f"by {BOUNDS_MARGIN:g} of their range on each side, give low "
-                f"{[round(float(lo[i]), 3) for i in dims]} high "
-                f"{[round(float(hi[i]), 3) for i in dims]} (--low / --high to give them)"
-            )
+            found = found_text(feature_options["low"], feature_options["high"],
+                               unbounded_dims(env.observation_space))  # fmt: skip
     if approx == "mlp":  # the MLP takes only the input bounds
         feature_options = {k: v for k, v in feature_options.items() if k in ("low", "high")}
     hidden = {} if args.hidden is None else {"hidden": args.hidden}
