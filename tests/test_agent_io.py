@@ -39,8 +39,9 @@ def test_unsupported_spaces_are_refused_naming_them():
 
 def test_a_saved_agent_loads_without_pickle_and_acts_the_same(tmp_path):
     env = gymnasium.make("MountainCar-v0")
+    hashed = {"n_tilings": 8, "tiles": 8, "hashed_size": 4096}  # tiles3's index table saved
     agent = agent_for(env, "tiles", rule="modified", trace="replacing", eta=0.5 / 8,
-                      lam=0.9, epsilon=0.0, seed=3)  # fmt: skip
+                      lam=0.9, epsilon=0.0, seed=3, feature_options=hashed)  # fmt: skip
     fit(env, agent, episodes=3, seed=0)
     path = save_agent(tmp_path / "a.npz", agent, env_id="MountainCar-v0", summary={"n": 3})
     assert is_agent_file(path) and not is_agent_file(tmp_path / "missing.npz")

@@ -1,37 +1,163 @@
-"""`train gym`'s choices where the user gives none live in sarsalab.agents.setup (issue 25):
-the command line takes them from there, and its help prints them from there."""
+"""`train gym`'s choices where the user gives none live in sarsalab.agents.setup (issues 25,
+26): made there from the environment (its spaces, its time limit, a random rollout), by
+agent_for as by the command line, printed with the option that changes each, and saved."""
 
 from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("gymnasium")
+gymnasium = pytest.importorskip("gymnasium")
+import numpy as np  # noqa: E402
 from gymnasium import spaces  # noqa: E402
 
 from sarsalab.agents import setup  # noqa: E402
 from sarsalab.cli import build_parser, main  # noqa: E402
 
 
-class _Built(Exception):
-    """Raised by the stand-in agent_for with what the command line asked it to build."""
+class _Coin(gymnasium.Env):
+    """A hand-made world whose rewards are known: observation ``(k, k / 10)`` after step
+    ``k`` (unbounded box), two actions, reward ``pay`` a step and ``last`` on the fourth,
+    which ends the episode."""
+
+    action_space = spaces.Discrete(2)
+
+    def __init__(self, pay: float = 1.0, last: float = 50.0, box: bool = True):
+        self.pay, self.last = pay, last
+        self.observation_space = (spaces.Box(-np.inf, np.inf, (2,), dtype=np.float64) if box
+                                  else spaces.Discrete(5))  # fmt: skip
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.k = 0
+        return self._obs(), {}
+
+    def _obs(self):
+        if isinstance(self.observation_space, spaces.Box):
+            return np.array([self.k, self.k / 10])
+        return self.k
+
+    def step(self, action):
+        self.k += 1
+        done = self.k == 4
+        return self._obs(), self.last if done else self.pay, done, False, {}
 
 
-def _options_of(monkeypatch, argv: list[str]) -> dict:
-    def capture(env, approx, **kwargs):
-        raise _Built(approx, kwargs)
+def _rollout(rewards, ends):
+    from sarsalab.agents.bounds import Rollout
 
-    monkeypatch.setattr("sarsalab.agents.spaces.agent_for", capture)
-    with pytest.raises(_Built) as built:
-        main(argv)
-    approx, kwargs = built.value.args
-    return {"approx": approx, **kwargs}
+    obs = np.zeros((len(rewards) + 1, 1))
+    return Rollout(obs, np.array(rewards, float), np.array(ends, dtype=bool))
 
 
 def test_the_step_size_is_shared_among_the_active_features():
     assert setup.default_eta("tiles", 8) == setup.STEP_PER_ACTIVE / 8
-    assert setup.default_eta("tiles", 4) == setup.STEP_PER_ACTIVE / 4
-    assert setup.default_eta("tiles") == setup.STEP_PER_ACTIVE / setup.feature_default("n_tilings")
+    assert setup.default_eta("tiles", 32) == setup.STEP_PER_ACTIVE / 32
     assert setup.default_eta("rbf") == setup.default_eta("table") == setup.STEP_PER_ACTIVE
+
+
+def test_the_tile_shape_follows_the_dimensions():
+    # tilings: a power of two >= 4 d, at least 16; tiles: about 4096 a tiling, 4 to 8 a
+    # dimension; unhashed while tilings x (tiles + 1)^d <= 2^21
+    assert setup.tile_shape(1) == (16, 8, None)
+    assert setup.tile_shape(2) == (16, 8, None)  # MountainCar-v0
+    assert setup.tile_shape(4) == (16, 8, None)  # CartPole-v1: 16 x 9^4 = 104,976
+    assert setup.tile_shape(5) == (32, 5, None)  # 4096^(1/5) = 5.3; 32 x 6^5 = 248,832
+    assert setup.tile_shape(6) == (32, 4, None)  # Acrobot-v1: 32 x 5^6 = 500,000
+    assert setup.tile_shape(7) == (32, 4, setup.HASHED_SIZE)  # 32 x 5^7 = 2,500,000
+    assert setup.tile_shape(9) == (64, 4, setup.HASHED_SIZE)  # 4 x 9 = 36 -> 64
+
+
+def test_the_optimistic_start_is_the_horizon_times_the_best_going_reward():
+    # the reward of a step that ends its episode (50) is not a reward a step can repeat
+    value, why = setup.optimistic_start(_rollout([1, 2, 50, 1], [0, 0, 1, 0]), 500, 1.0)
+    assert value == 1000.0 and "time limit 500" in why
+    value, why = setup.optimistic_start(_rollout([0.5, 50], [0, 1]), None, 0.99)
+    assert value == pytest.approx(50.0) and "1/(1-γ)" in why
+    # a cost a step: 0 is above every return already
+    assert setup.optimistic_start(_rollout([-1, -2, 0], [0, 0, 1]), 200, 1.0)[0] == 0.0
+    assert setup.optimistic_start(_rollout([-1, 0.0], [0, 0]), 200, 1.0)[0] == 0.0
+    assert setup.optimistic_start(_rollout([3.0], [1]), 200, 1.0)[0] == 0.0  # nothing went on
+    # a return the registration calls solved, where higher (no random step reached the goal)
+    value, why = setup.optimistic_start(_rollout([-0.1, -0.2], [0, 0]), 999, 1.0, 90.0)
+    assert value == 90.0 and "solved return 90" in why
+    assert setup.optimistic_start(_rollout([1, 1], [0, 0]), 500, 1.0, 475.0)[0] == 500.0
+
+
+def test_choose_fills_only_what_is_not_given_and_says_each_choice():
+    env = gymnasium.wrappers.TimeLimit(_Coin(pay=2.0), max_episode_steps=30)
+    got = setup.choose(env, seed=3)
+    keys = [c.key for c in got.choices]
+    assert keys == ["approx", "low/high", "episodes", "n_tilings", "tiles", "hashed_size",
+                    "eta", "trace", "lam", "gamma", "epsilon", "initial_value"]  # fmt: skip
+    o, f = got.agent_options, got.feature_options
+    assert got.approx == "tiles" and (f["n_tilings"], f["tiles"], f["hashed_size"]) == (16, 8, None)
+    assert o["eta"] == setup.STEP_PER_ACTIVE / 16 and o["trace"] == "replacing"
+    assert (o["lam"], o["gamma"], o["epsilon"]) == (0.9, 1.0, 0.0)
+    assert o["initial_value"] == 30 * 2.0  # the time limit x the best going reward
+    assert got.episodes == setup.TRAIN_EPISODES
+    assert {c.key: c.value for c in got.choices}["initial_value"] == 60.0
+    # what is given is kept and not said; the step size follows the tilings given
+    got = setup.choose(env, "tiles", given={"lam": 0.5, "eta": None, "initial_value": -1.0},
+                       features={"n_tilings": 4, "low": [0, 0], "high": [5, 1]})  # fmt: skip
+    keys = [c.key for c in got.choices]
+    assert "lam" not in keys and "n_tilings" not in keys and "low/high" not in keys
+    assert "approx" not in keys and "initial_value" not in keys
+    assert got.agent_options["lam"] == 0.5 and got.agent_options["initial_value"] == -1.0
+    assert got.agent_options["eta"] == setup.STEP_PER_ACTIVE / 4
+    # a table: λ 0, ten episodes a state where that is more; no time limit: γ 0.99 and
+    # the horizon 1 / (1 - γ)
+    table = setup.choose(_Coin(pay=-1.0, box=False))
+    assert table.approx == "table" and table.agent_options["lam"] == 0.0
+    assert table.agent_options["gamma"] == setup.GAMMA_WITHOUT_LIMIT
+    assert table.agent_options["initial_value"] == 0.0
+    assert table.episodes == max(setup.TRAIN_EPISODES, setup.EPISODES_PER_STATE * 5)
+    big = setup.choose(_Coin(box=False))
+    assert big.agent_options["initial_value"] == pytest.approx(1.0 / (1.0 - 0.99))
+    # under a time limit with nothing paid on the way, γ = 1 would keep a looping state's
+    # optimistic start for ever: 0.99; with a cost on the way, 1
+    limited = gymnasium.wrappers.TimeLimit(_Coin(pay=0.0, box=False), max_episode_steps=9)
+    assert setup.choose(limited).agent_options["gamma"] == setup.GAMMA_WITHOUT_LIMIT
+    limited = gymnasium.wrappers.TimeLimit(_Coin(pay=-1.0, box=False), max_episode_steps=9)
+    assert setup.choose(limited).agent_options["gamma"] == 1.0
+
+
+def test_agent_for_makes_the_choices_the_command_line_makes(tmp_path, capsys):
+    """`train gym` with no option and agent_for(env) with none build the same agent; every
+    choice printed appears in the saved agent's configuration."""
+    import json
+
+    from sarsalab.agents.io import load_agent
+    from sarsalab.agents.spaces import agent_for
+
+    path = tmp_path / "car.npz"
+    assert main(["train", "gym", "MountainCar-v0", "--save", str(path), "--json",
+                 "--episodes", "2"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    _, config = load_agent(path)
+    chosen = {c["key"]: c["value"] for c in out["chosen"]}
+    assert "episodes" not in chosen  # given
+    assert set(chosen) >= {"approx", "n_tilings", "tiles", "hashed_size", "eta", "trace",
+                           "lam", "gamma", "epsilon", "initial_value"}  # fmt: skip
+    for key, value in chosen.items():
+        if key == "approx":
+            assert config["features"]["kind"] == value
+        elif key == "tiles":  # one number a dimension
+            assert config["features"][key] == [value] * 2
+        elif key in config["features"]:
+            assert config["features"][key] == value, key
+        else:
+            assert config["agent"][key] == value, key
+    assert config["summary"]["chosen"] == out["chosen"]
+    agent = agent_for(gymnasium.make("MountainCar-v0"))
+    assert agent.config == config["agent"]
+    assert agent.features.spec() == config["features"]
+    # the text output says each choice with the option that changes it
+    assert main(["train", "gym", "MountainCar-v0", "--episodes", "1"]) == 0
+    text = capsys.readouterr().out
+    for c in out["chosen"]:
+        assert (
+            f"chosen                 {c['key']} = " in text and f"({c['option']} to change)" in text
+        )
 
 
 def test_approximator_and_engine_follow_the_spaces_and_the_twins():
@@ -45,50 +171,36 @@ def test_approximator_and_engine_follow_the_spaces_and_the_twins():
     assert setup.default_engine("FrozenLake-v1", "table", None) == "gymnasium"
 
 
-def test_the_command_line_builds_the_agent_from_the_library_defaults(monkeypatch):
-    got = _options_of(monkeypatch, ["train", "gym", "MountainCar-v0"])
-    assert got["approx"] == "tiles" and got["feature_options"] == {}
-    assert got["eta"] == setup.default_eta("tiles") and got["trace"] == "replacing"
-    assert {k: got[k] for k in setup.LINEAR_DEFAULTS} == setup.LINEAR_DEFAULTS
-    # a changed library default reaches the command line with no edit there
-    monkeypatch.setitem(setup.LINEAR_DEFAULTS, "lam", 0.7)
-    assert _options_of(monkeypatch, ["train", "gym", "MountainCar-v0"])["lam"] == 0.7
-    # given options win, and the step size follows the tilings given
-    got = _options_of(monkeypatch, ["train", "gym", "MountainCar-v0", "--tilings", "4",
-                                    "--lam", "0.5", "--trace", "dutch"])  # fmt: skip
-    assert got["eta"] == setup.default_eta("tiles", 4) and got["lam"] == 0.5
-    assert got["trace"] == "dutch"
-    got = _options_of(monkeypatch, ["train", "gym", "FrozenLake-v1"])
-    assert got["approx"] == "table" and got["eta"] == setup.STEP_PER_ACTIVE
-
-
-def test_help_prints_the_library_defaults():
+def test_help_prints_the_library_rules():
     gym = build_parser()._subparsers._group_actions[0].choices["train"]
     gym = gym._subparsers._group_actions[0].choices["gym"]
     helps = {a.dest: " ".join(a.help.split()) for a in gym._actions if a.help}
-    assert f"(default {setup.TRAIN_EPISODES})" in helps["episodes"]
-    assert f"(default {setup.LINEAR_DEFAULTS['lam']};" in helps["lam"]
-    assert f"(default {setup.feature_default('n_tilings')})" in helps["tilings"]
+    assert (
+        f"(default {setup.TRAIN_EPISODES}, or {setup.EPISODES_PER_STATE} per" in helps["episodes"]
+    )
+    assert f"at least {setup.MIN_TILINGS})" in helps["tilings"]
+    assert f"{setup.LAM_BY_APPROX['table']:g} over table" in helps["lam"]
     assert "replacing with tiles" in helps["trace"] and "accumulating with rbf" in helps["trace"]
 
 
-def test_the_guide_states_the_library_defaults():
-    """docs/gym.md's sentence on `train gym`'s defaults says the values of agents.setup."""
+def test_the_guide_states_the_library_rules():
+    """docs/gym.md's sentence on `train gym`'s defaults says the rules of agents.setup."""
     from pathlib import Path
 
     page = Path(__file__).resolve().parents[1] / "docs" / "gym.md"
     text = " ".join(page.read_text().split())
     start = text.index("Where you give nothing")
     said = text[start : text.index("`--low`", start)]
-    n = setup.feature_default("n_tilings")
-    d = setup.LINEAR_DEFAULTS
+    lo, hi = setup.TILES_RANGE
     for phrase in (
-        f"a step size of {setup.STEP_PER_ACTIVE} shared among the active features, "
-        f"{setup.STEP_PER_ACTIVE} / {n} with {n} tilings",
-        f"λ = {d['lam']}", f"γ = {d['gamma']:g}", f"ε = {d['epsilon']:g}",
-        f"{n} tilings (`--tilings`) of {setup.feature_default('tiles')} tiles per dimension",
-        f"hashed into {setup.feature_default('hashed_size')}",
-        f"{setup.TRAIN_EPISODES} episodes",
+        f"a step size of {setup.STEP_PER_ACTIVE} shared among the active features",
+        f"λ = {setup.LAM_BY_APPROX['tiles']:g} over tiles and {setup.LAM_BY_APPROX['table']:g} "
+        "over a table",
+        f"else {setup.GAMMA_WITHOUT_LIMIT:g}", "paid exactly 0", "ε = 0", "calls solved",
+        f"at least {setup.MIN_TILINGS}", f"about {setup.TILES_PER_TILING:,} tiles a tiling",
+        f"{lo} to {hi} a dimension", f"{setup.UNHASHED_MAX:,} features",
+        f"hashed into {setup.HASHED_SIZE:,}",
+        f"{setup.TRAIN_EPISODES:,} episodes", f"{setup.EPISODES_PER_STATE} per state",
         f"{setup.TRACE_BY_APPROX['tiles']} traces over tiles and tables",
         f"{setup.TRACE_BY_APPROX['rbf']} over RBFs",
     ):  # fmt: skip

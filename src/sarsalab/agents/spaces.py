@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sarsalab.agents import setup
 from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import Agent
 from sarsalab.agents.bounds import observed_bounds, unbounded_dims
@@ -25,7 +26,7 @@ from sarsalab.learners.actor_critic import STEERING_LEARNERS
 from sarsalab.validation import ConfigError
 
 __all__ = [
-    "AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "agent_for", "features_for",
+    "AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "agent_for", "feature_default", "features_for",
     "with_found_bounds",
 ]  # fmt: skip
 
@@ -120,50 +121,96 @@ def features_for(
     )
 
 
-def agent_for(env, approx: str = "tiles", *, learner: str = "q",
+def feature_default(name: str):
+    """The default of one option of :func:`features_for` (tilings, tiles, hashed size, ...)
+    where :func:`agent_for`'s rules (:func:`sarsalab.agents.setup.choose`) make none: read
+    from its signature, that option's only home."""
+    import inspect
+
+    return inspect.signature(features_for).parameters[name].default
+
+
+def agent_for(env, approx: str | None = None, *, learner: str = "q",
               feature_options: dict | None = None, **agent_options):  # fmt: skip
     """An agent for ``env``'s spaces: with ``learner="q"`` (default) an :class:`Agent`
     (or, ``approx="mlp"``, an :class:`MLPAgent`) for a Discrete action space with the
     featuriser :func:`features_for` makes; with ``learner`` one of :data:`AC_LEARNERS` an
     :class:`ACAgent` for a bounded Box action space over :class:`ScaledInputs` of the
     observation box (or the ``low`` / ``high`` of ``feature_options``; ``approx`` must be
-    "mlp").  The other options go to the agent."""
+    "mlp").  The other options go to the agent.  What is not given (None or absent),
+    :func:`sarsalab.agents.setup.choose` chooses from ``env`` (the approximator, the
+    bounds, the tiles, the step size, the trace, λ, γ, ε and the initial value); the agent's
+    ``choices`` says what it chose and why."""
     from gymnasium import spaces
 
     if learner not in LEARNERS:
         raise ConfigError(
             f"unknown learner {learner!r}; valid learners are: " + ", ".join(LEARNERS)
         )
+    if approx is not None and approx not in APPROXIMATORS:
+        raise ConfigError(
+            f"unknown approximator {approx!r}; valid approximators are: " + ", ".join(APPROXIMATORS)
+        )
     act = env.action_space
     if learner in AC_LEARNERS:
-        return _ac_agent_for(env, approx, learner, feature_options, agent_options)
-    if not isinstance(act, spaces.Discrete):
-        raise ConfigError(
-            f"action space {act} is not supported by the Q-learners: they take a Discrete "
-            f"action space (the chapter-5 learners {', '.join(AC_LEARNERS)} take a Box: "
-            "learner=, --learner)"
-        )
-    if act.start != 0:
-        raise ConfigError(f"action space {act} must start at 0")
-    feats = features_for(
-        env.observation_space,
-        approx,
-        **with_found_bounds(env, feature_options, agent_options.get("seed", 0)),
-    )
-    if approx == "mlp":
-        given = [k for k in _LINEAR_ONLY if agent_options.get(k) not in (None, False, 0.0)
-                 and not (k == "trace" and agent_options[k] == "accumulating")]  # fmt: skip
-        if given:
+        _check_ac_spaces(env, approx or "mlp", learner)
+    else:
+        if not isinstance(act, spaces.Discrete):
             raise ConfigError(
-                f"{', '.join(given)}: options of the linear agent; the MLP keeps one "
-                "accumulating trace per weight (chapter 3)"
+                f"action space {act} is not supported by the Q-learners: they take a Discrete "
+                f"action space (the chapter-5 learners {', '.join(AC_LEARNERS)} take a Box: "
+                "learner=, --learner)"
             )
-        opts = {k: v for k, v in agent_options.items() if k not in _LINEAR_ONLY}
-        return MLPAgent(int(act.n), feats, **opts)
-    return Agent(int(act.n), feats, **agent_options)
+        if act.start != 0:
+            raise ConfigError(f"action space {act} must start at 0")
+        _check_observation(env.observation_space, approx)
+    seed = agent_options.get("seed") or 0
+    chosen = setup.choose(env, approx, learner=learner, given=agent_options,
+                          features=feature_options, seed=seed)  # fmt: skip
+    if learner in AC_LEARNERS:
+        agent = _ac_agent_for(env, chosen.approx, learner, chosen.feature_options,
+                              chosen.agent_options)  # fmt: skip
+    else:
+        feats = features_for(env.observation_space, chosen.approx, **chosen.feature_options)
+        opts = chosen.agent_options
+        if chosen.approx == "mlp":
+            bad = [k for k in _LINEAR_ONLY if opts.get(k) not in (None, False, 0.0)
+                   and not (k == "trace" and opts[k] == "accumulating")]  # fmt: skip
+            if bad:
+                raise ConfigError(
+                    f"{', '.join(bad)}: options of the linear agent; the MLP keeps one "
+                    "accumulating trace per weight (chapter 3)"
+                )
+            mlp_opts = {k: v for k, v in opts.items() if k not in _LINEAR_ONLY}
+            agent = MLPAgent(int(act.n), feats, **mlp_opts)
+        else:
+            agent = Agent(int(act.n), feats, **opts)
+    agent.choices = chosen.choices
+    return agent
 
 
-def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAgent:
+def _check_observation(space, approx: str | None) -> None:
+    """Refuse, before any rollout, an observation space no approximator here serves."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Discrete):
+        if approx not in (None, "table"):
+            raise ConfigError(f"observation space {space} is Discrete: use --approx table")
+        return
+    if not isinstance(space, spaces.Box):
+        raise ConfigError(
+            f"observation space {space} is not supported: the agents take a "
+            "Discrete or a flat Box observation"
+        )
+    if len(space.shape) != 1:
+        raise ConfigError(
+            f"observation space {space} has shape {space.shape}; the {approx or 'tiles'} "
+            "approximator takes a flat Box (one dimension)"
+        )
+
+
+def _check_ac_spaces(env, approx, learner) -> None:
+    """Refuse, before any rollout, spaces chapter 5's learners do not serve."""
     from gymnasium import spaces
 
     act = env.action_space
@@ -193,7 +240,13 @@ def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAge
             f"observation space {obs} is not supported by learner {learner!r}: it takes a "
             "flat Box observation"
         )
-    fo = with_found_bounds(env, feature_options, agent_options.get("seed", 0))
+
+
+def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAgent:
+    act, obs = env.action_space, env.observation_space
+    lo = np.asarray(act.low, dtype=np.float64)
+    hi = np.asarray(act.high, dtype=np.float64)
+    fo = feature_options
     extra = sorted(set(fo) - {"low", "high"})
     if extra:
         raise ConfigError(f"{', '.join(extra)}: the scaled inputs take only low and high")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from sarsalab.cli.common import emit
@@ -76,36 +77,37 @@ def cmd_train_gym(args) -> int:
         feature_options["tiles"] = args.tiles
     if args.hashed_size is not None:
         feature_options["hashed_size"] = args.hashed_size or None
-    approx = approx or setup.default_approx(env.observation_space, learner)
-    found = None  # the bounds the library found, said in the output (issue 26)
-    if "low" not in feature_options and "high" not in feature_options:
-        from sarsalab.agents.bounds import found_text, unbounded_dims
-        from sarsalab.agents.spaces import with_found_bounds
-
-        feature_options = with_found_bounds(env, feature_options, args.seed)
-        if "low" in feature_options:
-            found = found_text(feature_options["low"], feature_options["high"],
-                               unbounded_dims(env.observation_space))  # fmt: skip
+    if args.hidden is not None and approx != "mlp":
+        raise ConfigError("--hidden applies to --approx mlp (the networks' hidden units)")
     if approx == "mlp":  # the MLP takes only the input bounds
-        feature_options = {k: v for k, v in feature_options.items() if k in ("low", "high")}
+        extra = [k for k in feature_options if k not in ("low", "high")]
+        if extra:
+            raise ConfigError(f"{', '.join(extra)}: tile options; --approx mlp takes only "
+                              "--low / --high")  # fmt: skip
     hidden = {} if args.hidden is None else {"hidden": args.hidden}
     if ac:  # chapter 5's defaults (the robot's) unless given
-        ac_opts = {k: v for k, v in (("eta", args.eta), ("lam", args.lam),
-                                      ("gamma", args.gamma)) if v is not None}  # fmt: skip
-        agent = agent_for(env, "mlp", learner=learner, feature_options=feature_options,
-                          seed=args.seed, **ac_opts, **hidden)  # fmt: skip
-    elif hidden and approx != "mlp":
-        raise ConfigError("--hidden applies to --approx mlp (the networks' hidden units)")
+        given = {"eta": args.eta, "lam": args.lam, "gamma": args.gamma}
     else:
         given = {"rule": args.rule, "trace": args.trace, "policy": args.policy,
                  "eta": args.eta, "lam": args.lam, "gamma": args.gamma,
                  "epsilon": args.epsilon, "initial_value": args.initial_value}  # fmt: skip
-        options = setup.linear_options(approx, given, feature_options.get("n_tilings"))
-        agent = agent_for(env, approx, feature_options=feature_options, seed=args.seed,
-                          **options, **hidden)  # fmt: skip
+    given = {k: v for k, v in given.items() if v is not None}
+    # the library chooses what is not given (sarsalab.agents.setup.choose) and says why
+    agent = agent_for(env, approx, learner=learner, feature_options=feature_options,
+                      seed=args.seed, **given, **hidden)  # fmt: skip
+    choices = {c.key: c for c in agent.choices}
+    approx = approx or choices["approx"].value
+    spec = agent.inputs.spec() if approx == "mlp" else agent.features.spec()
+    found = None  # the bounds the library found, said in the output (issue 26)
+    if "low/high" in choices:
+        from sarsalab.agents.bounds import found_text, unbounded_dims
+
+        found = found_text(spec["low"], spec["high"], unbounded_dims(env.observation_space))
     episodes = args.episodes if args.steps is None else None
     if episodes is None and args.steps is None:
-        episodes = setup.TRAIN_EPISODES
+        episodes = choices["episodes"].value
+    else:  # the budget was given
+        del choices["episodes"]
     from sarsalab.envs.classic import TWINS
 
     engine = args.engine or setup.default_engine(args.env_id, approx, args.steps)
@@ -136,9 +138,7 @@ def cmd_train_gym(args) -> int:
         "learner": learner,
         "reward_scale": scale,
         "agent": agent.config,
-        "features": agent.inputs.spec()
-        if approx == "mlp"
-        else agent.features.spec() | {"size": agent.features.size},
+        "features": spec if approx == "mlp" else spec | {"size": agent.features.size},
         "episodes": len(returns),
         "steps": int(sum(res.lengths)),
         "diverged": res.diverged,
@@ -151,15 +151,24 @@ def cmd_train_gym(args) -> int:
         "steps_per_second": sum(res.lengths) / seconds if seconds > 0 else None,
         "saved": None,
         "bounds_found": found,
+        "chosen": [dataclasses.asdict(c) for c in choices.values()],
     }
     if args.save:
         summary = {k: out[k] for k in ("episodes", "steps", "diverged", "mean_return_last_100",
                                        "greedy_mean_return")}  # fmt: skip
         summary["returns"] = [float(r) for r in returns]
+        summary["chosen"] = out["chosen"]
         out["saved"] = str(save_agent(args.save, agent, env_id=args.env_id, summary=summary))
-    return emit(args, out, lambda o: "\n".join(
-        f"{k:<22} {v}" for k, v in o.items() if k not in ("agent", "features")
-    ))  # fmt: skip
+    return emit(args, out, _text)
+
+
+def _text(out: dict) -> str:
+    """The result a line a field, and each choice the library made on a line of its own."""
+    from sarsalab.agents.setup import Choice
+
+    lines = [f"{k:<22} {v}" for k, v in out.items() if k not in ("agent", "features", "chosen")]
+    lines += [f"{'chosen':<22} {Choice(**c).text()}" for c in out["chosen"]]
+    return "\n".join(lines)
 
 
 #: the tile coding's options: flag, features_for's keyword, what it is
@@ -196,7 +205,8 @@ def add_parser(worlds):
     )  # fmt: skip
     p.add_argument(
         "--lam", "--lambda", dest="lam", type=float, default=None,
-        help=f"lambda in [0, 1] (default {d['lam']}; chapter 5's with --learner ahc|srv|q-ahc)",
+        help="lambda in [0, 1] (default " + ", ".join(f"{v:g} over {a}" for a, v in
+             setup.LAM_BY_APPROX.items()) + "; chapter 5's with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument(
         "--eta", "--alpha0", dest="eta", type=float, default=None,
@@ -205,8 +215,8 @@ def add_parser(worlds):
     )  # fmt: skip
     p.add_argument(
         "--gamma", type=float, default=None,
-        help=f"discount in [0, 1] (default {d['gamma']:g}; chapter 5's with --learner "
-        "ahc|srv|q-ahc)",
+        help=f"discount in [0, 1] (default 1 under a time limit, else "
+        f"{setup.GAMMA_WITHOUT_LIMIT:g}; chapter 5's with --learner ahc|srv|q-ahc)",
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed (default %(default)s)")
     p.add_argument(
@@ -234,20 +244,30 @@ def add_parser(worlds):
         help=f"epsilon-greedy, greedy or boltzmann (default {d['policy']})",
     )  # fmt: skip
     p.add_argument(
-        "--epsilon", type=float, default=None, help=f"epsilon-greedy's (default {d['epsilon']:g})"
-    )
+        "--epsilon", type=float, default=None,
+        help="epsilon-greedy's (default 0: the optimistic start explores)",
+    )  # fmt: skip
     p.add_argument(
-        "--episodes", type=int, default=None, help=f"episodes (default {setup.TRAIN_EPISODES})"
-    )
+        "--episodes", type=int, default=None,
+        help=f"episodes (default {setup.TRAIN_EPISODES}, or {setup.EPISODES_PER_STATE} per "
+        "state of a Discrete observation where that is more)",
+    )  # fmt: skip
     p.add_argument("--steps", type=int, default=None, help="environment steps instead")
-    # the tile coding's options, each with features_for's default
+    # the tile coding's options, each with the rule that chooses it (agents.setup)
+    lo, hi = setup.TILES_RANGE
+    rules = {
+        "n_tilings": f"a power of two >= 4 x the dimensions, at least {setup.MIN_TILINGS}",
+        "tiles": f"about {setup.TILES_PER_TILING} tiles a tiling, {lo} to {hi} a dimension",
+        "hashed_size": f"an unhashed grid up to {setup.UNHASHED_MAX:,} features, else "
+        f"{setup.HASHED_SIZE:,}; 0: an unhashed grid",
+    }
     for flag, name, what in _TILE_OPTIONS:
-        note = "; 0: an unhashed grid" if name == "hashed_size" else ""
-        p.add_argument(flag, type=int, default=None,
-                       help=f"{what} (default {setup.feature_default(name)}{note})")  # fmt: skip
+        p.add_argument(flag, type=int, default=None, help=f"{what} (default {rules[name]})")
     p.add_argument(
         "--initial-value", type=float, default=None,
-        help=f"every action value's start (default {d['initial_value']:g}; optimism explores)",
+        help="every action value's start (default: the time limit x the largest reward of "
+        "a random step that did not end its episode, or 0 where that is below 0; optimism "
+        "explores)",
     )  # fmt: skip
     p.add_argument(
         "--engine",
