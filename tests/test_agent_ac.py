@@ -225,8 +225,14 @@ def test_refusals():
         agent_for(_Env(spaces.Box(-np.inf, np.inf, (1,)), obs), "mlp", learner="q-ahc")
     with pytest.raises(ConfigError, match="Q-learners"):
         agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "mlp", learner="q")
-    with pytest.raises(ConfigError, match="approx must be 'mlp'"):
-        agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "tiles", learner="srv")
+    with pytest.raises(
+        ConfigError,
+        match="hidden: not options of learner 'srv' "
+        r"\(LinearACAgent",
+    ):  # over tiles: no hidden units
+        agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "tiles", learner="srv", hidden=3)
+    with pytest.raises(ConfigError, match="valid approximators are: tiles, rbf, table, mlp"):
+        agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "grid", learner="srv")
     with pytest.raises(ConfigError, match="trace: not options of learner 'ahc'"):
         agent_for(_Env(spaces.Box(-1.0, 1.0, (1,)), obs), "mlp", learner="ahc", trace="dutch")
     with pytest.raises(ConfigError, match="action component 0"):
@@ -283,8 +289,9 @@ def test_cli_train_gym_learner(tmp_path, capsys):
     from sarsalab.cli import main
 
     path = tmp_path / "srv.npz"
-    argv = ["train", "gym", "Pendulum-v1", "--learner", "srv", "--episodes", "1", "--hidden",
-            "2", "--reward-scale", "0.002", "--save", str(path), "--json"]  # fmt: skip
+    argv = ["train", "gym", "Pendulum-v1", "--learner", "srv", "--approx", "mlp",
+            "--episodes", "1", "--hidden", "2", "--reward-scale", "0.002", "--save", str(path),
+            "--json"]  # fmt: skip
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["learner"] == "srv" and out["engine"] == "gymnasium" and out["steps"] == 200

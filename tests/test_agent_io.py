@@ -90,6 +90,10 @@ def _resume_case(kind: str):
         opts = {"rule": "modified", "trace": "replacing", "eta": 0.5 / 8, "lam": 0.9,
                 "epsilon": 0.1, "seed": 3}  # fmt: skip
         return env_id, agent_for(gymnasium.make(env_id), "tiles", **opts)
+    if kind == "linear-ac":  # Q-AHC over tiles: options drawn epsilon-greedily, samples
+        env = gymnasium.make("Pendulum-v1")
+        return "Pendulum-v1", agent_for(env, "tiles", learner="q-ahc", elements=2,
+                                        epsilon=0.2, seed=3)  # fmt: skip
     if kind == "mlp":
         box = ScaledInputs([-2.4, -3.0, -0.21, -3.5], [2.4, 3.0, 0.21, 3.5])
         return "CartPole-v1", MLPAgent(2, box, hidden=2, eta=0.5, lam=0.7, seed=3)
@@ -98,7 +102,7 @@ def _resume_case(kind: str):
                                   restart=True, restart_after=4, seed=3)  # fmt: skip
 
 
-@pytest.mark.parametrize("kind", ["linear", "mlp", "ac"])
+@pytest.mark.parametrize("kind", ["linear", "mlp", "ac", "linear-ac"])
 def test_a_loaded_agent_goes_on_learning_exactly_as_the_saved_one(tmp_path, kind):
     """Train, save, load; then the saved agent and the loaded one learn on from the same
     environment seeds: the same returns and weights to the bit (traces, counters, the

@@ -138,6 +138,7 @@ def test_agent_for_makes_the_choices_the_command_line_makes(tmp_path, capsys):
     assert "episodes" not in chosen  # given
     assert set(chosen) >= {"approx", "n_tilings", "tiles", "hashed_size", "eta", "trace",
                            "lam", "gamma", "epsilon", "initial_value"}  # fmt: skip
+    assert chosen.pop("learner") == out["learner"] == "q"  # for a Discrete action space
     for key, value in chosen.items():
         if key == "approx":
             assert config["features"]["kind"] == value
@@ -164,7 +165,8 @@ def test_approximator_and_engine_follow_the_spaces_and_the_twins():
     box = spaces.Box(-1.0, 1.0, shape=(2,))
     assert setup.default_approx(spaces.Discrete(4)) == "table"
     assert setup.default_approx(box) == "tiles"
-    assert setup.default_approx(box, "q-ahc") == "mlp"
+    assert setup.default_approx(box, "q-ahc") == "tiles"  # chapter 5's over linear features
+    assert setup.default_engine("MountainCar-v0", "tiles", None, "ahc") == "gymnasium"
     assert setup.default_engine("CartPole-v1", "tiles", None) == "twin"
     assert setup.default_engine("CartPole-v1", "tiles", 1000) == "gymnasium"
     assert setup.default_engine("CartPole-v1", "mlp", None) == "gymnasium"

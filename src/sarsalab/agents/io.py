@@ -32,6 +32,7 @@ import numpy as np
 from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import Agent
 from sarsalab.agents.features import features_from_spec
+from sarsalab.agents.linear_ac import LinearACAgent
 from sarsalab.agents.mlp import inputs_from_spec
 from sarsalab.agents.mlp_agent import MLPAgent
 from sarsalab.io import atomic_write_bytes
@@ -46,15 +47,17 @@ def save_agent(path: str | os.PathLike[str], agent: Agent, *, env_id: str,
                summary: dict[str, Any] | None = None) -> Path:  # fmt: skip
     """Write ``agent`` to ``path`` (atomically)."""
     ac = isinstance(agent, ACAgent)
+    linear_ac = isinstance(agent, LinearACAgent)
     mlp = ac or isinstance(agent, MLPAgent)  # both fed by an input coding
+    kind = "ac" if ac else "linear-ac" if linear_ac else "mlp" if mlp else "linear"
     config = {
         "format": FORMAT, "env_id": env_id,
-        "n_actions": agent.action_dim if ac else agent.n_actions,
-        "learner": "ac" if ac else "mlp" if mlp else "linear",
+        "n_actions": agent.action_dim if ac or linear_ac else agent.n_actions,
+        "learner": kind,
         "features": agent.inputs.spec() if mlp else agent.features.spec(),
         "agent": agent.config, "summary": summary or {},
     }  # fmt: skip
-    if ac:
+    if ac or linear_ac:
         config["action_low"] = agent.low.tolist()
         config["action_high"] = agent.high.tolist()
     arrays = {"weights": agent.weights.copy(), "config": np.array(json.dumps(config))}
@@ -79,6 +82,8 @@ def _state_records(agent: Agent) -> dict[str, Any]:
                 "eval": (agent._eval_rng,)}  # fmt: skip
     if isinstance(agent, MLPAgent):
         return {"net": agent._net, "st": agent._st}
+    if isinstance(agent, LinearACAgent):
+        return {"net": agent._net, "st": agent._st, "eval": agent._gst}
     return {"lin": agent._lin, "st": agent._st}
 
 
@@ -131,15 +136,19 @@ def load_agent(path: str | os.PathLike[str]) -> tuple[Agent, dict[str, Any]]:
     if kind != "ac" and "temperature" in config["agent"]:
         # files written before the Boltzmann schedule's start took eq. A.2's name t_max
         config["agent"]["t_max"] = config["agent"].pop("temperature")
-    if kind == "ac":
+    if kind in ("ac", "linear-ac"):
         try:
             lo, hi = config["action_low"], config["action_high"]
         except KeyError:
             raise ConfigError(f"{path}: the config lacks the action bounds") from None
         if len(lo) != int(config["n_actions"]):
             raise ConfigError(f"{path}: the action bounds do not match n_actions")
+    if kind == "ac":
         agent = ACAgent(lo, hi, inputs_from_spec(config["features"]), **config["agent"])
         record = agent._cod
+    elif kind == "linear-ac":
+        agent = LinearACAgent(lo, hi, features_from_spec(config["features"]), **config["agent"])
+        record = agent._feat
     elif kind == "mlp":
         agent = MLPAgent(int(config["n_actions"]), inputs_from_spec(config["features"]),
                          **config["agent"])  # fmt: skip

@@ -59,6 +59,12 @@ EPISODES_PER_STATE = 10
 EVAL_EPISODES = 100
 #: the learning rate summed over the features active in one state
 STEP_PER_ACTIVE = 0.5
+#: ... for chapter 5's learners over linear features, whose traces accumulate (one per
+#: weight): 0.5 diverged on MountainCarContinuous-v0 within 608 steps, where the car sits in
+#: the same tiles for tens of steps and each trace grows towards 1 / (1 - γλ) of a step
+AC_STEP_PER_ACTIVE = 0.1
+#: their λ
+AC_LAM = 0.9
 #: the fewest tilings chosen
 MIN_TILINGS = 16
 #: about this many tiles in one tiling, spread over the dimensions ...
@@ -116,12 +122,11 @@ class Chosen(NamedTuple):
 
 
 def default_approx(observation_space, learner: str = "q") -> str:
-    """The approximator for ``observation_space``: ``mlp`` for chapter 5's learners, a
-    ``table`` for a Discrete observation, ``tiles`` for a Box."""
+    """The approximator for ``observation_space`` (any ``learner``: the Q-learners' and
+    chapter 5's run over the same features): a ``table`` for a Discrete observation,
+    ``tiles`` for a Box."""
     from gymnasium import spaces
 
-    if learner in STEERING_LEARNERS:
-        return "mlp"
     return "table" if isinstance(observation_space, spaces.Discrete) else "tiles"
 
 
@@ -230,7 +235,8 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
     why = (f"{EPISODES_PER_STATE} per state of {n_states}" if episodes > TRAIN_EPISODES
            else "the library's budget")  # fmt: skip
     choices.append(Choice("episodes", episodes, "--episodes or --steps", why))
-    if learner != "q":
+    ac = learner in STEERING_LEARNERS
+    if ac and approx == "mlp":  # chapter 5's networks: the thesis's defaults
         return Chosen(approx, given, feats, episodes, tuple(choices))
 
     def pick(store, key, value, option, why):
@@ -252,13 +258,21 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
         pick(feats, "hashed_size", None if n_grid <= UNHASHED_MAX else HASHED_SIZE,
              "--hashed-size", why)  # fmt: skip
     n_active = feats.get("n_tilings", 1) if approx == "tiles" else 1
-    why = f"{STEP_PER_ACTIVE} shared among the {n_active} feature(s) active at once"
-    pick(given, "eta", default_eta(approx, n_active), "--eta", why)
-    if approx != "mlp":  # the MLP keeps one accumulating trace per weight (chapter 3)
+    if ac:  # accumulating traces, one per weight: a smaller step (module docstring)
+        eta = AC_STEP_PER_ACTIVE / n_active
+        why = f"{AC_STEP_PER_ACTIVE} shared among the {n_active} feature(s) active at once"
+        pick(given, "eta", eta, "--eta", why)
+        pick(given, "eta_actor", eta, "--eta-actor", "the critic's step")
+        pick(given, "lam", AC_LAM, "--lam", "one trace per weight, as chapter 5's")
+    else:
+        why = f"{STEP_PER_ACTIVE} shared among the {n_active} feature(s) active at once"
+        pick(given, "eta", default_eta(approx, n_active), "--eta", why)
+    if not ac and approx != "mlp":  # the MLP keeps one accumulating trace per weight
         pick(given, "trace", TRACE_BY_APPROX[approx], "--trace", f"the trace over {approx}")
     why = ("with ε = 0 a table's tried actions keep the early policy's return when λ > 0"
            if approx == "table" else "traces over features that generalise")  # fmt: skip
-    pick(given, "lam", LAM_BY_APPROX.get(approx, 0.9), "--lam", why)
+    if not ac:
+        pick(given, "lam", LAM_BY_APPROX.get(approx, 0.9), "--lam", why)
     limit = time_limit(env)
     if "gamma" not in given:
         going = survey().reward[~survey().terminated] if limit else None
@@ -270,20 +284,21 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
         else:
             gamma, why = 1.0, f"the time limit {limit} ends every episode"
         pick(given, "gamma", gamma, "--gamma", why)
-    pick(given, "epsilon", 0.0, "--epsilon", "the optimistic start explores")
+    if not ac or learner == "q-ahc":  # the option selector's
+        pick(given, "epsilon", 0.0, "--epsilon", "the optimistic start explores")
     if approx != "mlp" and "initial_value" not in given:  # the MLP's values lie in (0, 1)
         value, why = optimistic_start(survey(), limit, given["gamma"], reward_threshold(env))
         pick(given, "initial_value", value, "--initial-value", why)
-    for k, v in LINEAR_DEFAULTS.items():
+    for k, v in () if ac else LINEAR_DEFAULTS.items():
         given.setdefault(k, v)
     return Chosen(approx, given, feats, episodes, tuple(choices))
 
 
-def default_engine(env_id: str, approx: str, steps: int | None) -> str:
+def default_engine(env_id: str, approx: str, steps: int | None, learner: str = "q") -> str:
     """``twin`` (the compiled twin fused with the agent) where one exists and the run is
-    counted in episodes with a linear agent; ``gymnasium`` otherwise."""
+    counted in episodes with a linear Q-learner; ``gymnasium`` otherwise."""
     from sarsalab.envs.classic import TWINS
 
-    if env_id in TWINS and steps is None and approx != "mlp":
+    if env_id in TWINS and steps is None and approx != "mlp" and learner == "q":
         return "twin"
     return "gymnasium"

@@ -5,10 +5,11 @@ The Q-learners (the linear agent, or chapter 3's MLP with ``approx="mlp"``) serv
 ``Discrete`` action space and an observation space that is ``Discrete`` (a lookup table)
 or a ``Box`` (tile coding, an RBF lattice, a grid table or the MLP over inputs scaled to
 [0, 1], over the box's bounds or bounds the user gives).  Chapter 5's learners
-(``learner="ahc"``, ``"srv"``, ``"q-ahc"``: :class:`~sarsalab.agents.ac_agent.ACAgent`)
-serve a bounded ``Box`` action space over a ``Box`` observation, their networks fed the
-scaled inputs.  Everything else is refused before any training, naming the space and
-what is supported.
+(``learner="ahc"``, ``"srv"``, ``"q-ahc"``) serve a bounded ``Box`` action space: over the
+same linear features (:class:`~sarsalab.agents.linear_ac.LinearACAgent`) or, with
+``approx="mlp"``, as sigmoid networks fed the scaled inputs of a ``Box`` observation
+(:class:`~sarsalab.agents.ac_agent.ACAgent`).  Everything else is refused before any
+training, naming the space and what is supported.
 """
 
 from __future__ import annotations
@@ -130,19 +131,28 @@ def feature_default(name: str):
     return inspect.signature(features_for).parameters[name].default
 
 
-def agent_for(env, approx: str | None = None, *, learner: str = "q",
+def agent_for(env, approx: str | None = None, *, learner: str | None = None,
               feature_options: dict | None = None, **agent_options):  # fmt: skip
-    """An agent for ``env``'s spaces: with ``learner="q"`` (default) an :class:`Agent`
-    (or, ``approx="mlp"``, an :class:`MLPAgent`) for a Discrete action space with the
-    featuriser :func:`features_for` makes; with ``learner`` one of :data:`AC_LEARNERS` an
-    :class:`ACAgent` for a bounded Box action space over :class:`ScaledInputs` of the
-    observation box (or the ``low`` / ``high`` of ``feature_options``; ``approx`` must be
-    "mlp").  The other options go to the agent.  What is not given (None or absent),
-    :func:`sarsalab.agents.setup.choose` chooses from ``env`` (the approximator, the
-    bounds, the tiles, the step size, the trace, λ, γ, ε and the initial value); the agent's
-    ``choices`` says what it chose and why."""
+    """An agent for ``env``'s spaces: with ``learner="q"`` (the default for a Discrete
+    action space) an :class:`Agent` (or, ``approx="mlp"``, an :class:`MLPAgent`) with the
+    featuriser :func:`features_for` makes; with ``learner`` one of :data:`AC_LEARNERS`
+    (``"ahc"`` the default for a bounded Box action space) chapter 5's learner: over linear
+    features (``approx`` tiles, rbf or table) a
+    :class:`~sarsalab.agents.linear_ac.LinearACAgent`, over ``approx="mlp"`` an
+    :class:`ACAgent` of sigmoid networks fed :class:`ScaledInputs` of the observation box
+    (or the ``low`` / ``high`` of ``feature_options``).  The other options go to the agent.
+    What is not given (None or absent), :func:`sarsalab.agents.setup.choose` chooses from
+    ``env`` (the learner, the approximator, the bounds, the tiles, the step size, the
+    trace, λ, γ, ε and the initial value); the agent's ``choices`` says what it chose and
+    why."""
     from gymnasium import spaces
 
+    act = env.action_space
+    chosen_learner = None
+    if learner is None:
+        learner = "ahc" if isinstance(act, spaces.Box) else "q"
+        chosen_learner = setup.Choice("learner", learner, "--learner",
+                                      f"for a {type(act).__name__} action space")  # fmt: skip
     if learner not in LEARNERS:
         raise ConfigError(
             f"unknown learner {learner!r}; valid learners are: " + ", ".join(LEARNERS)
@@ -151,9 +161,13 @@ def agent_for(env, approx: str | None = None, *, learner: str = "q",
         raise ConfigError(
             f"unknown approximator {approx!r}; valid approximators are: " + ", ".join(APPROXIMATORS)
         )
-    act = env.action_space
     if learner in AC_LEARNERS:
-        _check_ac_spaces(env, approx or "mlp", learner)
+        _check_ac_spaces(env, approx, learner)
+        from sarsalab.agents.linear_ac import LinearACAgent
+
+        known, what = ((ACAgent.options(), "ACAgent") if approx == "mlp"
+                       else (LinearACAgent.options(), "LinearACAgent"))  # fmt: skip
+        _check_known(agent_options, known, learner, what)  # before any rollout
     else:
         if not isinstance(act, spaces.Discrete):
             raise ConfigError(
@@ -163,16 +177,18 @@ def agent_for(env, approx: str | None = None, *, learner: str = "q",
             )
         if act.start != 0:
             raise ConfigError(f"action space {act} must start at 0")
-        _check_observation(env.observation_space, approx)
+    _check_observation(env.observation_space, approx)
     seed = agent_options.get("seed") or 0
     chosen = setup.choose(env, approx, learner=learner, given=agent_options,
                           features=feature_options, seed=seed)  # fmt: skip
-    if learner in AC_LEARNERS:
-        agent = _ac_agent_for(env, chosen.approx, learner, chosen.feature_options,
-                              chosen.agent_options)  # fmt: skip
+    opts = chosen.agent_options
+    if learner in AC_LEARNERS and chosen.approx == "mlp":
+        agent = _ac_agent_for(env, learner, chosen.feature_options, opts)
+    elif learner in AC_LEARNERS:
+        feats = features_for(env.observation_space, chosen.approx, **chosen.feature_options)
+        agent = LinearACAgent(act.low, act.high, feats, learner=learner, **opts)
     else:
         feats = features_for(env.observation_space, chosen.approx, **chosen.feature_options)
-        opts = chosen.agent_options
         if chosen.approx == "mlp":
             bad = [k for k in _LINEAR_ONLY if opts.get(k) not in (None, False, 0.0)
                    and not (k == "trace" and opts[k] == "accumulating")]  # fmt: skip
@@ -185,8 +201,17 @@ def agent_for(env, approx: str | None = None, *, learner: str = "q",
             agent = MLPAgent(int(act.n), feats, **mlp_opts)
         else:
             agent = Agent(int(act.n), feats, **opts)
-    agent.choices = chosen.choices
+    agent.choices = ((chosen_learner,) if chosen_learner else ()) + chosen.choices
     return agent
+
+
+def _check_known(options: dict, known, learner: str, what: str) -> None:
+    unknown = sorted(k for k in options if k not in known)
+    if unknown:
+        raise ConfigError(
+            f"{', '.join(unknown)}: not options of learner {learner!r} ({what} takes "
+            f"{', '.join(k for k in known if k != 'learner')})"
+        )
 
 
 def _check_observation(space, approx: str | None) -> None:
@@ -229,20 +254,15 @@ def _check_ac_spaces(env, approx, learner) -> None:
             f"action space {act} is unbounded; learner {learner!r} scales its actions to the "
             "bounds, so it needs a Box with finite low and high"
         )
-    if approx != "mlp":
-        raise ConfigError(
-            f"learner {learner!r} is made of MLPs over scaled inputs: approx must be 'mlp', "
-            f"not {approx!r}"
-        )
     obs = env.observation_space
-    if not isinstance(obs, spaces.Box):
+    if approx == "mlp" and not isinstance(obs, spaces.Box):
         raise ConfigError(
-            f"observation space {obs} is not supported by learner {learner!r}: it takes a "
-            "flat Box observation"
+            f"observation space {obs} is not supported by learner {learner!r} over the MLP: "
+            "it takes a flat Box observation"
         )
 
 
-def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAgent:
+def _ac_agent_for(env, learner, feature_options, agent_options) -> ACAgent:
     act, obs = env.action_space, env.observation_space
     lo = np.asarray(act.low, dtype=np.float64)
     hi = np.asarray(act.high, dtype=np.float64)
@@ -250,12 +270,5 @@ def _ac_agent_for(env, approx, learner, feature_options, agent_options) -> ACAge
     extra = sorted(set(fo) - {"low", "high"})
     if extra:
         raise ConfigError(f"{', '.join(extra)}: the scaled inputs take only low and high")
-    olo, ohi = _box_bounds(obs, fo.get("low"), fo.get("high"), approx)
-    known = ACAgent.options()
-    unknown = sorted(k for k in agent_options if k not in known)
-    if unknown:
-        raise ConfigError(
-            f"{', '.join(unknown)}: not options of learner {learner!r} (ACAgent takes "
-            f"{', '.join(k for k in known if k != 'learner')})"
-        )
+    olo, ohi = _box_bounds(obs, fo.get("low"), fo.get("high"), "mlp")
     return ACAgent(lo, hi, ScaledInputs(olo, ohi), learner=learner, **agent_options)

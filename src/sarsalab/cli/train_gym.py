@@ -19,31 +19,15 @@ def cmd_train_gym(args) -> int:
     import numpy as np
 
     import sarsalab.envs  # noqa: F401 (registers sarsalab's own ids)
-    from sarsalab.agents import SOLVED, evaluate, fit, setup, solved_at
+    from sarsalab.agents import evaluate, fit, setup, solved_at
     from sarsalab.agents.io import save_agent
     from sarsalab.agents.spaces import AC_LEARNERS, LEARNERS, agent_for
 
-    learner = args.learner or "q"
-    if learner not in LEARNERS:
+    if args.learner is not None and args.learner not in LEARNERS:
         raise ConfigError(
-            f"--learner {learner!r}: `train gym` takes one of {', '.join(LEARNERS)} (q: the "
-            "Q-learners for a Discrete action space; the others chapter 5's for a Box)"
+            f"--learner {args.learner!r}: `train gym` takes one of {', '.join(LEARNERS)} (q: "
+            "the Q-learners for a Discrete action space; the others chapter 5's for a Box)"
         )
-    ac = learner in AC_LEARNERS
-    if ac:
-        for name, given in (("--rule", args.rule), ("--trace", args.trace),
-                            ("--policy", args.policy), ("--epsilon", args.epsilon is not None),
-                            ("--initial-value", args.initial_value is not None),
-                            ("--tilings", args.tilings), ("--tiles", args.tiles),
-                            ("--hashed-size", args.hashed_size is not None)):  # fmt: skip
-            if given:
-                raise ConfigError(f"{name} applies to --learner q, not to {learner!r}")
-        if args.approx not in (None, "mlp"):
-            raise ConfigError(
-                f"--learner {learner} is made of MLPs: --approx mlp, not {args.approx}"
-            )
-        if args.engine == "twin":
-            raise ConfigError(f"--learner {learner} runs through Gymnasium: --engine gymnasium")
     if args.env_id is None:
         raise ConfigError("`sarsalab train gym` needs an environment id, e.g. CartPole-v1")
     if args.episodes is not None and args.steps is not None:
@@ -52,7 +36,28 @@ def cmd_train_gym(args) -> int:
         env = gymnasium.make(args.env_id)
     except gymnasium.error.Error as e:
         raise ConfigError(f"unknown or unusable environment {args.env_id!r}: {e}") from None
-    approx = args.approx or ("mlp" if ac else None)
+    # the learner the library picks where none is given: chapter 5's AHC for a Box of actions
+    box_actions = isinstance(env.action_space, gymnasium.spaces.Box)
+    learner = args.learner or ("ahc" if box_actions else "q")
+    ac = learner in AC_LEARNERS
+    if ac:
+        networks = args.approx == "mlp"
+        only_q = [("--rule", args.rule), ("--trace", args.trace), ("--policy", args.policy)]
+        if networks:  # chapter 5's sigmoid networks: no tiles, no start value
+            only_q += [("--epsilon", args.epsilon is not None),
+                       ("--initial-value", args.initial_value is not None),
+                       ("--tilings", args.tilings), ("--tiles", args.tiles),
+                       ("--hashed-size", args.hashed_size is not None)]  # fmt: skip
+        for name, given in only_q:
+            if given:
+                raise ConfigError(f"{name} applies to --learner q, not to {learner!r}"
+                                  + (" over --approx mlp" if networks else ""))  # fmt: skip
+        if args.engine == "twin":
+            raise ConfigError(f"--learner {learner} runs through Gymnasium: --engine gymnasium")
+    if args.eta_actor is not None and not (ac and args.approx != "mlp"):
+        raise ConfigError("--eta-actor is the step of chapter 5's actors over linear features "
+                          "(--learner ahc|srv|q-ahc, --approx tiles|rbf|table)")  # fmt: skip
+    approx = args.approx
     scale = 1.0 if args.reward_scale is None else float(args.reward_scale)
     raw_env = env
     if args.reward_scale is not None:
@@ -85,15 +90,19 @@ def cmd_train_gym(args) -> int:
             raise ConfigError(f"{', '.join(extra)}: tile options; --approx mlp takes only "
                               "--low / --high")  # fmt: skip
     hidden = {} if args.hidden is None else {"hidden": args.hidden}
-    if ac:  # chapter 5's defaults (the robot's) unless given
+    if ac and approx == "mlp":  # chapter 5's networks: the robot's defaults unless given
         given = {"eta": args.eta, "lam": args.lam, "gamma": args.gamma}
+    elif ac:
+        given = {"eta": args.eta, "eta_actor": args.eta_actor, "lam": args.lam,
+                 "gamma": args.gamma, "epsilon": args.epsilon,
+                 "initial_value": args.initial_value}  # fmt: skip
     else:
         given = {"rule": args.rule, "trace": args.trace, "policy": args.policy,
                  "eta": args.eta, "lam": args.lam, "gamma": args.gamma,
                  "epsilon": args.epsilon, "initial_value": args.initial_value}  # fmt: skip
     given = {k: v for k, v in given.items() if v is not None}
     # the library chooses what is not given (sarsalab.agents.setup.choose) and says why
-    agent = agent_for(env, approx, learner=learner, feature_options=feature_options,
+    agent = agent_for(env, approx, learner=args.learner, feature_options=feature_options,
                       seed=args.seed, **given, **hidden)  # fmt: skip
     choices = {c.key: c for c in agent.choices}
     approx = approx or choices["approx"].value
@@ -110,7 +119,7 @@ def cmd_train_gym(args) -> int:
         del choices["episodes"]
     from sarsalab.envs.classic import TWINS
 
-    engine = args.engine or setup.default_engine(args.env_id, approx, args.steps)
+    engine = args.engine or setup.default_engine(args.env_id, approx, args.steps, learner)
     if engine == "twin" and approx == "mlp":
         raise ConfigError("the fused twin loop takes the linear agents so far: use "
                           "--engine gymnasium with --approx mlp")  # fmt: skip
@@ -130,7 +139,8 @@ def cmd_train_gym(args) -> int:
     if res.diverged is None:
         ev = evaluate(raw_env, agent, episodes=setup.EVAL_EPISODES, seed=args.seed + 1)
     returns = res.returns if scale == 1.0 else [r / scale for r in res.returns]
-    threshold = SOLVED.get(args.env_id)
+    # Gymnasium's own threshold (its registration's), where it gives one
+    threshold = setup.reward_threshold(env)
     solved = solved_at(returns, threshold) if threshold is not None else None
     out = {
         "env_id": args.env_id,
@@ -212,6 +222,11 @@ def add_parser(worlds):
         "--eta", "--alpha0", dest="eta", type=float, default=None,
         help=f"learning rate > 0 (default {setup.STEP_PER_ACTIVE} / the tilings with tiles, "
         f"else {setup.STEP_PER_ACTIVE}; chapter 5's with --learner ahc|srv|q-ahc)",
+    )  # fmt: skip
+    p.add_argument(
+        "--eta-actor", dest="eta_actor", type=float, default=None,
+        help=f"--learner ahc|srv|q-ahc over linear features: the actors' step size > 0 "
+        f"(default the critic's, {setup.AC_STEP_PER_ACTIVE} / the tilings with tiles)",
     )  # fmt: skip
     p.add_argument(
         "--gamma", type=float, default=None,
