@@ -42,6 +42,18 @@ class _Coin(gymnasium.Env):
         return self._obs(), self.last if done else self.pay, done, False, {}
 
 
+class _Never(_Coin):
+    """A coin that never ends its episodes (a cost a step)."""
+
+    def __init__(self):
+        super().__init__(pay=-1.0, box=False)
+
+    def step(self, action):
+        obs, r, _, trunc, info = super().step(action)
+        self.k %= 4
+        return obs, -1.0, False, trunc, info
+
+
 def _rollout(rewards, ends):
     from sarsalab.agents.bounds import Rollout
 
@@ -119,6 +131,11 @@ def test_choose_fills_only_what_is_not_given_and_says_each_choice():
     assert setup.choose(limited).agent_options["gamma"] == setup.GAMMA_WITHOUT_LIMIT
     limited = gymnasium.wrappers.TimeLimit(_Coin(pay=-1.0, box=False), max_episode_steps=9)
     assert setup.choose(limited).agent_options["gamma"] == 1.0
+    # no random episode ended: the task may never end and the limit only cuts it
+    never = gymnasium.wrappers.TimeLimit(_Never(), max_episode_steps=40)
+    got = setup.choose(never)
+    assert got.agent_options["gamma"] == 1.0 - setup.HORIZON_SHARE / 40
+    assert "a horizon of 10 steps" in {c.key: c.why for c in got.choices}["gamma"]
 
 
 def test_agent_for_makes_the_choices_the_command_line_makes(tmp_path, capsys):
@@ -199,6 +216,7 @@ def test_the_guide_states_the_library_rules():
         f"λ = {setup.LAM_BY_APPROX['tiles']:g} over tiles and {setup.LAM_BY_APPROX['table']:g} "
         "over a table",
         f"else {setup.GAMMA_WITHOUT_LIMIT:g}", "paid exactly 0", "ε = 0", "calls solved",
+        f"1 − {setup.HORIZON_SHARE} / the limit where no random episode ended",
         f"at least {setup.MIN_TILINGS}", f"about {setup.TILES_PER_TILING:,} tiles a tiling",
         f"{lo} to {hi} a dimension", f"{setup.UNHASHED_MAX:,} features",
         f"hashed into {setup.HASHED_SIZE:,}",

@@ -351,7 +351,7 @@ def test_the_extraction_finds_the_docs_commands():
     assert len([b for b in all_blocks() if b.lang == "python"]) >= 10
     # a continued line, a prompt, a `next:` hint, `&&`, `nice`, and a comment dropped
     fenced = {(c.page, c.argv) for c in cmds if not c.inline}
-    cartpole = ("train", "gym", "CartPole-v1", "--low=-2.4,-3,-0.21,-3.5", "--high=2.4,3,0.21,3.5")
+    cartpole = ("train", "gym", "CartPole-v1", "--tilings", "8")
     assert any(p == "README.md" and a[:5] == cartpole and a[-2:] == ("--save", "cartpole.npz")
                for p, a in fenced)  # fmt: skip
     assert ("docs/index.md", ("report", "fig2.2", "--scale", "quick")) in fenced

@@ -363,9 +363,44 @@ CLAIMS = [
 ]  # fmt: skip
 
 
+def _gd(env: str, what: str, fmt: str, seed: int = 0) -> str:  # `train gym` with nothing given
+    return f"{{rows.[env={env}].seeds.{seed}.{what}:{fmt}}}"
+
+
+def _zoo(env: str, algo: str) -> str:  # rl-baselines3-zoo's published mean return
+    return f"{{rl_zoo.rows.[env={env}][algo={algo}].mean_return:−.3f}}"
+
+
+_MCC, _MC, _AB, _PD = "MountainCarContinuous-v0", "MountainCar-v0", "Acrobot-v1", "Pendulum-v1"
+# (a format starting with "−" writes a negative number with the minus sign, as the prose)
+CLAIMS += [
+    ("README.md", f"AHC over tiles, greedy {_gd(_MCC, 'greedy', '.2f')}, above every zoo "
+     f"agent (SAC\n  {_zoo(_MCC, 'sac')} after 50k steps, TD3 {_zoo(_MCC, 'td3')}, A2C "
+     f"{_zoo(_MCC, 'a2c')}, PPO {_zoo(_MCC, 'ppo')}), solved after "
+     f"{_gd(_MCC, 'solved_after_steps', ',')} steps.", "gym-defaults.json"),
+    ("README.md", f"SARSA(λ) over tiles, {_gd(_MC, 'greedy', '−.2f')}, above DQN's "
+     f"{_zoo(_MC, 'dqn')} (120k steps) and\n  PPO's {_zoo(_MC, 'ppo')}, solved after "
+     f"{_gd(_MC, 'solved_after_steps', ',')} steps.", "gym-defaults.json"),
+    ("README.md", f"AHC over tiles, {_gd(_PD, 'greedy', '−.2f')}, level with SAC's "
+     f"{_zoo(_PD, 'sac')}, above PPO's\n  {_zoo(_PD, 'ppo')}, below TD3's {_zoo(_PD, 'td3')}, "
+     f"but after {_gd(_PD, 'steps', ',')} steps", "gym-defaults.json"),
+    ("README.md", f"*CartPole-v1*: {_gd('CartPole-v1', 'greedy', '.0f')}, as every zoo agent, "
+     f"but solved after {_gd('CartPole-v1', 'solved_after_steps', ',')} steps",
+     "gym-defaults.json"),
+    ("README.md", f"*Acrobot-v1*: {_gd(_AB, 'greedy', '−.2f')} on seed 0, above DQN's "
+     f"{_zoo(_AB, 'dqn')} and below PPO's {_zoo(_AB, 'ppo')}; seeds 1\n  and 2 "
+     f"({_gd(_AB, 'greedy', '−.2f', 1)}, {_gd(_AB, 'greedy', '−.2f', 2)}) are below both.",
+     "gym-defaults.json"),
+    ("README.md", f"*Taxi-v4*: {_gd('Taxi-v4', 'greedy', '.2f')}, its optimum "
+     "{taxi_optimum:.2f} (value iteration", "gym-defaults.json"),
+]  # fmt: skip
+
+
 def _render(template: str, summary: dict) -> str:
     def field(m: re.Match) -> str:
         path, _, fmt = m[1].partition(":")
+        if fmt.startswith("−"):  # the prose's minus sign
+            return format(_get(summary, path), fmt[1:]).replace("-", "−")
         return format(_get(summary, path), fmt)
 
     return re.sub(r"\{([^{}]+)\}", field, template)
@@ -616,3 +651,20 @@ def test_no_remedy_reaches_the_fixed_action_set_as_the_docs_say():
     with_it = spread["combined-q-ahc spread"]["successful_per_seed"]
     without = spread["combined-q-ahc"]["successful_per_seed"]
     assert all(a > b for a, b in zip(with_it, without, strict=True))
+
+
+def test_the_readme_s_gym_output_and_table_are_the_summarys():
+    """The README's `sarsalab train gym CartPole-v1` output is the one the summary kept, and
+    its table of the defaults on every environment is the script's table of the summary;
+    each row's greedy numbers meet what the README says of them."""
+    spec = importlib.util.spec_from_file_location("gd", ROOT / "docs/scripts/gym_defaults.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    summary = _load("gym-defaults.json")
+    readme = _page("README.md")
+    assert "```sh\nsarsalab train gym CartPole-v1\n```\n\n```text\n" + summary["shown"][
+        "text"] in readme  # fmt: skip
+    assert mod.table(summary) in readme
+    assert [r["env"] for r in summary["rows"]] == list(mod.ENVS)
+    assert [z["env"] for z in summary["rl_zoo"]["rows"]] == [
+        env for env, algos in mod.RL_ZOO.items() for _ in algos]  # fmt: skip

@@ -27,6 +27,21 @@ SEEDS = (0, 1, 2)
 #: the environment whose text output the README shows
 SHOWN = "CartPole-v1"
 OUT = Path(__file__).resolve().parents[1] / "results" / "gym-defaults.json"
+#: rl-baselines3-zoo's published numbers (its benchmark.md at commit 22e3ff2 of 2026-04-23:
+#: one trained agent each, its deterministic policy's mean return over about 150,000
+#: evaluation steps, and the training steps n_timesteps), for the environments above
+RL_ZOO_COMMIT = "22e3ff2450fd92033f7f032915e1f64894a09584"
+RL_ZOO = {
+    "CartPole-v1": {"dqn": (500.0, 50_000), "ppo": (500.0, 100_000), "a2c": (500.0, 500_000)},
+    "MountainCar-v0": {"dqn": (-100.849, 120_000), "ppo": (-110.423, 1_000_000),
+                       "a2c": (-111.263, 1_000_000)},
+    "Acrobot-v1": {"dqn": (-76.639, 100_000), "ppo": (-73.506, 1_000_000),
+                   "a2c": (-83.353, 500_000)},
+    "MountainCarContinuous-v0": {"sac": (94.679, 50_000), "td3": (93.483, 300_000),
+                                 "a2c": (91.166, 100_000), "ppo": (88.343, 20_000)},
+    "Pendulum-v1": {"sac": (-156.995, 20_000), "td3": (-151.855, 20_000),
+                    "ppo": (-172.225, 100_000), "a2c": (-162.965, 1_000_000)},
+}  # fmt: skip
 
 
 def _train(env_id: str, seed: int, *, as_json: bool = True) -> tuple[dict | str, float]:
@@ -89,8 +104,14 @@ def collect() -> dict:
         "seeds": list(SEEDS),
         "rows": rows,
         "taxi_optimum": taxi_optimum(),
+        "rl_zoo": {"commit": RL_ZOO_COMMIT, "rows": _zoo_rows()},
         "shown": {"env": SHOWN, "text": shown},
     }
+
+
+def _zoo_rows() -> list[dict]:
+    return [{"env": env, "algo": algo, "mean_return": ret, "n_timesteps": steps}
+            for env, algos in RL_ZOO.items() for algo, (ret, steps) in algos.items()]  # fmt: skip
 
 
 def _num(x, fmt: str) -> str:

@@ -24,11 +24,17 @@ the command line, its help and the docs read the rules from here.
   once tried is tried again only if its value stays the highest: λ > 0 leaves it the return
   of the early policy that tried it, too low for ever (Taxi-v4, seeds 0-2: greedy mean
   returns 4.95-5.46 at λ = 0.9, 7.63-7.97 at λ = 0; the optimum, by value iteration, 7.93).
-- **γ**: 1 under a time limit (the episode ends), :data:`GAMMA_WITHOUT_LIMIT` without one,
-  or where every random step that did not end its episode paid exactly 0: there a state
-  that leads back to itself keeps an optimistic start for ever when γ = 1 (its target is
-  its own value), and the greedy policy loops (FrozenLake-v1, seeds 0-2: greedy success
-  0.0 at γ = 1, 0.67-0.81 at γ = 0.99).
+- **γ**: 1 under a time limit where the random rollout saw episodes end (the task ends),
+  :data:`GAMMA_WITHOUT_LIMIT` without a time limit, or where every random step that did
+  not end its episode paid exactly 0: there a state that leads back to itself keeps an
+  optimistic start for ever when γ = 1 (its target is its own value), and the greedy
+  policy loops (FrozenLake-v1, seeds 0-2: greedy success 0.0 at γ = 1, 0.67-0.81 at γ =
+  0.99).  Where no random episode ended, the task may never end (Pendulum-v1) and the time
+  limit only cuts it; a cut step bootstraps, so with γ = 1 its values would sum costs
+  without end: γ = 1 - 4 / the limit, a horizon of a quarter of it (Pendulum-v1, seeds
+  0-2: greedy -330.6, -1286.9, -1145.0 at γ = 1; -156.3, -175.6, -149.7 at 0.98).  The
+  same rule meets mountain car, acrobot and the continuous mountain car, whose random
+  episodes never reach their goals either.
 - **Exploration**: none (ε = 0); an optimistic start explores instead (S&B §2.6, §10.1):
   every action value starts at the time limit × the largest reward the random rollout got
   on a step that did not end its episode (CartPole-v1: 500 × 1), or 0 where that is below 0
@@ -79,6 +85,9 @@ HASHED_SIZE = 2**20
 LAM_BY_APPROX = {"tiles": 0.9, "rbf": 0.9, "grid": 0.9, "table": 0.0}
 #: γ of an environment with no time limit
 GAMMA_WITHOUT_LIMIT = 0.99
+#: where no random episode ended, γ = 1 - HORIZON_SHARE / the time limit: a horizon
+#: 1 / (1 - γ) of a quarter of the limit
+HORIZON_SHARE = 4
 
 #: the linear agent's options that `train gym` sets where the user gives none, but for
 #: those chosen from the environment (:func:`choose`): the Agent's own defaults, read from
@@ -275,12 +284,18 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
         pick(given, "lam", LAM_BY_APPROX.get(approx, 0.9), "--lam", why)
     limit = time_limit(env)
     if "gamma" not in given:
-        going = survey().reward[~survey().terminated] if limit else None
+        roll = survey() if limit else None
+        going = roll.reward[~roll.terminated] if limit else None
         if not limit:
             gamma, why = GAMMA_WITHOUT_LIMIT, "no time limit"
         elif going.size and not np.any(going):
             why = "every random step that went on paid 0: with γ = 1 a loop keeps its start"
             gamma = GAMMA_WITHOUT_LIMIT
+        elif not roll.terminated.any():
+            gamma = 1.0 - HORIZON_SHARE / limit
+            horizon = limit / HORIZON_SHARE
+            why = (f"no random episode ended, so the task may never end and the time limit "
+                   f"{limit} only cuts it: a horizon of {horizon:g} steps")  # fmt: skip
         else:
             gamma, why = 1.0, f"the time limit {limit} ends every episode"
         pick(given, "gamma", gamma, "--gamma", why)
