@@ -42,6 +42,10 @@ the command line, its help and the docs read the rules from here.
   at the return the environment's registration calls solved where that is higher
   (MountainCarContinuous-v0's 90: no random policy reaches its goal, whose reward is the
   one that pays; Taxi-v4's 8).
+- **Rewards of the sigmoid networks** (``approx="mlp"``, whose values lie in (0, 1)): a
+  map into their range chosen from the random steps' rewards and the horizon
+  (:mod:`sarsalab.agents.reward_map`); the agent learns from the mapped rewards, every
+  return reported stays in the environment's units.
 - **Budget**: :data:`TRAIN_EPISODES` episodes, or :data:`EPISODES_PER_STATE` per state of a
   Discrete observation where that is more.
 """
@@ -245,7 +249,12 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
            else "the library's budget")  # fmt: skip
     choices.append(Choice("episodes", episodes, "--episodes or --steps", why))
     ac = learner in STEERING_LEARNERS
-    if ac and approx == "mlp":  # chapter 5's networks: the thesis's defaults
+    if ac and approx == "mlp":  # chapter 5's networks: the thesis's defaults, a reward map
+        from sarsalab.learners.ac_records import ACParams
+        from sarsalab.params import default_of
+
+        gamma = given.get("gamma", default_of(ACParams, "gamma"))
+        choices.append(_map_choice(survey(), time_limit(env), gamma))
         return Chosen(approx, given, feats, episodes, tuple(choices))
 
     def pick(store, key, value, option, why):
@@ -301,12 +310,31 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
         pick(given, "gamma", gamma, "--gamma", why)
     if not ac or learner == "q-ahc":  # the option selector's
         pick(given, "epsilon", 0.0, "--epsilon", "the optimistic start explores")
+    if approx == "mlp":  # the sigmoid networks' values lie in (0, 1)
+        choices.append(_map_choice(survey(), limit, given["gamma"]))
     if approx != "mlp" and "initial_value" not in given:  # the MLP's values lie in (0, 1)
         value, why = optimistic_start(survey(), limit, given["gamma"], reward_threshold(env))
         pick(given, "initial_value", value, "--initial-value", why)
     for k, v in () if ac else LINEAR_DEFAULTS.items():
         given.setdefault(k, v)
     return Chosen(approx, given, feats, episodes, tuple(choices))
+
+
+def horizon(limit: int | None, gamma: float) -> float:
+    """The steps a return counts: the time limit, or 1 / (1 - gamma) where that is
+    shorter (:data:`GAMMA_WITHOUT_LIMIT`'s where there is neither)."""
+    candidates = [float(limit)] if limit else []
+    if gamma < 1.0:
+        candidates.append(1.0 / (1.0 - gamma))
+    return min(candidates) if candidates else 1.0 / (1.0 - GAMMA_WITHOUT_LIMIT)
+
+
+def _map_choice(rollout, limit: int | None, gamma: float) -> Choice:
+    """The reward map of the sigmoid networks (:mod:`sarsalab.agents.reward_map`)."""
+    from sarsalab.agents.reward_map import choose_map
+
+    reward_map, why = choose_map(rollout, horizon(limit, gamma))
+    return Choice("reward_map", reward_map.to_dict(), "--reward-scale", why)
 
 
 def default_engine(env_id: str, approx: str, steps: int | None, learner: str = "q") -> str:

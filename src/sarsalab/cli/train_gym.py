@@ -68,10 +68,6 @@ def cmd_train_gym(args) -> int:
             )
         if not (math.isfinite(scale) and scale > 0.0):
             raise ConfigError(f"--reward-scale must be a finite number > 0, got {scale}")
-        # the agent learns from scaled rewards; every return printed or saved is in the
-        # environment's own units (training returns divided back, greedy episodes run on
-        # the unscaled environment), so the solved threshold and `evaluate` compare alike
-        env = gymnasium.wrappers.TransformReward(raw_env, lambda r: scale * r)
     feature_options = {}
     for opt in ("low", "high"):
         if getattr(args, opt) is not None:
@@ -112,6 +108,19 @@ def cmd_train_gym(args) -> int:
         from sarsalab.agents.bounds import found_text, unbounded_dims
 
         found = found_text(spec["low"], spec["high"], unbounded_dims(env.observation_space))
+    reward_map = None
+    if approx == "mlp":
+        # the sigmoid networks learn from mapped rewards (agents.reward_map); every return
+        # printed or saved is in the environment's own units (the wrapper's env_returns,
+        # greedy episodes on the plain environment), so the threshold and `evaluate` agree
+        from sarsalab.agents.reward_map import Mapped, RewardMap
+
+        if args.reward_scale is not None:
+            reward_map = RewardMap("affine", scale)
+            choices.pop("reward_map", None)
+        else:
+            reward_map = RewardMap(**choices["reward_map"].value)
+        env = Mapped(raw_env, reward_map)
     episodes = args.episodes if args.steps is None else None
     if episodes is None and args.steps is None:
         episodes = choices["episodes"].value
@@ -138,15 +147,16 @@ def cmd_train_gym(args) -> int:
     ev = None
     if res.diverged is None:
         ev = evaluate(raw_env, agent, episodes=setup.EVAL_EPISODES, seed=args.seed + 1)
-    returns = res.returns if scale == 1.0 else [r / scale for r in res.returns]
+    returns = res.returns if reward_map is None else env.env_returns[: len(res.returns)]
     # Gymnasium's own threshold (its registration's), where it gives one
-    threshold = setup.reward_threshold(env)
+    threshold = setup.reward_threshold(raw_env)
     solved = solved_at(returns, threshold) if threshold is not None else None
     out = {
         "env_id": args.env_id,
         "engine": engine,
         "learner": learner,
         "reward_scale": scale,
+        "reward_map": None if reward_map is None else reward_map.to_dict(),
         "agent": agent.config,
         "features": spec if approx == "mlp" else spec | {"size": agent.features.size},
         "episodes": len(returns),
@@ -296,9 +306,10 @@ def add_parser(worlds):
     p.add_argument("--high", default=None, help="observation bounds, comma-separated")
     p.add_argument(
         "--reward-scale", type=float, default=None,
-        help="multiply every reward by this (default 1; --approx mlp and --learner "
-        "ahc|srv|q-ahc only: their sigmoid values lie in (0, 1)); the returns reported are "
-        "of the scaled rewards",
+        help="--approx mlp only (the sigmoid networks, whose values lie in (0, 1)): the "
+        "agent learns from every reward times this (default: a map the library chooses "
+        "from the random steps' rewards and the horizon); the returns reported stay in the "
+        "environment's units",
     )  # fmt: skip
     p.add_argument(
         "--hidden", type=int, default=None,
