@@ -179,6 +179,10 @@ def test_bench_gym_runs_and_its_reference_does_the_same_work():
     assert [r["method"].split(", ")[-1] for r in sizes] == ["4,096 entries", "1,048,576 entries"]
     assert sizes[0]["steps"] == sizes[1]["steps"] == 600 - 600 // 200
     assert b["small_over_large_table"] > 0 and "1,048,576 entries" in format_bench_gym(b)
+    # chapter 5's AHC over tiles and its plain-Python twin: the same episodes
+    ac = b["actor_critic"]
+    assert ac["same_work"] and ac["reference"]["steps"] >= 300
+    assert ac["methods"][0]["steps"] >= 600 and "compiled / plain Python" in format_bench_gym(b)
     # the plain twin of the bench's agent and car: the fused run's episodes, bit for bit
     ref = py_sarsa_mountain_car(3 * 200, seed=0)
     fused = _agent("MountainCar-v0", 0.0, seed=0)

@@ -1,9 +1,8 @@
 """Chapter 5's learners over linear features (sarsalab.agents.linear_ac, issue 26 §2)
-against a plain-Python twin of the module docstring's equations, step by step: dense
-weights and traces (no live list), the sigmoid units, eqs. 5.4-5.5's coefficients and the
-TD update written out in NumPy, drawing from a copy of the agent's stream through the same
-primitives (epsilon-greedy, one normal per component), so the two must agree to rounding;
-and what the agent refuses."""
+against their plain-Python twin (sarsalab.reference.linear_ac: dense weights and traces,
+no live list, the units, eqs. 5.4-5.5's coefficients and the TD update written out again,
+drawing from a pure-Python copy of the agent's stream), step by step and bit for bit; and
+what the agent refuses."""
 
 from __future__ import annotations
 
@@ -15,11 +14,10 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 from gymnasium import spaces  # noqa: E402
 
-from sarsalab import policy as pol  # noqa: E402
 from sarsalab.agents.features import DiscreteTable, StateRows, Tiles  # noqa: E402
 from sarsalab.agents.linear_ac import LinearACAgent, LinearACParams  # noqa: E402
-from sarsalab.approx import gaussian as G  # noqa: E402
 from sarsalab.approx.tiles import active_tiles  # noqa: E402
+from sarsalab.reference.linear_ac import PyLinearAC  # noqa: E402
 from sarsalab.validation import ConfigError  # noqa: E402
 
 
@@ -27,75 +25,14 @@ def _logistic(x: float) -> float:
     return 1.0 / (1.0 + math.exp(-x))
 
 
-class Twin:
-    """The equations of sarsalab.agents.linear_ac's docstring, dense and in plain Python."""
-
-    def __init__(self, agent: LinearACAgent, phi):
-        p = agent.params
-        self.p, self.phi = p, phi
-        self.K, self.C = p.n_options, agent.action_dim
-        self.asla = p.learner != "srv"
-        self.w = agent.weights.copy()
-        self.e = np.zeros_like(self.w)
-        self.rng = agent._st.rng.copy()
-        self.lo, self.hi = agent.low, agent.high
-
-    def _act(self, x):
-        p, K, C = self.p, self.K, self.C
-        f = self.phi(x)
-        q = np.array([self._dot(o, f) for o in range(K)])
-        o = pol.epsilon_greedy(q, p.epsilon, self.rng, np.zeros(K), K)
-        units, action = [], np.zeros(C)
-        for c in range(C):
-            j_mu = K + o * C + c
-            fmu = _logistic(self._dot(j_mu, f))
-            if self.asla:
-                fs = _logistic(self._dot(j_mu + K * C, f))
-                sigma = p.sigma_min + (p.sigma_max - p.sigma_min) * fs
-            else:
-                fs = (q[0] - p.value_low) / (p.value_high - p.value_low)
-                sigma = p.sigma_min + (p.sigma_max - p.sigma_min) * (1.0 - min(max(fs, 0.0), 1.0))
-            z = fmu + sigma * G.normal(self.rng)
-            units.append((z, fmu, sigma, fs))
-            action[c] = self.lo[c] + (self.hi[c] - self.lo[c]) * min(max(z, 0.0), 1.0)
-        return f, q, o, units, action
-
-    def _dot(self, j, f):
-        s = 0.0
-        for i in np.flatnonzero(f):  # in the order of the active features, as the kernel
-            s += f[i] * self.w[j, i]
-        return s
-
-    def begin(self, x):
-        self.e[:] = 0.0
-        self.now = self._act(x)
-        return self.now[4]
-
-    def step(self, r, x, terminated, truncated):
-        p, K, C = self.p, self.K, self.C
-        f, q, o, units, action = self.now
-        q_next = 0.0
-        if not terminated:
-            self.now = self._act(x)
-            q_next = self.now[1][self.now[2]]
-        delta = r + p.gamma * q_next - q[o]
-        g = np.zeros_like(self.w)
-        g[o] = p.eta * f
-        for c, (z, mu, sigma, fs) in enumerate(units):
-            c_mu, c_sig = z - mu, (z - mu) ** 2 - sigma**2  # eqs. 5.4-5.5, boosted
-            if not p.boosted:
-                c_mu, c_sig = c_mu / sigma**2, c_sig / sigma**3
-            j_mu = K + o * C + c
-            g[j_mu] = p.eta_actor * c_mu * mu * (1.0 - mu) * f
-            if self.asla:
-                g[j_mu + K * C] = (
-                    p.eta_actor * c_sig * (p.sigma_max - p.sigma_min) * fs * (1 - fs) * f
-                )
-        self.w += delta * (g + self.e)
-        self.e = p.gamma * p.lam * (self.e + g)
-        if terminated or truncated:
-            self.e[:] = 0.0
-        return self.now[4]
+def _twin(agent: LinearACAgent, features) -> PyLinearAC:
+    """The plain-Python twin with the agent's options, weights and stream."""
+    opts = {k: v for k, v in agent.config.items() if k != "seed"}
+    twin = PyLinearAC(agent.low, agent.high, agent.features.size, agent.features.max_active,
+                      features, binary=agent.features.binary, seed=agent.config["seed"],
+                      **opts)  # fmt: skip
+    twin.w[:] = agent.weights
+    return twin
 
 
 class Drift(gymnasium.Env):
@@ -139,20 +76,20 @@ def test_the_kernels_follow_the_equations_step_by_step(learner, extra):
     agent = LinearACAgent(env.action_space.low, env.action_space.high, feats, learner=learner,
                           seed=5, **opts)  # fmt: skip
     agent.weights[:] = np.random.default_rng(1).normal(0.0, 0.3, agent.weights.shape)
-    twin = Twin(agent, lambda s: _ROWS[int(s)].copy())
+    twin = _twin(agent, lambda s: (list(range(3)), [float(v) for v in _ROWS[int(s)]]))
     for _ in range(8):
         x, _ = env.reset()
-        np.testing.assert_allclose(agent.begin(x), twin.begin(x), rtol=1e-12)
+        np.testing.assert_array_equal(agent.begin(x), twin.begin(x))
         while True:
             a = agent._action.copy()
             x, r, term, trunc, _ = env.step(a)
             got = agent.step(r, x, term, trunc).copy()
             want = twin.step(r, x, term, trunc)
-            np.testing.assert_allclose(agent.weights, twin.w, rtol=1e-11, atol=1e-13)
-            np.testing.assert_allclose(agent.traces, twin.e, rtol=1e-11, atol=1e-13)
+            np.testing.assert_array_equal(agent.weights, twin.w)
+            np.testing.assert_array_equal(agent.traces, twin.e)
             if term or trunc:
                 break
-            np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-13)
+            np.testing.assert_array_equal(got, want)
         assert not agent.traces.any()  # an episode's end clears every trace
     assert agent.episodes == 8 and agent.steps == twin_steps(8)
 
@@ -163,7 +100,7 @@ def twin_steps(episodes: int) -> int:
 
 
 def test_over_tiles_a_step_touches_only_the_live_traces():
-    """Binary tiles (hashed, so several tilings may share an index): the twin's dense
+    """Binary tiles (hashed into 23, so tilings may share an index): the twin's dense
     traces equal the kernel's live-list ones, and the critic's start is spread over the
     active tiles."""
     env = gymnasium.make("MountainCarContinuous-v0")
@@ -176,21 +113,19 @@ def test_over_tiles_a_step_touches_only_the_live_traces():
     def phi(x):
         idx = np.zeros(4, dtype=np.int64)
         active_tiles(coder, np.asarray(x, dtype=np.float64), idx)
-        f = np.zeros(feats.size)
-        np.add.at(f, idx, 1.0)  # a shared index counts once per tiling, as the kernel's sum
-        return f
+        return idx.tolist(), [1.0] * 4  # a shared index twice, as the kernel sums it
 
     x, _ = env.reset(seed=0)
     assert agent.values(x)[0] == pytest.approx(4.0)  # 4 tilings x 4 / 4
-    twin = Twin(agent, phi)
-    np.testing.assert_allclose(agent.begin(x), twin.begin(x), rtol=1e-12)
+    twin = _twin(agent, phi)
+    np.testing.assert_array_equal(agent.begin(x), twin.begin([float(v) for v in x]))
     for _ in range(60):
         x, r, term, trunc, _ = env.step(agent._action.copy())
         got = agent.step(r, x, term, trunc).copy()
-        want = twin.step(r, x, term, trunc)
-        np.testing.assert_allclose(got, want, rtol=1e-11)
-        np.testing.assert_allclose(agent.traces, twin.e, rtol=1e-11, atol=1e-14)
-    np.testing.assert_allclose(agent.weights, twin.w, rtol=1e-11, atol=1e-14)
+        want = twin.step(float(r), [float(v) for v in x], term, trunc)
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(agent.traces, twin.e)
+    np.testing.assert_array_equal(agent.weights, twin.w)
 
 
 def test_the_greedy_action_is_the_mean_and_leaves_learning_alone():

@@ -309,6 +309,54 @@ def _stepwise_walk(agent, obs: np.ndarray) -> int:
     return total
 
 
+#: the actor-critic rows of `bench gym` (issue 26 item 2): chapter 5's AHC over tiles
+_AC_ID = "MountainCarContinuous-v0"
+_AC_OPTIONS = {"learner": "ahc", "eta": 0.1 / 8, "eta_actor": 0.1 / 8, "lam": 0.9,
+               "gamma": 1.0, "initial_value": 90.0}  # fmt: skip
+
+
+def _ac_agent(seed: int):
+    from sarsalab.agents import LinearACAgent, Tiles
+    from sarsalab.reference.agent import HIGH, LOW  # the car's box, the same for both cars
+
+    feats = Tiles(8, (8, 8), LOW, HIGH, hashed_size=4096)
+    return LinearACAgent([-1.0], [1.0], feats, seed=seed, **_AC_OPTIONS)
+
+
+def _py_ac_agent(seed: int):
+    from sarsalab.reference.agent import HIGH, IHT, LOW, tiles
+    from sarsalab.reference.linear_ac import PyLinearAC
+
+    iht = IHT(4096)
+    scale = [8 / (h - lo) for lo, h in zip(LOW, HIGH, strict=True)]
+
+    def features(obs):
+        idx = tiles(iht, 8, [(x - lo) * k for x, lo, k in zip(obs, LOW, scale, strict=True)])
+        return idx, [1.0] * len(idx)
+
+    return PyLinearAC([-1.0], [1.0], 4096, 8, features, seed=seed, **_AC_OPTIONS)
+
+
+def _ac_episodes(env, agent, steps: int, seed: int) -> list[int]:
+    """Whole episodes of the compiled agent on ``env`` until ``steps`` steps: the lengths
+    (as :func:`sarsalab.reference.linear_ac.py_ahc_episodes` runs the twin)."""
+    lengths, total, first = [], 0, True
+    while total < steps:
+        obs, _ = env.reset(seed=seed if first else None)
+        first = False
+        a = agent.begin(obs)
+        t = 0
+        while True:
+            obs, r, term, trunc, _ = env.step(a)
+            t += 1
+            a = agent.step(r, obs, term, trunc)
+            if term or trunc:
+                break
+        lengths.append(t)
+        total += t
+    return lengths
+
+
 def _best_of(label: str, setup, run, repeats: int) -> dict:
     """Time ``run(setup())`` (which returns the steps it took) ``repeats`` times, the setup
     (a fresh agent) untimed; keep the best."""
@@ -379,7 +427,36 @@ def bench_gym(
                  partial(_table_agent, size, seed), partial(_stepwise_walk, obs=walk), repeats)
         for size in TABLE_SIZES
     ]  # fmt: skip
+    # chapter 5's AHC over tiles through Gymnasium, beside its plain-Python twin
+    ac_env = gym.make(_AC_ID)
+    _ac_episodes(ac_env, _ac_agent(seed), 1, seed)  # warm-up
+    ac_lengths: list = []
+
+    def ac_run(agent):
+        ac_lengths[:] = _ac_episodes(ac_env, agent, steps, seed)
+        return sum(ac_lengths)
+
+    ac_row = _best_of("step-wise, Gymnasium", partial(_ac_agent, seed), ac_run, repeats)
+    from sarsalab.reference.linear_ac import py_ahc_episodes
+
+    t0 = time.perf_counter()
+    py = py_ahc_episodes(ac_env, _py_ac_agent(seed), numpy_steps, seed)
+    py_row = {"method": "agent (plain Python), Gymnasium", "steps": py["steps"],
+              "seconds": time.perf_counter() - t0}  # fmt: skip
+    py_row["steps_per_second"] = py_row["steps"] / py_row["seconds"]
+    ac_env.close()
+    actor_critic = {
+        "env": f"{_AC_ID} (999-step limit)",
+        "agent": "AHC over 8 tilings of 8 x 8 hashed into 4096 (LinearACAgent), eta 0.1/8 "
+        "(critic and actor), lambda 0.9, gamma 1, critic start 90",
+        "methods": [ac_row],
+        "reference": py_row,
+        # the twin's episodes are the agent's first ones, step for step
+        "same_work": py["lengths"] == ac_lengths[: len(py["lengths"])],
+        "speedup_vs_reference": ac_row["steps_per_second"] / py_row["steps_per_second"],
+    }
     return {
+        "actor_critic": actor_critic,
         "env": f"{_GYM_ID} (200-step limit)",
         "agent": "SARSA(lambda), replacing traces, 8 tilings of 8 x 8 hashed into 4096, "
         "eta 0.5/8, lambda 0.9, epsilon 0",
@@ -431,4 +508,12 @@ def format_bench_gym(b: dict) -> str:
         f"{b['small_over_large_table']:.2f} x",
         width=38,
     )
-    return main + "\n\n" + sizes
+    ac = b["actor_critic"]
+    ac_table = _rate_table(
+        f"chapter 5's learner over tiles: {ac['env']}; {ac['agent']}",
+        [*ac["methods"], ac["reference"]],
+        f"compiled / plain Python: {ac['speedup_vs_reference']:,.1f} x (the same episodes: "
+        f"{ac['same_work']})",
+        width=38,
+    )
+    return main + "\n\n" + sizes + "\n\n" + ac_table
