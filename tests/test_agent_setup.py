@@ -248,3 +248,24 @@ def test_packed_constants_name_back_to_the_record():
         back = numba.njit(lambda pk, named=mod.named: named(pk))(mod.pack(hy))
         assert tuple(back) == tuple(hy), mod.__name__
         assert isinstance(mod.pack(hy).f, np.ndarray) and mod.pack(hy).i.dtype == np.int64
+
+
+def test_a_tuple_of_discrete_observations_gets_a_table_of_every_combination():
+    """Blackjack-v1's observation, a Tuple of Discrete spaces: one table row per
+    combination, each combination its own row (the grid of one cell per value)."""
+    from sarsalab.agents import Agent
+    from sarsalab.agents.spaces import features_for
+
+    space = spaces.Tuple((spaces.Discrete(3), spaces.Discrete(2, start=1)))
+    assert setup.default_approx(space) == "table"
+    feats = features_for(space, "table")
+    assert feats.size == 6
+    agent = Agent(1, feats, epsilon=0.0)
+    agent.weights[0] = np.arange(6.0)
+    rows = {int(agent.values((a, b))[0]) for a in range(3) for b in (1, 2)}
+    assert rows == set(range(6))
+    with pytest.raises(Exception, match="Tuple of Discrete: use --approx table"):
+        features_for(space, "tiles")
+    env = gymnasium.make("Blackjack-v1")
+    got = setup.choose(env)
+    assert got.approx == "table" and got.episodes == setup.EPISODES_PER_STATE * 32 * 11 * 2

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 ENVS = ("CartPole-v1", "MountainCar-v0", "Acrobot-v1", "MountainCarContinuous-v0", "Pendulum-v1",
-        "Taxi-v4", "CliffWalking-v1", "FrozenLake-v1")  # fmt: skip
+        "Taxi-v4", "CliffWalking-v1", "FrozenLake-v1", "Blackjack-v1")  # fmt: skip
 SEEDS = (0, 1, 2)
 #: the environment whose text output the README shows
 SHOWN = "CartPole-v1"

@@ -140,7 +140,11 @@ def default_approx(observation_space, learner: str = "q") -> str:
     ``tiles`` for a Box."""
     from gymnasium import spaces
 
-    return "table" if isinstance(observation_space, spaces.Discrete) else "tiles"
+    discrete = isinstance(observation_space, spaces.Discrete) or (
+        isinstance(observation_space, spaces.Tuple)
+        and all(isinstance(d, spaces.Discrete) for d in observation_space.spaces)
+    )
+    return "table" if discrete else "tiles"
 
 
 def default_eta(approx: str, n_tilings: int = 1) -> float:
@@ -244,6 +248,8 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
                                            [round(float(hi[i]), 3) for i in found]],
                               "--low / --high", B.found_why(found)))  # fmt: skip
     n_states = int(space.n) if isinstance(space, spaces.Discrete) else None
+    if isinstance(space, spaces.Tuple) and approx == "table":  # every combination a state
+        n_states = int(np.prod([d.n for d in space.spaces]))
     episodes = max(TRAIN_EPISODES, EPISODES_PER_STATE * (n_states or 0))
     why = (f"{EPISODES_PER_STATE} per state of {n_states}" if episodes > TRAIN_EPISODES
            else "the library's budget")  # fmt: skip

@@ -61,6 +61,16 @@ def _box_bounds(space, low, high, approx: str) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def is_discrete_tuple(space) -> bool:
+    """A Tuple of Discrete spaces (Blackjack-v1's observation): a table over every
+    combination of them serves it (a grid of one cell per value)."""
+    from gymnasium import spaces
+
+    return isinstance(space, spaces.Tuple) and all(
+        isinstance(d, spaces.Discrete) for d in space.spaces
+    )
+
+
 def with_found_bounds(env, feature_options: dict | None, seed: int = 0) -> dict:
     """``feature_options`` with ``low`` and ``high`` found by
     :func:`sarsalab.agents.bounds.observed_bounds` (a uniform-random policy of ``seed``
@@ -106,6 +116,15 @@ def features_for(
         if observation_space.start != 0:
             raise ConfigError(f"observation space {observation_space} must start at 0")
         return DiscreteTable(int(observation_space.n))
+    if is_discrete_tuple(observation_space):  # a table over every combination (Blackjack)
+        if approx != "table":
+            raise ConfigError(
+                f"observation space {observation_space} is a Tuple of Discrete: use --approx table"
+            )
+        parts = observation_space.spaces
+        starts = [int(d.start) for d in parts]
+        sizes = [int(d.n) for d in parts]
+        return GridTable(starts, [a + n for a, n in zip(starts, sizes, strict=True)], sizes)
     if isinstance(observation_space, spaces.Box):
         lo, hi = _box_bounds(observation_space, low, high, approx)
         d = lo.shape[0]
@@ -118,7 +137,7 @@ def features_for(
         return GridTable(lo, hi, (bins,) * d)
     raise ConfigError(
         f"observation space {observation_space} is not supported: the agents take a "
-        "Discrete or a flat Box observation"
+        "Discrete, a Tuple of Discrete or a flat Box observation"
     )
 
 
@@ -218,14 +237,14 @@ def _check_observation(space, approx: str | None) -> None:
     """Refuse, before any rollout, an observation space no approximator here serves."""
     from gymnasium import spaces
 
-    if isinstance(space, spaces.Discrete):
+    if isinstance(space, spaces.Discrete) or is_discrete_tuple(space):
         if approx not in (None, "table"):
             raise ConfigError(f"observation space {space} is Discrete: use --approx table")
         return
     if not isinstance(space, spaces.Box):
         raise ConfigError(
             f"observation space {space} is not supported: the agents take a "
-            "Discrete or a flat Box observation"
+            "Discrete, a Tuple of Discrete or a flat Box observation"
         )
     if len(space.shape) != 1:
         raise ConfigError(
