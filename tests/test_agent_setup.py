@@ -178,6 +178,51 @@ def test_agent_for_makes_the_choices_the_command_line_makes(tmp_path, capsys):
         )
 
 
+@pytest.mark.parametrize(
+    ("env_id", "extra", "learner"),
+    [("MountainCarContinuous-v0", [], "ahc"), ("FrozenLake-v1", [], "q"),
+     ("CartPole-v1", ["--approx", "mlp"], "q")],
+    ids=["linear-ac", "table", "mlp"],
+)  # fmt: skip
+def test_every_choice_said_is_in_the_saved_file(tmp_path, capsys, env_id, extra, learner):
+    """For chapter 5's learner over tiles, a table and the MLP (whose reward map is a
+    choice too, kept in the file's summary): what `train gym` says it chose is what the
+    saved agent holds, and agent_for(env) with nothing given chooses the same."""
+    import json
+
+    from sarsalab.agents.bounds import unbounded_dims
+    from sarsalab.agents.io import load_agent
+    from sarsalab.agents.spaces import agent_for
+
+    path = tmp_path / "a.npz"
+    assert main(["train", "gym", env_id, *extra, "--save", str(path), "--json",
+                 "--episodes", "1"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    _, config = load_agent(path)
+    chosen = {c["key"]: c["value"] for c in out["chosen"]}
+    assert chosen.pop("learner") == out["learner"] == learner
+    shape = gymnasium.make(env_id).observation_space.shape
+    dims = shape[0] if shape else 1
+    for key, value in chosen.items():
+        if key == "approx":
+            assert config["features"]["kind"] in (value, "scaled")
+        elif key == "low/high":  # the found bounds of the unbounded dimensions, rounded
+            found = unbounded_dims(gymnasium.make(env_id).observation_space)
+            lo, hi = config["features"]["low"], config["features"]["high"]
+            assert value == [[round(lo[i], 3) for i in found], [round(hi[i], 3) for i in found]]
+        elif key == "reward_map":
+            assert out["reward_map"] == value
+        elif key == "tiles":
+            assert config["features"][key] == [value] * dims
+        elif key in config["features"]:
+            assert config["features"][key] == value, key
+        else:
+            assert config["agent"][key] == value, key
+    assert config["summary"]["chosen"] == out["chosen"]
+    again = agent_for(gymnasium.make(env_id), *(["mlp"] if extra else []))
+    assert again.config == config["agent"]
+
+
 def test_approximator_and_engine_follow_the_spaces_and_the_twins():
     box = spaces.Box(-1.0, 1.0, shape=(2,))
     assert setup.default_approx(spaces.Discrete(4)) == "table"
