@@ -154,3 +154,20 @@ def test_bad_options_and_spaces_are_refused_naming_them():
         LinearACAgent([-1.0], [np.inf], DiscreteTable(3))
     with pytest.raises(ConfigError, match="learner"):
         LinearACAgent(*box, DiscreteTable(3), learner="vector-ahc")
+
+
+def test_the_critic_starts_at_the_initial_value_where_the_features_allow_one():
+    """Spread over the active tiles, the value itself over a normalised RBF lattice (its
+    features sum to 1); refused over features with no constant sum."""
+    from sarsalab.agents import RBF, Agent
+
+    box = ([-1.0], [1.0])
+    lattice = RBF((5,), [0.0], [1.0], normalized=True)
+    agent = LinearACAgent(*box, lattice, initial_value=7.0)
+    assert agent.values(np.array([0.37]))[0] == pytest.approx(7.0)
+    q = Agent(2, RBF((5,), [0.0], [1.0], normalized=True), initial_value=-3.0)
+    np.testing.assert_allclose(q.values(np.array([0.81])), [-3.0, -3.0])
+    with pytest.raises(ConfigError, match="initial_value = 7.0: a start value needs binary"):
+        LinearACAgent(*box, RBF((5,), [0.0], [1.0], normalized=False), initial_value=7.0)
+    with pytest.raises(ConfigError, match="not StateRows"):
+        Agent(2, StateRows(_ROWS), initial_value=1.0)

@@ -19,6 +19,7 @@ import numpy as np
 
 from sarsalab import _rng
 from sarsalab.agents import linear as L
+from sarsalab.agents.features import start_weight
 from sarsalab.agents.featurize import FAMILY
 from sarsalab.criteria import AT_LEAST, first_window_meeting
 from sarsalab.rules import MODIFIED, Q_LAMBDA, RULES, SUMMATION_Q_LAMBDA
@@ -208,7 +209,7 @@ class Agent(StepIO):
         ))  # fmt: skip
         self._feat = features.record()
         # an initial value v spread over the k active features of a binary coder
-        w0 = initial_value / k if features.binary else 0.0
+        w0 = start_weight(features, initial_value)
         # the held increments exist only when they are held: the end of an episode applies
         # them in one pass over dw, which would otherwise cost a pass over the whole table
         # (2**20 entries a tiling's worth of actions) per episode for nothing

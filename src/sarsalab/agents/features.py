@@ -22,7 +22,15 @@ from sarsalab.agents.linear import Features
 from sarsalab.approx.tiles import RBFLattice, TileCoding
 from sarsalab.validation import ConfigError
 
-__all__ = ["RBF", "DiscreteTable", "GridTable", "StateRows", "Tiles", "features_from_spec"]
+__all__ = [
+    "RBF",
+    "DiscreteTable",
+    "GridTable",
+    "StateRows",
+    "Tiles",
+    "features_from_spec",
+    "start_weight",
+]
 
 
 @dataclass(frozen=True)
@@ -183,3 +191,21 @@ def features_from_spec(spec: dict):
 
 _KINDS = {"table": DiscreteTable, "grid": GridTable, "tiles": Tiles, "rbf": RBF,
           "rows": StateRows}  # fmt: skip
+
+
+def start_weight(features, initial_value: float) -> float:
+    """The weight every feature starts at so that each value starts at ``initial_value``:
+    spread over the ``max_active`` features of a binary featuriser (one tile per tiling, one
+    cell), the value itself for a normalised RBF lattice (its features sum to 1).  Other
+    features (an unnormalised lattice, given rows) have no such weight: refused unless 0."""
+    if initial_value == 0.0:
+        return 0.0
+    if features.binary:
+        return initial_value / features.max_active
+    if features.kind == F.RBF_NORMALIZED:
+        return float(initial_value)
+    raise ConfigError(
+        f"initial_value = {initial_value}: a start value needs binary features (tiles, a "
+        f"table, a grid) or a normalised RBF lattice, not {type(features).__name__} "
+        "(whose features do not sum to a constant)"
+    )

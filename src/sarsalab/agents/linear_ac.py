@@ -60,6 +60,7 @@ from sarsalab import _rng
 from sarsalab import policy as pol
 from sarsalab.agents import linear as L
 from sarsalab.agents.agent import Direct, StepIO
+from sarsalab.agents.features import start_weight
 from sarsalab.agents.featurize import FAMILY, FEATURES, RBF_LATTICE, TILE_CODING, featurize
 from sarsalab.approx import gaussian as G
 from sarsalab.learners.ac_records import STEERING_LEARNERS, ACParams
@@ -448,8 +449,7 @@ class LinearACAgent(StepIO):
         ))  # fmt: skip
         self._feat = features.record()
         w = np.zeros(n_nets * nf)
-        if features.binary:  # the critic's start spread over the active features
-            w[: n_opt * nf] = params.initial_value / k
+        w[: n_opt * nf] = start_weight(features, params.initial_value)  # the critic's start
         self._net = Net(w, np.zeros(n_nets * nf), np.zeros(nf, dtype=np.int64),
                         np.full(nf, -1, dtype=np.int64), np.array([lo, hi]))  # fmt: skip
         self._st = _state(k, n_opt, n_comp, _rng.make_stream(seed, _rng.AGENT))

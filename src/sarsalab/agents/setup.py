@@ -320,6 +320,8 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
         choices.append(_map_choice(survey(), limit, given["gamma"]))
     if approx != "mlp" and "initial_value" not in given:  # the MLP's values lie in (0, 1)
         value, why = optimistic_start(survey(), limit, given["gamma"], reward_threshold(env))
+        if approx == "rbf" and feats.get("normalized") is False:  # no constant feature sum
+            value, why = 0.0, "an unnormalised RBF lattice has no start weight: 0"
         pick(given, "initial_value", value, "--initial-value", why)
     for k, v in () if ac else LINEAR_DEFAULTS.items():
         given.setdefault(k, v)

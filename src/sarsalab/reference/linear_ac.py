@@ -53,8 +53,8 @@ class PyLinearAC:
         self.smin, self.smax, self.bound, self.boosted = sigma_min, sigma_max, bound, boosted
         self.vlo, self.vhi = value_low, value_high
         self.w = np.zeros((self.n_nets, n_features))
-        if binary:
-            self.w[: self.K] = initial_value / max_active
+        # spread over the active features of binary ones; else the features sum to 1
+        self.w[: self.K] = initial_value / max_active if binary else initial_value
         self.e = np.zeros_like(self.w)
         self.rng = PyStream(make_stream(seed, AGENT))
         self.steps = 0
