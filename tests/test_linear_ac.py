@@ -171,3 +171,33 @@ def test_the_critic_starts_at_the_initial_value_where_the_features_allow_one():
         LinearACAgent(*box, RBF((5,), [0.0], [1.0], normalized=False), initial_value=7.0)
     with pytest.raises(ConfigError, match="not StateRows"):
         Agent(2, StateRows(_ROWS), initial_value=1.0)
+
+
+def test_over_an_rbf_lattice_the_kernels_follow_the_equations_too():
+    """Real-valued features (a normalised lattice, every centre active): the third
+    featuriser family, against the twin."""
+    from sarsalab.agents import RBF
+    from sarsalab.approx.tiles import rbf_features
+
+    env = gymnasium.make("MountainCarContinuous-v0")
+    lattice = RBF((4, 3), env.observation_space.low, env.observation_space.high, normalized=True)
+    agent = LinearACAgent(env.action_space.low, env.action_space.high, lattice, seed=4,
+                          learner="q-ahc", elements=2, epsilon=0.3, eta=0.2, eta_actor=0.3,
+                          initial_value=2.0)  # fmt: skip
+    record = agent._feat
+
+    def phi(x):
+        val = np.zeros(12)
+        rbf_features(record, np.asarray(x, dtype=np.float64), True, val)
+        return list(range(12)), val.tolist()
+
+    twin = _twin(agent, phi)
+    x, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(agent.begin(x), twin.begin([float(v) for v in x]))
+    for _ in range(80):
+        x, r, term, trunc, _ = env.step(agent._action.copy())
+        got = agent.step(r, x, term, trunc).copy()
+        want = twin.step(float(r), [float(v) for v in x], term, trunc)
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(agent.weights, twin.w)
+    np.testing.assert_array_equal(agent.traces, twin.e)
