@@ -668,3 +668,31 @@ def test_the_readme_s_gym_output_and_table_are_the_summarys():
     assert [r["env"] for r in summary["rows"]] == list(mod.ENVS)
     assert [z["env"] for z in summary["rl_zoo"]["rows"]] == [
         env for env, algos in mod.RL_ZOO.items() for _ in algos]  # fmt: skip
+
+
+def test_the_mlp_probe_s_table_and_claims_are_its_summarys():
+    """docs/gym_classic.md's probe of a 2026 network: its table is the script's table of
+    the summary, and what the prose says of it holds there."""
+    spec = importlib.util.spec_from_file_location("probe", ROOT / "docs/scripts/mlp_probe.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    summary = _load("mlp-probe.json")
+    page = _page("docs/gym_classic.md")
+    assert mod.table(summary) in page
+    rows = {r["config"]: r for r in summary["rows"]}
+
+    def solved(row):
+        return sum(s["solved_after_steps"] is not None for s in row["seeds"])
+
+    pick = summary["rows"][-1]
+    assert pick["config"].startswith("search's pick") and solved(pick) == len(pick["seeds"]) == 10
+    name = pick["config"].split(": ", 1)[1]
+    assert f"the search's pick, {name}, solved every seed" in " ".join(page.split())
+    search = summary["search"]
+    assert len(search["seeds"]) == 6 and list(search["pick"]) == [
+        pick["hidden"], pick["eta"], pick["lam"], pick["epsilon"], True, True, 0.0]  # fmt: skip
+    assert max(r["solved"] for r in search["rows"] if r["config"][2] == 0.9) == 4
+    assert solved(rows["tanh-16-sigmoid-out eps 0.05"]) == 0
+    optimistic = rows["tanh-16-linear eps 0, optimistic"]["seeds"]
+    assert sum(s["solved_after_steps"] is not None for s in optimistic) == 1
+    assert all(s["last_100_mean"] < 12 for s in optimistic if s["solved_after_steps"] is None)
