@@ -35,6 +35,19 @@ def _twin(agent: LinearACAgent, features) -> PyLinearAC:
     return twin
 
 
+def _follow(env, x, agent, twin, steps: int) -> None:
+    """From the first observation ``x``, ``steps`` steps of ``env`` with the agent's
+    actions: the twin's actions, traces and weights equal the agent's at every step."""
+    np.testing.assert_array_equal(agent.begin(x), twin.begin([float(v) for v in x]))
+    for _ in range(steps):
+        x, r, term, trunc, _ = env.step(agent._action.copy())
+        got = agent.step(r, x, term, trunc).copy()
+        want = twin.step(float(r), [float(v) for v in x], term, trunc)
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(agent.traces, twin.e)
+        np.testing.assert_array_equal(agent.weights, twin.w)
+
+
 class Drift(gymnasium.Env):
     """States 0..4 in turn (a Discrete observation); the reward is minus the squared
     distance of each action component from s / 4; an episode ends (terminated) after 6
@@ -117,15 +130,7 @@ def test_over_tiles_a_step_touches_only_the_live_traces():
 
     x, _ = env.reset(seed=0)
     assert agent.values(x)[0] == pytest.approx(4.0)  # 4 tilings x 4 / 4
-    twin = _twin(agent, phi)
-    np.testing.assert_array_equal(agent.begin(x), twin.begin([float(v) for v in x]))
-    for _ in range(60):
-        x, r, term, trunc, _ = env.step(agent._action.copy())
-        got = agent.step(r, x, term, trunc).copy()
-        want = twin.step(float(r), [float(v) for v in x], term, trunc)
-        np.testing.assert_array_equal(got, want)
-        np.testing.assert_array_equal(agent.traces, twin.e)
-    np.testing.assert_array_equal(agent.weights, twin.w)
+    _follow(env, x, agent, _twin(agent, phi), 60)
 
 
 def test_the_greedy_action_is_the_mean_and_leaves_learning_alone():
@@ -191,13 +196,5 @@ def test_over_an_rbf_lattice_the_kernels_follow_the_equations_too():
         rbf_features(record, np.asarray(x, dtype=np.float64), True, val)
         return list(range(12)), val.tolist()
 
-    twin = _twin(agent, phi)
     x, _ = env.reset(seed=3)
-    np.testing.assert_array_equal(agent.begin(x), twin.begin([float(v) for v in x]))
-    for _ in range(80):
-        x, r, term, trunc, _ = env.step(agent._action.copy())
-        got = agent.step(r, x, term, trunc).copy()
-        want = twin.step(float(r), [float(v) for v in x], term, trunc)
-        np.testing.assert_array_equal(got, want)
-    np.testing.assert_array_equal(agent.weights, twin.w)
-    np.testing.assert_array_equal(agent.traces, twin.e)
+    _follow(env, x, agent, _twin(agent, phi), 80)

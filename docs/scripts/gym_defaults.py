@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from sarsalab.io import write_json
+
 ENVS = ("CartPole-v1", "MountainCar-v0", "Acrobot-v1", "MountainCarContinuous-v0", "Pendulum-v1",
         "Taxi-v4", "CliffWalking-v1", "FrozenLake-v1", "Blackjack-v1")  # fmt: skip
 SEEDS = (0, 1, 2)
@@ -150,9 +152,7 @@ def main() -> int:
         print(table(json.loads(Path(args.out).read_text())))
         return 0
     summary = collect()
-    tmp = Path(args.out).with_suffix(".tmp")
-    tmp.write_text(json.dumps(summary, indent=1) + "\n")
-    tmp.replace(args.out)
+    write_json(args.out, summary)  # atomically
     print(table(summary))
     return 0
 

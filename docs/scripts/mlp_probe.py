@@ -38,6 +38,7 @@ from numba import njit
 
 from sarsalab import _rng
 from sarsalab.envs.classic import CARTPOLE_INDEX, twin_observe, twin_reset, twin_step
+from sarsalab.io import write_json
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "mlp-probe.json"
 STEPS = 200_000
@@ -224,9 +225,7 @@ def main() -> int:
         print(table(json.loads(Path(args.out).read_text())))
         return 0
     summary = collect(args.seeds)
-    tmp = Path(args.out).with_suffix(".tmp")
-    tmp.write_text(json.dumps(summary, indent=1) + "\n")
-    tmp.replace(args.out)
+    write_json(args.out, summary)  # atomically
     print(table(summary))
     return 0
 

@@ -22,19 +22,18 @@ the command line, its help and the docs read the rules from here.
   features are not binary; the MLP keeps one accumulating trace per weight (chapter 3).
 - **λ**: 0.9 over features that generalise; 0 over a table, where with ε = 0 an action
   once tried is tried again only if its value stays the highest: λ > 0 leaves it the return
-  of the early policy that tried it, too low for ever (Taxi-v4, seeds 0-2: greedy mean
-  returns 4.95-5.46 at λ = 0.9, 7.63-7.97 at λ = 0; the optimum, by value iteration, 7.93).
+  of the early policy that tried it, too low for ever (Taxi-v4 stops short of its optimum
+  at λ = 0.9 and reaches it at λ = 0).
 - **γ**: 1 under a time limit where the random rollout saw episodes end (the task ends),
   :data:`GAMMA_WITHOUT_LIMIT` without a time limit, or where every random step that did
   not end its episode paid exactly 0: there a state that leads back to itself keeps an
   optimistic start for ever when γ = 1 (its target is its own value), and the greedy
-  policy loops (FrozenLake-v1, seeds 0-2: greedy success 0.0 at γ = 1, 0.67-0.81 at γ =
-  0.99).  Where no random episode ended, the task may never end (Pendulum-v1) and the time
-  limit only cuts it; a cut step bootstraps, so with γ = 1 its values would sum costs
-  without end: γ = 1 - 4 / the limit, a horizon of a quarter of it (Pendulum-v1, seeds
-  0-2: greedy -330.6, -1286.9, -1145.0 at γ = 1; -156.3, -175.6, -149.7 at 0.98).  The
-  same rule meets mountain car, acrobot and the continuous mountain car, whose random
-  episodes never reach their goals either.
+  policy loops (FrozenLake-v1 is never solved at γ = 1). Where no random episode ended,
+  the task may never end (Pendulum-v1) and the time limit only cuts it; a cut step
+  bootstraps, so with γ = 1 its values would sum costs without end: γ = 1 - 4 / the limit,
+  a horizon of a quarter of it (Pendulum-v1 is not learnt at γ = 1). The same rule meets
+  mountain car, acrobot and the continuous mountain car, whose random episodes never reach
+  their goals either.
 - **Exploration**: none (ε = 0); an optimistic start explores instead (S&B §2.6, §10.1):
   every action value starts at the time limit × the largest reward the random rollout got
   on a step that did not end its episode (CartPole-v1: 500 × 1), or 0 where that is below 0
@@ -59,7 +58,9 @@ from typing import NamedTuple
 import numpy as np
 
 from sarsalab.agents.agent import agent_default
+from sarsalab.agents.linear_ac import LinearACParams
 from sarsalab.learners.actor_critic import STEERING_LEARNERS
+from sarsalab.params import default_of
 
 #: episodes of training when neither episodes nor steps are given
 TRAIN_EPISODES = 1000
@@ -70,11 +71,11 @@ EVAL_EPISODES = 100
 #: the learning rate summed over the features active in one state
 STEP_PER_ACTIVE = 0.5
 #: ... for chapter 5's learners over linear features, whose traces accumulate (one per
-#: weight): 0.5 diverged on MountainCarContinuous-v0 within 608 steps, where the car sits in
+#: weight): 0.5 diverged on MountainCarContinuous-v0 in its first episode, where the car sits in
 #: the same tiles for tens of steps and each trace grows towards 1 / (1 - γλ) of a step
 AC_STEP_PER_ACTIVE = 0.1
-#: their λ
-AC_LAM = 0.9
+#: their λ: LinearACAgent's own default (its parameter record, the one home)
+AC_LAM = default_of(LinearACParams, "lam")
 #: the fewest tilings chosen
 MIN_TILINGS = 16
 #: about this many tiles in one tiling, spread over the dimensions ...
@@ -257,7 +258,6 @@ def choose(env, approx: str | None = None, *, learner: str = "q", given: dict | 
     ac = learner in STEERING_LEARNERS
     if ac and approx == "mlp":  # chapter 5's networks: the thesis's defaults, a reward map
         from sarsalab.learners.ac_records import ACParams
-        from sarsalab.params import default_of
 
         gamma = given.get("gamma", default_of(ACParams, "gamma"))
         choices.append(_map_choice(survey(), time_limit(env), gamma))

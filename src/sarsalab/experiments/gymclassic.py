@@ -90,6 +90,8 @@ import numpy as np
 
 from sarsalab import criteria
 from sarsalab.agents import SOLVED, Agent, MLPAgent, ScaledInputs, Tiles, evaluate, fit, solved_at
+from sarsalab.agents.reward_map import Mapped
+from sarsalab.agents.reward_map import RewardMap as Map
 from sarsalab.experiments import scales
 from sarsalab.validation import ConfigError, check_choice, check_int
 
@@ -354,40 +356,30 @@ def cost(config: dict) -> float:
 # one run
 
 
+#: the experiment's names of the MLP's reward maps (:mod:`sarsalab.agents.reward_map`'s)
+_MAPS = {"env": Map("affine"), "scaled-0.01": Map("affine", 0.01), "goal": Map("goal")}
+
+
+def _reward_map(kind: str) -> Map:
+    if kind not in _MAPS:
+        raise ConfigError(f"unknown reward map {kind!r}; valid maps are: " + ", ".join(_MAPS))
+    return _MAPS[kind]
+
+
 def mlp_reward(kind: str, reward: float, terminated: bool) -> float:
     """The MLP's reward for the environment's ``reward`` on a step (see the module
     docstring): ``"scaled-0.01"`` 0.01 x reward; ``"goal"`` 1 on a terminating step
     (the goal), else 0; ``"env"`` the reward itself."""
-    if kind == "env":
-        return float(reward)
-    if kind == "scaled-0.01":
-        return 0.01 * float(reward)
-    if kind == "goal":
-        return 1.0 if terminated else 0.0
-    raise ConfigError(f"unknown reward map {kind!r}; valid maps are: env, scaled-0.01, goal")
+    return _reward_map(kind)(reward, terminated)
 
 
-class RewardMap(gymnasium.Wrapper):
+class RewardMap(Mapped):
     """The environment with the rewards :func:`mlp_reward` maps, keeping the returns of
     its finished episodes in the environment's own units (``env_returns``)."""
 
     def __init__(self, env, kind: str) -> None:
-        super().__init__(env)
-        mlp_reward(kind, 0.0, False)  # validate
+        super().__init__(env, _reward_map(kind))
         self.kind = kind
-        self.env_returns: list[float] = []
-        self._ret = 0.0
-
-    def reset(self, **kwargs):
-        self._ret = 0.0
-        return self.env.reset(**kwargs)
-
-    def step(self, action):
-        obs, r, term, trunc, info = self.env.step(action)
-        self._ret += float(r)
-        if term or trunc:
-            self.env_returns.append(self._ret)
-        return obs, mlp_reward(self.kind, r, term), term, trunc, info
 
 
 def make_agent(config: dict, n_actions: int):

@@ -106,6 +106,19 @@ def tiles(iht: IHT, n_tilings: int, floats: list[float]) -> list[int]:
 # the agent
 
 
+def epsilon_greedy(q: list[float], epsilon: float, rng: PyStream) -> int:
+    """An index of the largest ``q`` (ties broken by the stream), or with probability
+    ``epsilon`` a uniformly random one: the draws of :func:`sarsalab.policy.epsilon_greedy`
+    in its order (a tie's draw only where there is a tie, the explore draw only where
+    ``epsilon > 0``)."""
+    m = max(q)
+    best = [a for a in range(len(q)) if q[a] == m]
+    a = best[0] if len(best) == 1 else best[rng.randint(len(best))]
+    if epsilon > 0.0 and rng.uniform() < epsilon:
+        a = rng.randint(len(q))
+    return a
+
+
 class SarsaLambdaTiles:
     """SARSA(lambda) with replacing traces, epsilon-greedy (ties broken at random) over
     ``Q(x, a) = sum of w[a, i]`` on the ``n_tilings`` hashed tiles of ``x`` in the box
@@ -141,12 +154,7 @@ class SarsaLambdaTiles:
         return out
 
     def choose(self, q: list[float]) -> int:
-        m = max(q)
-        best = [a for a in range(self.n) if q[a] == m]
-        a = best[0] if len(best) == 1 else best[self.rng.randint(len(best))]
-        if self.eps > 0.0 and self.rng.uniform() < self.eps:
-            a = self.rng.randint(self.n)
-        return a
+        return epsilon_greedy(q, self.eps, self.rng)
 
     def begin(self, obs: list[float]) -> int:
         self.z[:] = 0.0

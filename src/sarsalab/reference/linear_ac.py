@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from sarsalab._rng import AGENT, PyStream, make_stream
+from sarsalab.reference.agent import epsilon_greedy
 
 _SQUASH_K = 8.0
 
@@ -71,14 +72,6 @@ class PyLinearAC:
         u2 = self.rng.uniform()
         return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
-    def _choose(self, q: list[float]) -> int:
-        m = max(q)
-        best = [o for o in range(self.K) if q[o] == m]
-        o = best[0] if len(best) == 1 else best[self.rng.randint(len(best))]
-        if self.eps > 0.0 and self.rng.uniform() < self.eps:
-            o = self.rng.randint(self.K)
-        return o
-
     def _bounded(self, z: float) -> float:
         if self.bound == "squash":
             return 1.0 / (1.0 + math.exp(-_SQUASH_K * (z - 0.5)))
@@ -88,7 +81,7 @@ class PyLinearAC:
         idx, val = self.features(obs)
         K, C = self.K, self.C
         q = [self._dot(o, idx, val) for o in range(K)]
-        o = self._choose(q)
+        o = epsilon_greedy(q, self.eps, self.rng)
         units, action = [], []
         for c in range(C):
             j_mu = K + o * C + c
