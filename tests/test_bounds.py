@@ -12,8 +12,9 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 from gymnasium import spaces  # noqa: E402
 
+from sarsalab.agents import setup  # noqa: E402
 from sarsalab.agents.bounds import BOUNDS_MARGIN, observed_bounds, unbounded_dims  # noqa: E402
-from sarsalab.agents.spaces import agent_for, with_found_bounds  # noqa: E402
+from sarsalab.agents.spaces import agent_for  # noqa: E402
 
 
 class Counter(gymnasium.Env):
@@ -58,8 +59,9 @@ def test_agent_for_finds_bounds_only_where_none_are_given():
     want_lo, want_hi, _ = observed_bounds(Counter(), seed=1)
     assert spec["low"] == want_lo.tolist() and spec["high"] == want_hi.tolist()
     given = {"low": [-1, -9, 0, 0], "high": [1, 9, 10, 3]}
-    assert with_found_bounds(env, given) == given
-    assert with_found_bounds(gymnasium.make("MountainCar-v0"), None) == {}  # a finite box
+    assert setup.choose(env, features=given).feature_options["low"] == given["low"]
+    finite = setup.choose(gymnasium.make("MountainCar-v0")).feature_options  # a finite box
+    assert "low" not in finite and "high" not in finite
     assert agent_for(env, "tiles", feature_options=given).features.spec()["low"] == [-1, -9, 0, 0]
 
 

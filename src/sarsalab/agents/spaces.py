@@ -19,7 +19,6 @@ import numpy as np
 from sarsalab.agents import setup
 from sarsalab.agents.ac_agent import ACAgent
 from sarsalab.agents.agent import Agent
-from sarsalab.agents.bounds import observed_bounds, unbounded_dims
 from sarsalab.agents.features import RBF, DiscreteTable, GridTable, Tiles
 from sarsalab.agents.mlp import ScaledInputs
 from sarsalab.agents.mlp_agent import MLPAgent
@@ -27,8 +26,7 @@ from sarsalab.learners.actor_critic import STEERING_LEARNERS
 from sarsalab.validation import ConfigError
 
 __all__ = [
-    "AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "agent_for", "feature_default", "features_for",
-    "with_found_bounds",
+    "AC_LEARNERS", "APPROXIMATORS", "LEARNERS", "agent_for", "features_for",
 ]  # fmt: skip
 
 APPROXIMATORS = ("tiles", "rbf", "table", "mlp")
@@ -69,22 +67,6 @@ def is_discrete_tuple(space) -> bool:
     return isinstance(space, spaces.Tuple) and all(
         isinstance(d, spaces.Discrete) for d in space.spaces
     )
-
-
-def with_found_bounds(env, feature_options: dict | None, seed: int = 0) -> dict:
-    """``feature_options`` with ``low`` and ``high`` found by
-    :func:`sarsalab.agents.bounds.observed_bounds` (a uniform-random policy of ``seed``
-    on ``env``) when neither is given and ``env``'s observation is a flat Box with an
-    unbounded dimension; else as they are (a Discrete space, bounds given, or a finite
-    box)."""
-    from gymnasium import spaces
-
-    opts = dict(feature_options or {})
-    space = env.observation_space
-    if (isinstance(space, spaces.Box) and len(space.shape) == 1 and opts.get("low") is None
-            and opts.get("high") is None and unbounded_dims(space)):  # fmt: skip
-        opts["low"], opts["high"], _ = observed_bounds(env, seed=int(seed))
-    return opts
 
 
 def features_for(
@@ -139,15 +121,6 @@ def features_for(
         f"observation space {observation_space} is not supported: the agents take a "
         "Discrete, a Tuple of Discrete or a flat Box observation"
     )
-
-
-def feature_default(name: str):
-    """The default of one option of :func:`features_for` (tilings, tiles, hashed size, ...)
-    where :func:`agent_for`'s rules (:func:`sarsalab.agents.setup.choose`) make none: read
-    from its signature, that option's only home."""
-    import inspect
-
-    return inspect.signature(features_for).parameters[name].default
 
 
 def agent_for(env, approx: str | None = None, *, learner: str | None = None,
